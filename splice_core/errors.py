@@ -1,0 +1,62 @@
+"""Every exception SPLICE raises on purpose.
+
+All derive from :class:`SpliceError`, so a host application can catch one type. Each
+also derives from the closest built-in (``ValueError``, ``IndexError``, ``LookupError``)
+so generic handlers keep working. Messages name the offending field, file or value.
+"""
+
+from __future__ import annotations
+
+
+class SpliceError(Exception):
+    """Base class of all SPLICE errors."""
+
+
+class InvalidValueError(SpliceError, ValueError):
+    """A value is malformed: wrong shape or dtype, NaN/inf, non-orthonormal rotation,
+    non-positive scale, bad parameter type."""
+
+
+class PartIndexError(SpliceError, IndexError):
+    """A part index is out of range, or refers to a deleted (invalid) part."""
+
+
+class UnknownLabelError(SpliceError, LookupError):
+    """A part label selects no part of the shape."""
+
+    def __str__(self) -> str:  # LookupError would quote the message like a key
+        return str(self.args[0]) if self.args else ""
+
+
+class UnknownOpError(SpliceError, LookupError):
+    """No registered operation has this name."""
+
+    def __str__(self) -> str:
+        return str(self.args[0]) if self.args else ""
+
+
+class UnknownBackendError(SpliceError, LookupError):
+    """No registered decoder backend has this name."""
+
+    def __str__(self) -> str:
+        return str(self.args[0]) if self.args else ""
+
+
+class ShapeFileError(SpliceError, ValueError):
+    """A shape or session file is missing, malformed, truncated or inconsistent."""
+
+
+class FileVersionError(ShapeFileError):
+    """A shape or session file was written in a format version this code cannot read."""
+
+
+class PluginError(SpliceError):
+    """A plugin is broken: duplicate op name, unknown hook, failing import."""
+
+
+class OpVetoedError(SpliceError):
+    """A plugin's ``splice_validate_op`` hook refused an edit."""
+
+
+class HistoryError(SpliceError):
+    """Undo with nothing to undo, redo with nothing to redo, or a replay mismatch."""

@@ -1,0 +1,163 @@
+"""Rotation and ellipsoid maths shared by the data model, the ops and the networks.
+
+Conventions (used everywhere in SPLICE):
+
+* A rotation matrix ``R`` is (3, 3), orthonormal and right-handed (det = +1). Its
+  *columns* are the principal axes of a part's ellipsoid in world coordinates.
+* Quaternions are ``(w, x, y, z)`` with ``w >= 0`` after normalisation.
+* The packed Gaussian layout is 15 numbers: ``center (3) | radii (3) | rotation (9,
+  row-major)``. :data:`PACKED_LAYOUT` names the slices; nothing else should index a
+  packed vector by number.
+
+Functions here accept NumPy arrays; the packing and endpoint helpers also accept
+torch tensors (they only slice, reshape and broadcast), so the networks share them.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+#: Width of a packed Gaussian vector.
+PACKED_SIZE = 15
+#: Named slices of the packed layout.
+PACKED_LAYOUT: dict[str, slice] = {
+    "center": slice(0, 3),
+    "radii": slice(3, 6),
+    "rotation": slice(6, 15),
+}
+#: Radius (in standard deviations) at which the paper places the six endpoints.
+ENDPOINT_RADIUS = 1.75
+
+ORTHONORMAL_ATOL = 1e-4
+
+
+def pack_gaussian_arrays(center: Any, radii: Any, rotation: Any) -> Any:
+    """Pack Gaussian fields into the 15-number layout.
+
+    Args:
+        center: (..., 3)
+        radii: (..., 3)
+        rotation: (..., 3, 3)
+    Returns:
+        (..., 15) array or tensor, same library as the inputs.
+    """
+    flat_rotation = rotation.reshape(*rotation.shape[:-2], 9)
+    if isinstance(center, np.ndarray):
+        return np.concatenate([center, radii, flat_rotation], axis=-1)
+    import torch
+
+    return torch.cat([center, radii, flat_rotation], dim=-1)
+
+
+def unpack_gaussian_arrays(packed: Any) -> tuple[Any, Any, Any]:
+    """Inverse of :func:`pack_gaussian_arrays`.
+
+    Args:
+        packed: (..., 15) array or tensor.
+    Returns:
+        center (..., 3), radii (..., 3), rotation (..., 3, 3).
+    """
+    if packed.shape[-1] != PACKED_SIZE:
+        raise ValueError(f"packed Gaussian must have last dimension {PACKED_SIZE}, got {packed.shape}")
+    center = packed[..., PACKED_LAYOUT["center"]]
+    radii = packed[..., PACKED_LAYOUT["radii"]]
+    rotation = packed[..., PACKED_LAYOUT["rotation"]].reshape(*packed.shape[:-1], 3, 3)
+    return center, radii, rotation
+
+
+def ellipsoid_endpoints(center: Any, radii: Any, rotation: Any, radius: float = ENDPOINT_RADIUS) -> Any:
+    """The six endpoints of the ellipsoid's principal axes, ``c ± radius·r_k·R[:, k]``.
+
+    Args:
+        center: (..., 3)
+        radii: (..., 3) standard deviations along each principal axis.
+        rotation: (..., 3, 3) columns are the principal axes.
+        radius: how many standard deviations out to go.
+    Returns:
+        (..., 6, 3) ordered ``+a0, -a0, +a1, -a1, +a2, -a2``.
+    """
+    # axes[..., k, :] = radius * radii[k] * R[:, k]
+    axes = (rotation * radii[..., None, :]).swapaxes(-1, -2) * radius
+    plus = center[..., None, :] + axes
+    minus = center[..., None, :] - axes
+    if isinstance(center, np.ndarray):
+        stacked = np.stack([plus, minus], axis=-2)
+    else:
+        import torch
+
+        stacked = torch.stack([plus, minus], dim=-2)
+    return stacked.reshape(*center.shape[:-1], 6, 3)
+
+
+def is_rotation_matrix(matrix: np.ndarray, atol: float = ORTHONORMAL_ATOL) -> bool:
+    """True when ``matrix`` (3, 3) is orthonormal with determinant +1."""
+    matrix = np.asarray(matrix, dtype=np.float64)
+    if matrix.shape != (3, 3) or not np.all(np.isfinite(matrix)):
+        return False
+    return bool(
+        np.allclose(matrix.T @ matrix, np.eye(3), atol=atol)
+        and abs(np.linalg.det(matrix) - 1.0) < atol * 10
+    )
+
+
+def orthonormalize(matrix: np.ndarray) -> np.ndarray:
+    """Nearest rotation matrix (polar decomposition through SVD), (3, 3) -> (3, 3)."""
+    u, _, vt = np.linalg.svd(np.asarray(matrix, dtype=np.float64))
+    rot = u @ vt
+    if np.linalg.det(rot) < 0:
+        u[:, -1] *= -1
+        rot = u @ vt
+    return rot
+
+
+def quaternion_to_matrix(quaternion: np.ndarray) -> np.ndarray:
+    """Unit quaternion ``(w, x, y, z)`` (any non-zero norm) -> rotation matrix (3, 3)."""
+    q = np.asarray(quaternion, dtype=np.float64)
+    if q.shape != (4,) or not np.all(np.isfinite(q)):
+        raise ValueError(f"quaternion must be 4 finite numbers (w, x, y, z), got {quaternion!r}")
+    norm = np.linalg.norm(q)
+    if norm < 1e-12:
+        raise ValueError("quaternion has zero norm")
+    w, x, y, z = q / norm
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def matrix_to_quaternion(matrix: np.ndarray) -> np.ndarray:
+    """Rotation matrix (3, 3) -> unit quaternion ``(w, x, y, z)`` with ``w >= 0``.
+
+    Uses the branch on the largest diagonal term for numerical stability.
+    """
+    m = np.asarray(matrix, dtype=np.float64)
+    trace = np.trace(m)
+    if trace > 0:
+        s = 2.0 * np.sqrt(trace + 1.0)
+        q = np.array([0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s])
+    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
+        s = 2.0 * np.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
+        q = np.array([(m[2, 1] - m[1, 2]) / s, 0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s])
+    elif m[1, 1] > m[2, 2]:
+        s = 2.0 * np.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
+        q = np.array([(m[0, 2] - m[2, 0]) / s, (m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s])
+    else:
+        s = 2.0 * np.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
+        q = np.array([(m[1, 0] - m[0, 1]) / s, (m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s])
+    q /= np.linalg.norm(q)
+    return -q if q[0] < 0 else q
+
+
+def axis_angle_to_matrix(axis: np.ndarray, angle: float) -> np.ndarray:
+    """Rotation of ``angle`` radians about ``axis`` (3,) (any non-zero length) -> (3, 3)."""
+    axis = np.asarray(axis, dtype=np.float64)
+    norm = np.linalg.norm(axis)
+    if axis.shape != (3,) or not np.all(np.isfinite(axis)) or norm < 1e-12:
+        raise ValueError(f"rotation axis must be 3 finite numbers, not all zero, got {axis.tolist()!r}")
+    half = 0.5 * float(angle)
+    return quaternion_to_matrix(np.concatenate([[np.cos(half)], np.sin(half) * axis / norm]))
