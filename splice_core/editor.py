@@ -125,7 +125,8 @@ class Editor:
             return self._references[name]
         except KeyError:
             raise InvalidValueError(
-                f"no reference shape named {name!r}; add one with add_reference (have: {sorted(self._references) or 'none'})"
+                f"no reference shape named {name!r}; add one with add_reference "
+                f"(have: {sorted(self._references) or 'none'})"
             ) from None
 
     def undo(self) -> PartShape:

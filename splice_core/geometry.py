@@ -96,10 +96,7 @@ def is_rotation_matrix(matrix: np.ndarray, atol: float = ORTHONORMAL_ATOL) -> bo
     matrix = np.asarray(matrix, dtype=np.float64)
     if matrix.shape != (3, 3) or not np.all(np.isfinite(matrix)):
         return False
-    return bool(
-        np.allclose(matrix.T @ matrix, np.eye(3), atol=atol)
-        and abs(np.linalg.det(matrix) - 1.0) < atol * 10
-    )
+    return bool(np.allclose(matrix.T @ matrix, np.eye(3), atol=atol) and abs(np.linalg.det(matrix) - 1.0) < atol * 10)
 
 
 def orthonormalize(matrix: np.ndarray) -> np.ndarray:

@@ -37,11 +37,15 @@ class HistoryEntry:
     """
 
     op: str
-    params: Mapping[str, Any] = attrs.field(converter=_json_params, eq=attrs.cmp_using(eq=lambda a, b: dict(a) == dict(b)))
+    params: Mapping[str, Any] = attrs.field(
+        converter=_json_params, eq=attrs.cmp_using(eq=lambda a, b: dict(a) == dict(b))
+    )
     seed: int = attrs.field(converter=int)
     shape: PartShape
     references: Mapping[str, PartShape] = attrs.field(
-        factory=dict, converter=lambda v: MappingProxyType(dict(v)), eq=attrs.cmp_using(eq=lambda a, b: dict(a) == dict(b))
+        factory=dict,
+        converter=lambda v: MappingProxyType(dict(v)),
+        eq=attrs.cmp_using(eq=lambda a, b: dict(a) == dict(b)),
     )
 
 

@@ -151,9 +151,7 @@ def finite_float(name: str) -> Any:
 
 def parts_field(help_text: str = "parts to edit: indices and/or labels ('leg'), '*' for all") -> Any:
     """The ``parts`` parameter every op that edits parts has."""
-    return attrs.field(
-        converter=normalize_selector, metadata={"help": help_text, "type": "parts"}
-    )
+    return attrs.field(converter=normalize_selector, metadata={"help": help_text, "type": "parts"})
 
 
 def lookup_op(ops: Mapping[str, type[Operation]], name: str) -> type[Operation]:

@@ -30,9 +30,7 @@ def normalize_selector(value: Any) -> tuple[Selector, ...]:
     for item in items:
         if isinstance(item, bool):
             raise InvalidValueError(f"parts: {item!r} is not a part index or label")
-        if isinstance(item, int):
-            selectors.append(int(item))
-        elif isinstance(item, float) and item.is_integer():
+        if isinstance(item, int) or isinstance(item, float) and item.is_integer():
             selectors.append(int(item))
         elif isinstance(item, str) and item.strip():
             text = item.strip()

@@ -30,7 +30,13 @@ def save_session(history: History, path: str | os.PathLike[str], extra: dict[str
             arrays.update(ref_arrays)
             references[name] = ref_meta
         entries.append(
-            {"op": entry.op, "params": dict(entry.params), "seed": entry.seed, "shape": shape_meta, "references": references}
+            {
+                "op": entry.op,
+                "params": dict(entry.params),
+                "seed": entry.seed,
+                "shape": shape_meta,
+                "references": references,
+            }
         )
     header = {
         "format": SESSION_FORMAT,
@@ -55,7 +61,8 @@ def load_session(path: str | os.PathLike[str]) -> tuple[History, dict[str, Any]]
         entries = []
         for k, item in enumerate(header["entries"]):
             references = {
-                name: shape_from_record(arrays, meta, f"entry{k}/ref/{name}/") for name, meta in item["references"].items()
+                name: shape_from_record(arrays, meta, f"entry{k}/ref/{name}/")
+                for name, meta in item["references"].items()
             }
             entries.append(
                 HistoryEntry(

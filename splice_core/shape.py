@@ -50,9 +50,7 @@ class PartShape:
     """
 
     parts: tuple[Part, ...] = attrs.field(converter=_parts)
-    metadata: Mapping[str, str] = attrs.field(
-        factory=dict, converter=_metadata, eq=attrs.cmp_using(eq=_metadata_eq)
-    )
+    metadata: Mapping[str, str] = attrs.field(factory=dict, converter=_metadata, eq=attrs.cmp_using(eq=_metadata_eq))
 
     def __len__(self) -> int:
         return len(self.parts)
@@ -148,9 +146,7 @@ class PartShape:
         labels = [None] * n if labels is None else list(labels)
         if valid.shape != (n,) or len(labels) != n:
             raise InvalidValueError(f"from_arrays: valid and labels must have {n} entries")
-        parts = [
-            Part(z=z[i], g=Gaussian.from_packed(g[i]), valid=bool(valid[i]), label=labels[i]) for i in range(n)
-        ]
+        parts = [Part(z=z[i], g=Gaussian.from_packed(g[i]), valid=bool(valid[i]), label=labels[i]) for i in range(n)]
         return cls(parts=parts, metadata=metadata)
 
 

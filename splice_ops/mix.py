@@ -108,5 +108,8 @@ class MixOp(Operation):
             )
         fit = FIT_BOX if self.fit == FIT_AUTO else self.fit
         return shape.replace_parts(
-            {slot: part.with_pose(fit_pose(part.g, shape.parts[slot].g, fit)) for slot, part in zip(slots, taken, strict=True)}
+            {
+                slot: part.with_pose(fit_pose(part.g, shape.parts[slot].g, fit))
+                for slot, part in zip(slots, taken, strict=True)
+            }
         )

@@ -21,4 +21,6 @@ class MoveOp(Operation):
 
     def apply(self, shape: PartShape, ctx: OpContext) -> PartShape:
         indices = select_parts(shape, self.parts)
-        return shape.replace_parts({i: shape.parts[i].with_pose(shape.parts[i].g.translated(self.offset)) for i in indices})
+        return shape.replace_parts(
+            {i: shape.parts[i].with_pose(shape.parts[i].g.translated(self.offset)) for i in indices}
+        )

@@ -94,8 +94,10 @@ class ScaleOp(Operation):
         factors = np.asarray(self.factors)
         if self.frame == PART:
             return shape.replace_parts(
-                {i: shape.parts[i].with_pose(attrs.evolve(shape.parts[i].g, radii=shape.parts[i].g.radii * factors))
-                 for i in indices}
+                {
+                    i: shape.parts[i].with_pose(attrs.evolve(shape.parts[i].g, radii=shape.parts[i].g.radii * factors))
+                    for i in indices
+                }
             )
         pivots = pivot_points(shape, indices, self.pivot)
         return shape.replace_parts(

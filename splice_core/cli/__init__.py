@@ -1,0 +1,1 @@
+"""The ``splice`` command line, a thin layer over the library API."""
