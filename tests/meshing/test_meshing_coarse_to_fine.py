@@ -1,0 +1,137 @@
+"""Coarse-to-fine sampling agrees with dense sampling, keeps thin parts, saves queries."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy import ndimage
+
+from splice_core.meshing.analytic import Box, Cylinder, Sphere, union_of
+from splice_core.meshing.coarse_to_fine import (
+    active_cells,
+    cell_samples,
+    coarse_to_fine_logits,
+    upsample_trilinear,
+)
+from splice_core.meshing.grid import dense_logits
+
+LO = -0.55
+#: A fine voxel at 128 cells over [-0.55, 0.55].
+H128 = 1.1 / 128
+
+
+def iou(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.count_nonzero(a & b) / max(1, np.count_nonzero(a | b)))
+
+
+def sphere(width: float):
+    return union_of([Sphere(center=(0.03, -0.02, 0.01), radius=0.4)], width=width)
+
+
+def boxes(width: float):
+    return union_of(
+        [
+            Box(center=(0.0, 0.0, 0.0), half_extents=(0.3, 0.04, 0.3)),
+            Box(center=(-0.2, 0.25, -0.25), half_extents=(0.05, 0.2, 0.03)),
+            Box(center=(0.25, -0.3, 0.2), half_extents=(0.03, 0.18, 0.03)),
+        ],
+        width=width,
+    )
+
+
+def thin_legs(width: float):
+    """Six free-standing vertical cylinders of radius 1.5 fine voxels (at 128), their
+    axes placed at awkward offsets from the 32-cell coarse grid (offsets in fine voxels;
+    (2, 2) is the centre of a coarse cell, the farthest from every coarse sample)."""
+    offsets = [(2.0, 2.0), (2.0, 1.0), (1.5, 2.5), (3.2, 0.7), (0.5, 2.0), (2.6, 3.4)]
+    cells = [(10, 10), (22, 10), (10, 22), (22, 22), (16, 16), (16, 8)]
+    legs = [
+        Cylinder(
+            center=(LO + (4 * cx + ox) * H128, 0.0, LO + (4 * cz + oz) * H128),
+            radius=1.5 * H128,
+            half_height=0.4,
+        )
+        for (cx, cz), (ox, oz) in zip(cells, offsets, strict=True)
+    ]
+    return union_of(legs, width=width)
+
+
+def test_upsample_is_exact_for_trilinear_functions() -> None:
+    i, j, k = np.meshgrid(*(np.arange(5.0),) * 3, indexing="ij")
+    coarse = (1 + i) * (2 - j) * (0.5 + k)
+    fine = upsample_trilinear(coarse.astype(np.float32))
+    fi, fj, fk = np.meshgrid(*(np.arange(9.0) / 2,) * 3, indexing="ij")
+    np.testing.assert_allclose(fine, (1 + fi) * (2 - fj) * (0.5 + fk), rtol=1e-6)
+
+
+def test_active_cells_band_and_cell_samples() -> None:
+    volume = np.full((3, 3, 3), -10.0)
+    volume[2, 2, 2] = -3.0
+    assert not active_cells(volume, 0.0, 0.0).any()
+    active = active_cells(volume, 0.0, 4.0)
+    assert active.sum() == 1 and active[1, 1, 1]
+    samples = cell_samples(active)
+    assert samples.shape == (5, 5, 5) and samples.sum() == 27 and samples[2:5, 2:5, 2:5].all()
+
+
+@pytest.mark.parametrize("resolution", [64, 128])
+@pytest.mark.parametrize("make_field", [sphere, boxes], ids=["sphere", "boxes"])
+def test_matches_dense(make_field, resolution: int) -> None:
+    field = make_field(width=H128)
+    dense = dense_logits(field, resolution)
+    fine = coarse_to_fine_logits(field, resolution)
+    assert fine.volume.shape == dense.volume.shape
+    assert iou(fine.volume > 0, dense.volume > 0) >= 0.995
+    # Queried samples hold exactly the field's values.
+    np.testing.assert_array_equal(fine.volume[fine.evaluated], dense.volume[fine.evaluated])
+    assert fine.queries == np.count_nonzero(fine.evaluated)
+
+
+def test_far_fewer_queries_than_dense_for_a_sphere() -> None:
+    field = sphere(width=H128)
+    fine = coarse_to_fine_logits(field, 128)
+    assert fine.queries / 129**3 < 0.3
+
+
+@pytest.fixture(scope="module")
+def dense_legs_inside() -> np.ndarray:
+    """Inside set of the legs, sampled densely at 128 (the sign of ``-sdf / width`` and so
+    this set do not depend on ``width``)."""
+    inside = dense_logits(thin_legs(width=H128), 128).volume > 0
+    assert ndimage.label(inside)[1] == 6
+    return inside
+
+
+@pytest.mark.parametrize("width_voxels", [1.0, 0.5])
+def test_thin_legs_are_kept(dense_legs_inside: np.ndarray, width_voxels: float) -> None:
+    fine = coarse_to_fine_logits(thin_legs(width=width_voxels * H128), 128)
+    assert ndimage.label(fine.volume > 0)[1] == 6
+    assert iou(fine.volume > 0, dense_legs_inside) >= 0.995
+
+
+def test_without_band_thin_legs_are_lost() -> None:
+    """Plain MISE (straddling cells only) misses legs thinner than a coarse cell: the
+    case the band exists for."""
+    field = thin_legs(width=H128)
+    fine = coarse_to_fine_logits(field, 128, band=0.0, dilation=0)
+    assert ndimage.label(fine.volume > 0)[1] < 6
+
+
+@settings(max_examples=8)
+@given(
+    center=st.tuples(*(st.floats(-0.15, 0.15),) * 3),
+    radius=st.floats(0.05, 0.3),
+)
+def test_random_spheres_match_dense_at_32(center, radius) -> None:
+    field = union_of([Sphere(center=center, radius=radius)], width=1.1 / 32)
+    dense = dense_logits(field, 32)
+    fine = coarse_to_fine_logits(field, 32, coarse_resolution=8)
+    np.testing.assert_array_equal(fine.volume > 0, dense.volume > 0)
+
+
+@pytest.mark.parametrize("resolution, coarse", [(96, 32), (128, 48), (16, 32)])
+def test_resolutions_must_nest(resolution: int, coarse: int) -> None:
+    with pytest.raises(ValueError, match="power of two"):
+        coarse_to_fine_logits(sphere(H128), resolution, coarse_resolution=coarse)
