@@ -7,12 +7,13 @@ from splice_ops.copy import CopyOp
 from splice_ops.delete import DeleteOp
 from splice_ops.mix import MixOp
 from splice_ops.move import MoveOp
+from splice_ops.refine import RefineOp
 from splice_ops.rotate import RotateOp
 from splice_ops.scale import ScaleOp
 
-__all__ = ["CopyOp", "DeleteOp", "MixOp", "MoveOp", "RotateOp", "ScaleOp"]
+__all__ = ["CopyOp", "DeleteOp", "MixOp", "MoveOp", "RefineOp", "RotateOp", "ScaleOp"]
 
 
 @hookimpl
 def splice_register_ops() -> list[type]:
-    return [MoveOp, RotateOp, ScaleOp, CopyOp, DeleteOp, MixOp]
+    return [MoveOp, RotateOp, ScaleOp, CopyOp, DeleteOp, MixOp, RefineOp]

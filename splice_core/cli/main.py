@@ -13,7 +13,9 @@ from splice_core.errors import SpliceError
 #: Modules that each add sub-commands through ``register(subparsers)``.
 COMMAND_MODULES: tuple[str, ...] = (
     "splice_core.cli.cmd_demo",
+    "splice_core.cli.cmd_generate",
     "splice_core.cli.cmd_ops",
+    "splice_core.cli.cmd_serve",
     "splice_core.cli.cmd_session",
 )
 

@@ -85,6 +85,6 @@ def test_demo_writes_session_and_shapes(tmp_path, capsys):
 def test_ops_lists_builtins_with_parameters(capsys):
     assert main(["ops"]) == 0
     out = capsys.readouterr().out
-    for name in ("move", "rotate", "scale", "copy", "delete", "mix"):
+    for name in ("move", "rotate", "scale", "copy", "delete", "mix", "refine"):
         assert f"{name}  (splice_ops)" in out
     assert "quaternion" in out and "fit" in out

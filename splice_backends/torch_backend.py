@@ -1,0 +1,143 @@
+"""The machinery ``eager`` and ``torchscript`` share: part-level embedding cache and batching."""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from typing import Any
+
+import numpy as np
+import torch
+
+from splice_backends.device import choose_device
+from splice_backends.protocol import ShapeEmbedding
+from splice_core.errors import InvalidValueError
+from splice_core.part import Part
+from splice_core.shape import PartShape
+
+#: How many part embeddings a backend keeps (about 1 KB each).
+PART_CACHE_SIZE = 4096
+#: Query points per decoder call.
+DEFAULT_BATCH = 32768
+
+
+class TorchBackend:
+    """Base class: subclasses provide :meth:`_embed_tensors` and :meth:`_decode_tensors`.
+
+    Embeddings are cached per :class:`Part` object. Parts are immutable and an edit
+    shares the parts it does not touch, so after moving one leg only that leg is
+    re-embedded. When the model mixes parts before decoding (the self-attention
+    ablation) each ``h_i`` depends on every part, so the cache works per shape instead.
+
+    Args:
+        model: a :class:`splice_core.model.SpliceModel`.
+        device: ``None``/``"auto"`` picks CUDA when present.
+        batch_size: query points per decoder call.
+        autocast_bf16: run the decoder under bf16 autocast (CPU AMX / GPU tensor cores).
+    """
+
+    name = "torch"
+
+    def __init__(
+        self,
+        model: Any,
+        device: str | torch.device | None = None,
+        batch_size: int = DEFAULT_BATCH,
+        autocast_bf16: bool = False,
+    ) -> None:
+        self.device = choose_device(device)
+        self.model = model.to(self.device).eval()
+        self.batch_size = int(batch_size)
+        self.autocast_bf16 = bool(autocast_bf16)
+        self.per_part = getattr(model.config, "part_self_attention_layers", 0) == 0
+        self._cache: OrderedDict[tuple[int, ...], tuple[tuple[Part, ...], torch.Tensor]] = OrderedDict()
+        self.embedded_parts = 0  # parts actually run through the mixer (for tests/benchmarks)
+
+    # --- hooks for subclasses -------------------------------------------------------
+
+    def _embed_tensors(self, z: torch.Tensor, g: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
+        raise NotImplementedError
+
+    def _decode_tensors(
+        self, h: torch.Tensor, valid: torch.Tensor, points: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        raise NotImplementedError
+
+    # --- protocol -------------------------------------------------------------------
+
+    def embed(self, shape: PartShape) -> ShapeEmbedding:
+        indices = np.array(shape.valid_indices, dtype=np.int64)
+        parts = [shape.parts[i] for i in indices]
+        if not parts:
+            return ShapeEmbedding(h=torch.zeros(1, 0, 0), part_indices=indices, n_parts=len(shape))
+        if self.per_part:
+            missing = [p for p in parts if self._cached((p,)) is None]
+            if missing:
+                fresh = self._run_embed(missing)
+                for k, part in enumerate(missing):
+                    self._store((part,), fresh[0, k])
+            h = torch.stack([self._cached((p,)) for p in parts])[None]
+        else:
+            key = tuple(parts)
+            cached = self._cached(key)
+            if cached is None:
+                cached = self._run_embed(parts)[0]
+                self._store(key, cached)
+            h = cached[None]
+        return ShapeEmbedding(h=h, part_indices=indices, n_parts=len(shape))
+
+    def occupancy(
+        self, embedding: ShapeEmbedding, points: np.ndarray, with_attention: bool = False
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        points = np.asarray(points, dtype=np.float32)
+        if points.ndim != 2 or points.shape[1] != 3:
+            raise InvalidValueError(f"points must be (N, 3), got {points.shape}")
+        if not np.all(np.isfinite(points)):
+            raise InvalidValueError("points contain NaN or infinite values")
+        n = len(points)
+        if embedding.is_empty:  # nothing to decode: everything is outside
+            attention = np.zeros((n, embedding.n_parts), np.float32) if with_attention else None
+            return np.full(n, -20.0, np.float32), attention
+        valid = torch.ones(1, embedding.h.shape[1], dtype=torch.bool, device=self.device)
+        logits = np.empty(n, np.float32)
+        attention = np.zeros((n, embedding.n_parts), np.float32) if with_attention else None
+        with torch.inference_mode(), self._autocast():
+            for start in range(0, n, self.batch_size):
+                chunk = torch.from_numpy(points[start : start + self.batch_size]).to(self.device)[None]
+                out, att = self._decode_tensors(embedding.h, valid, chunk)
+                logits[start : start + len(chunk[0])] = out[0].float().cpu().numpy()
+                if attention is not None:
+                    attention[start : start + len(chunk[0]), embedding.part_indices] = att[0].float().cpu().numpy()
+        return logits, attention
+
+    def field(self, shape: PartShape, with_attention: bool = True):
+        """A ``FieldFn`` for :mod:`splice_core.meshing`: points (N, 3) -> (logits, attention)."""
+        embedding = self.embed(shape)
+        return lambda points: self.occupancy(embedding, points, with_attention=with_attention)
+
+    # --- internals ------------------------------------------------------------------
+
+    def _run_embed(self, parts: list[Part]) -> torch.Tensor:
+        z = torch.from_numpy(np.stack([p.z for p in parts]))[None].to(self.device)
+        g = torch.from_numpy(np.stack([p.g.pack() for p in parts]).astype(np.float32))[None].to(self.device)
+        valid = torch.ones(1, len(parts), dtype=torch.bool, device=self.device)
+        with torch.inference_mode():  # embeddings stay fp32: pose maths is precision-sensitive
+            h = self._embed_tensors(z, g, valid).float()
+        self.embedded_parts += len(parts)
+        return h
+
+    def _cached(self, parts: tuple[Part, ...]) -> torch.Tensor | None:
+        key = tuple(id(p) for p in parts)
+        entry = self._cache.get(key)
+        if entry is None or not all(a is b for a, b in zip(entry[0], parts, strict=True)):
+            return None
+        self._cache.move_to_end(key)
+        return entry[1]
+
+    def _store(self, parts: tuple[Part, ...], h: torch.Tensor) -> None:
+        # Holding the parts keeps their ids from being reused while cached.
+        self._cache[tuple(id(p) for p in parts)] = (parts, h)
+        while len(self._cache) > PART_CACHE_SIZE:
+            self._cache.popitem(last=False)
+
+    def _autocast(self):
+        return torch.autocast(device_type=self.device.type, dtype=torch.bfloat16, enabled=self.autocast_bf16)

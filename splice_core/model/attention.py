@@ -1,0 +1,123 @@
+"""Masked multi-head attention that also returns its weights (TorchScript-compatible).
+
+Written out by hand (rather than ``nn.MultiheadAttention``) because the decoder needs
+the per-point attention over parts for the guiding loss and for colouring faces, and
+the set of parts is small (tens), so the score matrix is cheap.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+#: Score given to masked (invalid) keys; finite so a set with no valid part stays finite.
+MASKED_SCORE = -1.0e9
+
+
+class MultiHeadAttention(nn.Module):
+    """Queries (B, N, Dq) attend to keys/values (B, P, Dkv) with a (B, P) validity mask.
+
+    Returns the output (B, N, Dq) and the head-averaged weights (B, N, P) in float32.
+    Scores and softmax are computed in float32 even under bf16 autocast.
+
+    Implementation: with few keys (parts) per query, per-head batched matrix products
+    are tiny and a softmax over a last dimension of size P is slow on CPU. Instead the
+    keys and values are laid out block-diagonally over heads, ``(B, H·P, Dq)``, so
+    scores for all heads are one batched GEMM giving ``(B, H, P, N)`` (softmax over a
+    middle dimension, contiguous in N), and the weighted sum is another GEMM.
+    """
+
+    def __init__(self, query_dim: int, kv_dim: int, heads: int) -> None:
+        super().__init__()
+        if query_dim % heads:
+            raise ValueError(f"heads ({heads}) must divide query_dim ({query_dim})")
+        self.heads = heads
+        self.head_dim = query_dim // heads
+        self.scale = self.head_dim**-0.5
+        self.masked_score = MASKED_SCORE
+        self.to_q = nn.Linear(query_dim, query_dim, bias=False)
+        self.to_k = nn.Linear(kv_dim, query_dim, bias=False)
+        self.to_v = nn.Linear(kv_dim, query_dim, bias=False)
+        self.to_out = nn.Linear(query_dim, query_dim)
+        self.register_buffer("head_eye", torch.eye(heads), persistent=False)
+
+    def _block_diagonal(self, x: torch.Tensor) -> torch.Tensor:
+        """(B, P, H·d) -> (B, H·P, H·d): row ``h·P + p`` holds head h's slice of x[p]."""
+        batch, parts, _ = x.shape
+        per_head = x.reshape(batch, parts, self.heads, self.head_dim).permute(0, 2, 1, 3)
+        eye = self.head_eye.to(x.dtype).reshape(1, self.heads, 1, self.heads, 1)
+        blocks = per_head.unsqueeze(3) * eye  # (B, H, P, H, d)
+        return blocks.reshape(batch, self.heads * parts, self.heads * self.head_dim)
+
+    def forward(
+        self, queries: torch.Tensor, keys: torch.Tensor, valid: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """
+        Args:
+            queries: (B, N, Dq)
+            keys: (B, P, Dkv) (also the values)
+            valid: (B, P) bool; False keys get no weight.
+        Returns:
+            output (B, N, Dq), weights (B, N, P) float32 (mean over heads).
+        """
+        batch, length, _ = queries.shape
+        parts = keys.shape[1]
+        q = self.to_q(queries)  # (B, N, Dq)
+        k = self._block_diagonal(self.to_k(keys))  # (B, H·P, Dq)
+        v = self._block_diagonal(self.to_v(keys))
+        scores = torch.matmul(k, q.transpose(1, 2)).float() * self.scale  # (B, H·P, N)
+        scores = scores.reshape(batch, self.heads, parts, length)
+        scores = scores.masked_fill(~valid[:, None, :, None], self.masked_score)
+        weights = torch.softmax(scores, dim=2)  # (B, H, P, N)
+        flat = weights.to(v.dtype).reshape(batch, self.heads * parts, length)
+        out = torch.matmul(flat.transpose(1, 2), v)  # (B, N, Dq)
+        return self.to_out(out), weights.mean(dim=1).transpose(1, 2)
+
+
+class FeedForward(nn.Module):
+    """Pre-LayerNorm GELU MLP: (..., D) -> (..., D)."""
+
+    def __init__(self, dim: int, multiplier: int) -> None:
+        super().__init__()
+        self.norm = nn.LayerNorm(dim)
+        self.fc1 = nn.Linear(dim, dim * multiplier)
+        self.act = nn.GELU()
+        self.fc2 = nn.Linear(dim * multiplier, dim)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.fc2(self.act(self.fc1(self.norm(x))))
+
+
+class CrossAttentionBlock(nn.Module):
+    """Pre-LN block: ``x += Attn(LN(x), LN(h)); x += FFN(x)``. No self-attention among x."""
+
+    def __init__(self, dim: int, kv_dim: int, heads: int, ffn_multiplier: int) -> None:
+        super().__init__()
+        self.norm_q = nn.LayerNorm(dim)
+        self.norm_kv = nn.LayerNorm(kv_dim)
+        self.attention = MultiHeadAttention(dim, kv_dim, heads)
+        self.ffn = FeedForward(dim, ffn_multiplier)
+
+    def forward(self, x: torch.Tensor, parts: torch.Tensor, valid: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """x (B, N, D), parts (B, P, Dkv), valid (B, P) -> x (B, N, D), weights (B, N, P)."""
+        attended, weights = self.attention(self.norm_q(x), self.norm_kv(parts), valid)
+        x = x + attended
+        x = x + self.ffn(x)
+        return x, weights
+
+
+class SelfAttentionBlock(nn.Module):
+    """Pre-LN self-attention over a masked set (the ablation across part embeddings)."""
+
+    def __init__(self, dim: int, heads: int, ffn_multiplier: int) -> None:
+        super().__init__()
+        self.norm = nn.LayerNorm(dim)
+        self.attention = MultiHeadAttention(dim, dim, heads)
+        self.ffn = FeedForward(dim, ffn_multiplier)
+
+    def forward(self, x: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
+        """x (B, P, D), valid (B, P) -> (B, P, D)."""
+        normed = self.norm(x)
+        attended, _ = self.attention(normed, normed, valid)
+        x = x + attended
+        return x + self.ffn(x)

@@ -1,0 +1,167 @@
+// Wiring: server state -> sidebar and 3D view; user actions -> API calls.
+//
+// The server is the one source of truth: every action POSTs, gets the new state back
+// and redraws from it. The mesh is fetched whenever the state's version moves past the
+// mesh on screen (one request at a time; the newest version wins).
+
+import { decodeMesh, get, post } from './api.js';
+import { Panels } from './panels.js';
+import { Viewer } from './viewer.js';
+
+const $ = (id) => document.getElementById(id);
+
+class EditorPage {
+  constructor() {
+    this.state = null;
+    this.meshVersion = -1;
+    this.meshLoading = false;
+    this.pending = 0; // requests in flight
+    this.viewer = new Viewer($('view'), {
+      onPick: (face) => this.#pick(face),
+      onTransformEnd: (mode, delta) => this.#transform(mode, delta),
+    });
+    this.panels = new Panels({
+      selectPart: (part) => this.#post('/api/select', { part }),
+      undo: () => this.#post('/api/undo'),
+      redo: () => this.#post('/api/redo'),
+      goto: (cursor) => this.#post('/api/goto', { cursor }),
+      copy: () => this.#post('/api/copy'),
+      remove: () => this.#post('/api/delete'),
+      mix: (body) => this.#post('/api/mix', body),
+      loadSource: (spec) => this.#post('/api/sources', { spec }),
+      apply: (op, params) => this.#post('/api/apply', { op, params, raw: true }),
+      save: (path) => this.#post('/api/save', { path }).then((r) => r && this.#note(`saved ${r.saved}`)),
+      exportMesh: (path) => this.#post('/api/export', { path }).then((r) => r && this.#note(`exported ${r.exported}`)),
+      setMode: (mode) => this.setMode(mode),
+    });
+    this.setMode('translate');
+    this.#keyboard();
+  }
+
+  async start() {
+    try {
+      this.#show(await get('/api/state'));
+    } catch (error) {
+      this.#error(error);
+    }
+  }
+
+  setMode(mode) {
+    this.viewer.setMode(mode);
+    this.panels.setMode(mode);
+  }
+
+  /** POST an action; show the new state or the error. Resolves to the reply, or null on error. */
+  async #post(path, body = {}) {
+    this.pending++;
+    this.#status();
+    try {
+      const reply = await post(path, body);
+      this.#error(null);
+      this.#show(reply.state);
+      return reply;
+    } catch (error) {
+      this.#error(error);
+      if (this.state) this.#syncSelection(); // undo any gizmo preview of a refused edit
+      return null;
+    } finally {
+      this.pending--;
+      this.#status();
+    }
+  }
+
+  #pick(face) {
+    if (face === null) this.#post('/api/select', { part: null });
+    else this.#post('/api/select', { face, version: this.meshVersion });
+  }
+
+  async #transform(mode, delta) {
+    const part = this.state && this.state.selection;
+    if (part === null || part === undefined) return;
+    const reply = await this.#post('/api/transform', { mode, part, delta });
+    if (reply && !reply.applied) this.#syncSelection();
+  }
+
+  #show(state) {
+    this.state = state;
+    this.panels.render(state);
+    // A new shape: keep the gizmo's preview until its mesh arrives (#loadMesh syncs then).
+    if (state.version !== this.meshVersion) this.#loadMesh();
+    else this.#syncSelection();
+    this.#gizmoWhenCurrent();
+    document.body.dataset.version = String(state.version);
+  }
+
+  /** Drags start only from an up-to-date mesh, so a gizmo's start pose is always the part's. */
+  #gizmoWhenCurrent() {
+    this.viewer.setGizmoEnabled(Boolean(this.state) && this.state.version === this.meshVersion);
+  }
+
+  /** Attach the gizmo to the selected part as the current mesh shows it. */
+  #syncSelection() {
+    const index = this.state.selection;
+    this.viewer.setSelection(index === null ? null : { index, ...this.state.parts[index] });
+  }
+
+  async #loadMesh() {
+    if (this.meshLoading) return;
+    this.meshLoading = true;
+    this.#status();
+    try {
+      const mesh = decodeMesh(await get('/api/mesh'));
+      this.meshVersion = mesh.version;
+      this.lastMesh = mesh;
+      this.viewer.setMesh(mesh);
+      if (this.state && mesh.version === this.state.version) this.#syncSelection();
+      document.body.dataset.meshVersion = String(mesh.version);
+    } catch (error) {
+      this.#error(error);
+    } finally {
+      this.meshLoading = false;
+      this.#gizmoWhenCurrent();
+      this.#status();
+    }
+    if (this.state && this.state.version !== this.meshVersion) this.#loadMesh();
+  }
+
+  #status() {
+    const status = $('status');
+    const busy = this.meshLoading || this.pending > 0;
+    status.classList.toggle('busy', busy);
+    document.body.dataset.busy = busy ? '1' : '0';
+    if (this.meshLoading) status.textContent = 'decoding…';
+    else if (this.pending > 0) status.textContent = 'working…';
+    else if (this.lastMesh) {
+      status.textContent = `${this.lastMesh.nFaces.toLocaleString()} faces · decoded in ${this.lastMesh.seconds.toFixed(2)} s · ${this.state.history.cursor} edit(s)`;
+    }
+  }
+
+  #note(text) {
+    $('status').textContent = text;
+  }
+
+  #error(error) {
+    $('error').hidden = !error;
+    $('error').textContent = error ? String(error.message || error) : '';
+  }
+
+  #keyboard() {
+    window.addEventListener('keydown', (event) => {
+      if (event.target.closest('input, select, textarea')) return;
+      const key = event.key.toLowerCase();
+      if ((event.ctrlKey || event.metaKey) && key === 'z') { event.preventDefault(); this.#post(event.shiftKey ? '/api/redo' : '/api/undo'); return; }
+      if ((event.ctrlKey || event.metaKey) && key === 'y') { event.preventDefault(); this.#post('/api/redo'); return; }
+      if (event.ctrlKey || event.metaKey || event.altKey) return;
+      const modes = { w: 'translate', e: 'rotate', r: 'scale' };
+      if (modes[key]) this.setMode(modes[key]);
+      else if (key === 'escape') this.#post('/api/select', { part: null });
+      else if ((key === 'delete' || key === 'backspace') && this.state && this.state.selection !== null) this.#post('/api/delete');
+      else if (key === 'c' && this.state && this.state.selection !== null) this.#post('/api/copy');
+    });
+  }
+}
+
+const page = new EditorPage();
+// For tests and the console: the page object and the view's helpers.
+window.splice = { page, viewer: page.viewer, get state() { return page.state; } };
+page.start();

@@ -1,0 +1,154 @@
+// The sidebar: draws the server's state into the DOM. No network calls here; user
+// actions go to the `actions` object main.js passes in.
+
+const $ = (id) => document.getElementById(id);
+
+function element(tag, props = {}, children = []) {
+  const node = Object.assign(document.createElement(tag), props);
+  for (const child of children) node.append(child);
+  return node;
+}
+
+/** One line for a history entry, leaving out parameters at their defaults: `move parts=[2] offset=[0.1,0,0]`. */
+export function describeEdit(entry, ops = []) {
+  const round = (value) => (typeof value === 'number' ? Number(value.toFixed(3)) : Array.isArray(value) ? value.map(round) : value);
+  const defaults = Object.fromEntries(((ops.find((op) => op.name === entry.op) || {}).params || [])
+    .filter((p) => !p.required).map((p) => [p.name, JSON.stringify(p.default)]));
+  const params = Object.entries(entry.params)
+    .filter(([name, value]) => value !== null && defaults[name] !== JSON.stringify(value))
+    .map(([name, value]) => `${name}=${JSON.stringify(round(value))}`);
+  return `${entry.op} ${params.join(' ')}`;
+}
+
+function partName(part) {
+  return `${part.label || 'part'} #${part.index}`;
+}
+
+export class Panels {
+  constructor(actions) {
+    this.actions = actions;
+    this.opName = null;
+    this.lastOpsKey = '';
+    this.#wire();
+  }
+
+  /** Redraw from a state snapshot (GET /api/state). */
+  render(state) {
+    this.state = state;
+    $('shape-name').textContent = `${state.name || 'shape'} · ${state.parts.filter((p) => p.valid).length} parts`;
+    $('backend').textContent = `decoder: ${state.backend} · ${state.resolution}³`;
+    $('selection-label').textContent = state.selection === null ? 'nothing selected: click a part' : state.selection_label;
+    $('selection-label').dataset.part = state.selection === null ? '' : String(state.selection);
+    for (const id of ['copy', 'delete', 'deselect', 'mode-translate', 'mode-rotate', 'mode-scale']) {
+      $(id).disabled = state.selection === null;
+    }
+    $('undo').disabled = !state.history.can_undo;
+    $('redo').disabled = !state.history.can_redo;
+    this.#renderParts(state);
+    this.#renderHistory(state);
+    this.#renderSources(state);
+    this.#renderOps(state);
+    if (document.activeElement !== $('save-path')) $('save-path').value = state.session_path;
+    if (document.activeElement !== $('export-path')) $('export-path').value = state.export_path;
+  }
+
+  setMode(mode) {
+    for (const button of document.querySelectorAll('[data-mode]')) button.classList.toggle('active', button.dataset.mode === mode);
+  }
+
+  #renderParts(state) {
+    $('parts').replaceChildren(...state.parts.map((part) => {
+      const item = element('li', { className: [part.valid ? '' : 'deleted', part.index === state.selection ? 'selected' : ''].join(' ') }, [
+        element('span', { className: 'swatch', style: `background:${part.color}` }),
+        partName(part),
+      ]);
+      item.dataset.part = String(part.index);
+      if (part.valid) item.addEventListener('click', () => this.actions.selectPart(part.index));
+      return item;
+    }));
+  }
+
+  #renderHistory(state) {
+    const { cursor, entries } = state.history;
+    const rows = [{ step: 0, text: 'original', applied: true }, ...entries.map((e) => ({ step: e.step, text: describeEdit(e, state.ops), applied: e.applied }))];
+    $('history').replaceChildren(...rows.map((row) => {
+      const item = element('li', { className: [row.applied ? 'applied' : 'undone', row.step === cursor ? 'current' : ''].join(' '), textContent: row.text, title: 'go back to this step' });
+      item.dataset.step = String(row.step);
+      item.addEventListener('click', () => this.actions.goto(row.step));
+      return item;
+    }));
+    $('history').dataset.cursor = String(cursor);
+    $('history').dataset.length = String(entries.length);
+  }
+
+  #renderSources(state) {
+    const select = $('mix-source');
+    const chosen = select.value;
+    select.replaceChildren(...state.sources.map((s) => element('option', { value: s.name, textContent: s.name })));
+    if (state.sources.some((s) => s.name === chosen)) select.value = chosen;
+    this.#renderTake();
+  }
+
+  #renderTake() {
+    const source = (this.state.sources || []).find((s) => s.name === $('mix-source').value);
+    const take = $('mix-take');
+    const chosen = take.value;
+    const options = [];
+    if (source) {
+      const labels = [...new Set(source.parts.filter((p) => p.valid && p.label).map((p) => p.label))];
+      for (const label of labels) options.push(element('option', { value: JSON.stringify(label), textContent: `every ${label}` }));
+      for (const part of source.parts.filter((p) => p.valid)) options.push(element('option', { value: JSON.stringify([part.index]), textContent: partName(part) }));
+    }
+    take.replaceChildren(...options);
+    if (options.some((o) => o.value === chosen)) take.value = chosen;
+  }
+
+  #renderOps(state) {
+    const key = state.ops.map((op) => op.name).join(',');
+    if (key !== this.lastOpsKey) {
+      this.lastOpsKey = key;
+      $('op-select').replaceChildren(...state.ops.map((op) => element('option', { value: op.name, textContent: op.name })));
+      if (!state.ops.some((op) => op.name === this.opName)) this.opName = state.ops.length ? state.ops[0].name : null;
+      $('op-select').value = this.opName;
+      this.#renderOpParams();
+    }
+  }
+
+  #renderOpParams() {
+    const op = this.state.ops.find((o) => o.name === this.opName);
+    $('op-summary').textContent = op ? op.summary : '';
+    $('op-params').replaceChildren(...(op ? op.params : []).map((param) => {
+      const input = element('input', { name: param.name, title: param.help });
+      input.dataset.param = param.name;
+      if (param.type === 'parts') input.placeholder = 'the selected part';
+      else if (param.required) input.placeholder = 'required';
+      else input.placeholder = JSON.stringify(param.default);
+      return element('label', { className: 'param', title: param.help }, [element('span', { textContent: param.name }), input]);
+    }));
+  }
+
+  #wire() {
+    $('undo').addEventListener('click', () => this.actions.undo());
+    $('redo').addEventListener('click', () => this.actions.redo());
+    $('copy').addEventListener('click', () => this.actions.copy());
+    $('delete').addEventListener('click', () => this.actions.remove());
+    $('deselect').addEventListener('click', () => this.actions.selectPart(null));
+    for (const button of document.querySelectorAll('[data-mode]')) button.addEventListener('click', () => this.actions.setMode(button.dataset.mode));
+    $('mix-source').addEventListener('change', () => this.#renderTake());
+    $('mix-apply').addEventListener('click', () => this.actions.mix({
+      source: $('mix-source').value,
+      take: $('mix-take').value ? JSON.parse($('mix-take').value) : null,
+      replace_selected: $('mix-replace').checked,
+      fit: $('mix-fit').value,
+    }));
+    $('source-load').addEventListener('click', () => this.actions.loadSource($('source-spec').value));
+    $('op-select').addEventListener('change', () => { this.opName = $('op-select').value; this.#renderOpParams(); });
+    $('op-apply').addEventListener('click', () => {
+      const params = {};
+      for (const input of $('op-params').querySelectorAll('input')) if (input.value.trim()) params[input.dataset.param] = input.value;
+      this.actions.apply(this.opName, params);
+    });
+    $('save').addEventListener('click', () => this.actions.save($('save-path').value));
+    $('export').addEventListener('click', () => this.actions.exportMesh($('export-path').value));
+  }
+}

@@ -1,0 +1,111 @@
+"""``refine``: let the diffusion model make an edited shape coherent again.
+
+Noises the shape's part tokens to step ``t`` and denoises them (paper: 100 + 100 steps).
+Needs a diffusion model in ``ctx.services["diffusion"]`` (a
+:class:`splice_core.diffusion.DiffusionModel`, e.g. ``load_diffusion(dir)``); the
+editor passes it through ``Editor(shape, services={"diffusion": model})``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import attrs
+
+from splice_core.errors import InvalidValueError
+from splice_core.op import OpContext, Operation, finite_float
+from splice_core.selection import normalize_selector, select_parts
+from splice_core.shape import PartShape
+
+#: Service name under which ops find the diffusion model.
+DIFFUSION_SERVICE = "diffusion"
+KEEP_NONE = "none"
+KEEP_POSITIONS = "positions"
+_KEEPS = (KEEP_NONE, KEEP_POSITIONS)
+
+
+def _keep(value: Any) -> str:
+    text = KEEP_NONE if value is None else str(value)
+    if text not in _KEEPS:
+        raise InvalidValueError(f"keep: expected one of {list(_KEEPS)}, got {value!r}")
+    return text
+
+
+def _optional_selector(value: Any) -> tuple | None:
+    if value is None or (isinstance(value, list | tuple) and len(value) == 0):
+        return None
+    return normalize_selector(value)
+
+
+def _int_at_least(name: str, low: int, optional: bool = False) -> Any:
+    def convert(value: Any) -> int | None:
+        if value is None and optional:
+            return None
+        if isinstance(value, bool) or not isinstance(value, int | float | str):
+            raise InvalidValueError(f"{name}: expected an integer, got {value!r}")
+        try:
+            number = float(value)
+        except ValueError:
+            raise InvalidValueError(f"{name}: expected an integer, got {value!r}") from None
+        if not number.is_integer() or number < low:
+            raise InvalidValueError(f"{name}: expected an integer >= {low}, got {value!r}")
+        return int(number)
+
+    return convert
+
+
+def _eta(value: Any) -> float:
+    number = finite_float("eta")(value)
+    if number < 0:
+        raise InvalidValueError(f"eta: must be >= 0, got {number}")
+    return number
+
+
+@attrs.frozen
+class RefineOp(Operation):
+    """Noise to step ``t`` and denoise with the diffusion model.
+
+    ``keep="positions"`` holds every part's centre; ``keep_parts`` holds whole parts
+    (bit-identical). Which parts exist never changes, and labels survive.
+    """
+
+    name = "refine"
+    summary = "make the shape coherent with the diffusion model (noise to step t, denoise)"
+
+    t: int = attrs.field(
+        default=100, converter=_int_at_least("t", 0), metadata={"help": "noise level 0..1000 (0: no change)"}
+    )
+    steps: int | None = attrs.field(
+        default=None,
+        converter=_int_at_least("steps", 1, optional=True),
+        metadata={"help": "denoising steps (default t: every step)", "type": "int"},
+    )
+    keep: str = attrs.field(default=KEEP_NONE, converter=_keep, metadata={"help": "none | positions (hold centres)"})
+    keep_parts: tuple | None = attrs.field(
+        default=None,
+        converter=_optional_selector,
+        metadata={"help": "parts to hold unchanged: indices and/or labels", "type": "parts"},
+    )
+    eta: float = attrs.field(default=1.0, converter=_eta, metadata={"help": "sampling noise (1: DDPM, 0: DDIM)"})
+
+    def apply(self, shape: PartShape, ctx: OpContext) -> PartShape:
+        model = ctx.services.get(DIFFUSION_SERVICE)
+        if model is None:
+            raise InvalidValueError(
+                "refine needs a diffusion model, and none is available: pass "
+                "services={'diffusion': splice_core.diffusion.load_diffusion(DIR)} to the Editor "
+                "(train one with 'splice diffusion-train')"
+            )
+        from splice_core.diffusion.refine import refine_shape
+
+        kept = select_parts(shape, self.keep_parts) if self.keep_parts is not None else ()
+        return refine_shape(
+            model,
+            shape,
+            t=self.t,
+            steps=self.steps,
+            keep_positions=self.keep == KEEP_POSITIONS,
+            keep_parts=kept,
+            seed=ctx.seed,
+            eta=self.eta,
+        )

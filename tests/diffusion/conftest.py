@@ -1,0 +1,30 @@
+"""Fixtures of the diffusion tests: a tiny random model and toy chairs."""
+
+from __future__ import annotations
+
+import pytest
+
+from splice_core.diffusion import DiffusionModel
+from splice_core.diffusion.synthetic import random_box_chairs
+from tests.diffusion.diffusion_helpers import LATENT, random_tiny_model
+
+
+@pytest.fixture(scope="module")
+def model() -> DiffusionModel:
+    return random_tiny_model()
+
+
+@pytest.fixture(scope="module")
+def chairs():
+    return random_box_chairs(8, latent_dim=LATENT, seed=1)
+
+
+@pytest.fixture(autouse=True)
+def _one_thread():
+    """Tiny tensors: one thread avoids OpenMP oversubscription on a shared 2-core box."""
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)

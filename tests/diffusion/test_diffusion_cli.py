@@ -1,0 +1,46 @@
+import argparse
+
+import pytest
+
+from splice_core.cli import cmd_generate
+from splice_core.diffusion import save_shape_set
+from splice_core.errors import InvalidValueError
+from splice_core.file_format import load_shape, save_shape
+
+
+def _run(argv):
+    parser = argparse.ArgumentParser(prog="splice")
+    cmd_generate.register(parser.add_subparsers(dest="command"))
+    args = parser.parse_args(argv)
+    return args.func(args)
+
+
+def test_train_then_generate(tmp_path, chairs):
+    data = save_shape_set(chairs, tmp_path / "encoded.npz")
+    ckpt = tmp_path / "ckpt"
+    tiny = ["--width", "32", "--layers", "1", "--heads", "4", "--max-parts", "12", "--threads", "1"]
+    assert (
+        _run(["diffusion-train", "--data", str(data), "--out", str(ckpt), "--steps", "3", "--no-progress", *tiny]) == 0
+    )
+    assert (ckpt / "weights.safetensors").is_file() and (ckpt / "train_log.jsonl").is_file()
+
+    out = tmp_path / "gen.shape.npz"
+    assert _run(["generate", "--checkpoint", str(ckpt), "--out", str(out), "--n", "2", "--steps", "4"]) == 0
+    assert load_shape(tmp_path / "gen-000.shape.npz").n_valid >= 1
+    assert load_shape(tmp_path / "gen-001.shape.npz").n_valid >= 1
+
+    source = save_shape(chairs[0], tmp_path / "chair.shape.npz")
+    done = tmp_path / "done.shape.npz"
+    _run(["generate", "--checkpoint", str(ckpt), "--out", str(done), "--complete", str(source), "--keep", "seat,back"])
+    completed = load_shape(done)
+    assert completed.parts[:2] == chairs[0].parts[:2]
+    _run(["generate", "--checkpoint", str(ckpt), "--out", str(done), "--structure", str(source), "--steps", "3"])
+    assert [p.g for p in load_shape(done).parts] == [p.g for p in chairs[0].parts]
+
+
+def test_clear_errors(tmp_path):
+    with pytest.raises(InvalidValueError, match="no diffusion checkpoint"):
+        _run(["generate", "--checkpoint", str(tmp_path), "--out", str(tmp_path / "x.shape.npz")])
+    with pytest.raises(InvalidValueError, match="--minutes"):
+        _run(["diffusion-train", "--synthetic", "4", "--out", str(tmp_path / "c")])
+    assert cmd_generate.numbered_path(tmp_path / "a.shape.npz", 3, 5).name == "a-003.shape.npz"

@@ -1,0 +1,86 @@
+import attrs
+import numpy as np
+import pytest
+
+from splice_core.errors import InvalidValueError, PartIndexError
+from splice_core.geometry import is_rotation_matrix
+from splice_core.op import OpContext
+from splice_ops.refine import RefineOp
+
+
+def _ctx(model, seed=0):
+    return OpContext(seed=seed, services={"diffusion": model})
+
+
+def _assert_valid(shape):
+    for part in shape.parts:
+        assert is_rotation_matrix(part.g.rotation)
+        assert np.all(part.g.radii > 0)
+
+
+def test_refine_is_replayable_and_seed_dependent(model, chairs):
+    op = RefineOp(t=40, steps=10)
+    a = op.apply(chairs[0], _ctx(model, seed=1))
+    b = op.apply(chairs[0], _ctx(model, seed=1))
+    c = op.apply(chairs[0], _ctx(model, seed=2))
+    assert a == b
+    assert a != c
+    assert a != chairs[0]
+    _assert_valid(a)
+    assert a.labels == chairs[0].labels
+
+
+def test_keep_parts_are_bit_identical(model, chairs):
+    shape = chairs[1]
+    out = RefineOp(t=60, steps=6, keep_parts=["seat", 1]).apply(shape, _ctx(model))
+    kept = {i for i, part in enumerate(shape.parts) if part.label == "seat"} | {1}
+    for i, (before, after) in enumerate(zip(shape.parts, out.parts, strict=True)):
+        if i in kept:
+            assert after is before
+        else:
+            assert after != before
+
+
+def test_keep_positions_keeps_centres(model, chairs):
+    shape = chairs[2]
+    out = RefineOp(t=80, steps=8, keep="positions").apply(shape, _ctx(model))
+    for before, after in zip(shape.parts, out.parts, strict=True):
+        assert np.array_equal(after.g.center, before.g.center)
+        assert not np.array_equal(after.z, before.z)
+    _assert_valid(out)
+
+
+def test_deleted_parts_stay_deleted(model, chairs):
+    shape = chairs[3].replace_parts({0: attrs.evolve(chairs[3].parts[0], valid=False)})
+    out = RefineOp(t=30, steps=5).apply(shape, _ctx(model))
+    assert len(out) == len(shape)
+    assert out.parts[0] is shape.parts[0]
+    assert [p.valid for p in out.parts] == [p.valid for p in shape.parts]
+    with pytest.raises(PartIndexError):
+        RefineOp(keep_parts=[0]).apply(shape, _ctx(model))
+
+
+def test_t0_is_the_identity(model, chairs):
+    assert RefineOp(t=0).apply(chairs[0], _ctx(model)) is chairs[0]
+
+
+def test_missing_service_is_a_clear_error(chairs):
+    with pytest.raises(InvalidValueError, match="refine needs a diffusion model"):
+        RefineOp().apply(chairs[0], OpContext(seed=0))
+
+
+def test_parameters_validate_and_round_trip():
+    op = RefineOp(t="50", steps=10, keep="positions", keep_parts="leg", eta=0)
+    assert RefineOp.from_params(op.params()) == op
+    for bad in ({"t": -1}, {"t": 1.5}, {"steps": 0}, {"keep": "centres"}, {"eta": -1}):
+        with pytest.raises(InvalidValueError):
+            RefineOp(**bad)
+
+
+def test_bad_t_or_latent_size_fails_clearly(model, chairs):
+    with pytest.raises(InvalidValueError, match="0..1000"):
+        RefineOp(t=5000).apply(chairs[0], _ctx(model))
+    from splice_core.samples import geometric_chair
+
+    with pytest.raises(InvalidValueError, match="latent size"):
+        RefineOp().apply(geometric_chair(dim_z=16), _ctx(model))

@@ -1,0 +1,67 @@
+import numpy as np
+import torch
+
+from splice_core.diffusion import DiffusionConfig, TokenScaling, random_shape_scale, token_layout
+from splice_core.geometry import PACKED_LAYOUT, PACKED_SIZE
+from tests.diffusion.diffusion_helpers import LATENT, tiny_config
+
+
+def _arrays(rng, n=3, p=5):
+    z = (3.0 * rng.standard_normal((n, p, LATENT))).astype(np.float32)
+    g = rng.standard_normal((n, p, PACKED_SIZE)).astype(np.float32)
+    valid = rng.random((n, p)) < 0.6
+    return z, g, valid
+
+
+def test_layout_names_every_column_once():
+    layout = token_layout(LATENT)
+    covered = np.zeros(1 + PACKED_SIZE + LATENT, dtype=int)
+    for name in ("valid", "center", "radii", "rotation", "z"):
+        covered[layout[name]] += 1
+    assert (covered == 1).all()
+    for name, part in PACKED_LAYOUT.items():
+        assert layout[name].stop - layout[name].start == part.stop - part.start
+
+
+def test_round_trip_is_exact_for_float32_inputs():
+    scaling = TokenScaling.from_config(tiny_config(z_std=1.7))
+    z, g, valid = _arrays(np.random.default_rng(0))
+    z2, g2, valid2 = scaling.from_tokens(scaling.to_tokens(z, g, valid))
+    assert np.array_equal(z2, z)
+    assert np.array_equal(g2.astype(np.float32), g)
+    assert np.array_equal(valid2, valid)
+
+
+def test_round_trip_float64_within_one_ulp():
+    scaling = TokenScaling.from_config(tiny_config())
+    rng = np.random.default_rng(1)
+    g = rng.standard_normal((4, PACKED_SIZE))
+    _, g2, _ = scaling.from_tokens(scaling.to_tokens(np.zeros((4, LATENT)), g, np.ones(4, bool)))
+    np.testing.assert_allclose(g2, g, rtol=4e-16, atol=0)
+
+
+def test_paper_scales():
+    config = DiffusionConfig(latent_dim=LATENT, z_std=None)
+    scaling = TokenScaling.from_config(config)
+    layout = scaling.layout
+    z = np.ones((2, LATENT))
+    g = np.ones((2, PACKED_SIZE))
+    tokens = scaling.to_tokens(z, g, np.array([True, False]))
+    assert tokens[0, layout["valid"]][0] == 0.01 and tokens[1, layout["valid"]][0] == -0.01
+    assert np.all(tokens[:, layout["center"]] == 5.0)
+    assert np.all(tokens[:, layout["radii"]] == 5.0)
+    assert np.all(tokens[:, layout["rotation"]] == 1.0)
+    assert np.allclose(tokens[:, layout["z"]], 0.1)
+
+
+def test_random_shape_scale_touches_only_centres_and_radii_of_chosen_tokens():
+    layout = token_layout(LATENT)
+    tokens = torch.randn(2, 3, 1 + PACKED_SIZE + LATENT)
+    factors = torch.tensor([[2.0, 1.0, 1.0], [0.5, 0.5, 1.0]])
+    out = random_shape_scale(tokens, factors, LATENT)
+    for name in ("valid", "rotation", "z"):
+        assert torch.equal(out[..., layout[name]], tokens[..., layout[name]])
+    for name in ("center", "radii"):
+        assert torch.allclose(out[..., layout[name]], tokens[..., layout[name]] * factors[..., None])
+    per_shape = random_shape_scale(tokens.numpy(), np.array([2.0, 3.0]), LATENT)
+    assert np.allclose(per_shape[1][:, layout["center"]], 3.0 * tokens.numpy()[1][:, layout["center"]])

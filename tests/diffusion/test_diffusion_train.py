@@ -1,0 +1,54 @@
+import json
+
+import numpy as np
+import torch
+from safetensors.torch import load_file
+
+from splice_core.diffusion import DiffusionTrainConfig, load_diffusion, load_shape_set, save_shape_set, train_diffusion
+from splice_core.diffusion.synthetic import random_box_chairs
+from tests.diffusion.diffusion_helpers import LATENT, tiny_config
+
+# One thread: on a busy shared 2-core machine two OpenMP threads can be 10x slower.
+FAST = DiffusionTrainConfig(
+    batch_size=8, learning_rate=3e-3, warmup_steps=5, ema_decay=0.9, log_every=10, checkpoint_every=1000, threads=1
+)
+
+
+def _losses(directory):
+    rows = [json.loads(line) for line in (directory / "train_log.jsonl").read_text().splitlines()]
+    return [row["loss"] for row in rows if "loss" in row]
+
+
+def test_tiny_denoiser_overfits_a_toy_set(tmp_path, chairs):
+    result = train_diffusion(
+        chairs[:4], tiny_config(z_std=None), tmp_path, seed=0, train_config=FAST, max_steps=200, progress=False
+    )
+    losses = _losses(tmp_path)
+    assert result.step == 200 and len(losses) == 20
+    assert np.mean(losses[-3:]) < 0.6 * np.mean(losses[:2])
+    model = load_diffusion(tmp_path)
+    assert model.config.z_std is not None and model.config.z_std > 0
+
+
+def test_resume_continues_bit_identically(tmp_path, chairs):
+    straight, split = tmp_path / "straight", tmp_path / "split"
+    kwargs = dict(seed=4, train_config=FAST, progress=False)
+    train_diffusion(chairs, tiny_config(), straight, max_steps=12, **kwargs)
+    first = train_diffusion(chairs, tiny_config(), split, max_steps=7, **kwargs)
+    second = train_diffusion(chairs, tiny_config(), split, max_steps=12, **kwargs)
+    assert not first.resumed and second.resumed and second.step == 12
+    a = load_file(str(straight / "weights.safetensors"))
+    b = load_file(str(split / "weights.safetensors"))
+    assert all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_too_many_parts_are_skipped(tmp_path):
+    shapes = random_box_chairs(6, latent_dim=LATENT, seed=2)
+    result = train_diffusion(shapes, tiny_config(max_parts=8), tmp_path, train_config=FAST, max_steps=2, progress=False)
+    assert result.shapes_used + result.shapes_skipped == 6
+    assert result.shapes_used == sum(s.n_valid <= 8 for s in shapes)
+
+
+def test_shape_set_round_trip(tmp_path, chairs):
+    path = save_shape_set(chairs, tmp_path / "set.npz")
+    assert load_shape_set(path) == list(chairs)

@@ -1,0 +1,167 @@
+// End-to-end test of the SPLICE browser editor in real headless Chromium.
+//
+//   node editor.e2e.mjs --url http://127.0.0.1:PORT/ --out DIR [--timeout 90000] [--showcase]
+//
+// Loads the editor, clicks a part on the canvas (the page maps the clicked face to its
+// part), drags the gizmo's X arrow (one drag must make exactly one history entry),
+// undoes it through the Undo button, and checks the shape through the page's own state
+// (window.splice.state, which mirrors GET /api/state). Screenshots go to DIR. Prints
+// one JSON line with the results; exits 0 on success, 1 on a failed check, 2 on timeout.
+// --showcase adds a copy and a rotate for a documentation screenshot (showcase.png).
+
+import fs from 'node:fs';
+import os from 'node:os';
+import path from 'node:path';
+import { chromium } from 'playwright-core';
+
+const args = Object.fromEntries(process.argv.slice(2).reduce((pairs, arg, i, all) => {
+  if (arg.startsWith('--')) pairs.push([arg.slice(2), all[i + 1] && !all[i + 1].startsWith('--') ? all[i + 1] : true]);
+  return pairs;
+}, []));
+const url = args.url;
+const out = args.out || fs.mkdtempSync(path.join(os.tmpdir(), 'splice-e2e-'));
+const timeout = Number(args.timeout || 90000);
+const stepTimeout = Math.min(30000, timeout);
+const executablePath = process.env.CHROMIUM || '/usr/bin/chromium';
+if (!url) {
+  console.error('usage: node editor.e2e.mjs --url URL --out DIR');
+  process.exit(1);
+}
+fs.mkdirSync(out, { recursive: true });
+
+const hardStop = setTimeout(() => {
+  console.error(`e2e: gave up after ${timeout} ms`);
+  process.exit(2);
+}, timeout);
+
+const results = { ok: false, steps: [], screenshots: [], timings: {} };
+const step = (name, detail = {}) => results.steps.push({ name, ...detail });
+
+function check(condition, message) {
+  if (!condition) throw new Error(`check failed: ${message}`);
+}
+
+async function waitForVersion(page, version) {
+  // The state and the mesh on screen both at `version`, and nothing in flight.
+  await page.waitForFunction(
+    (v) => document.body.dataset.version === String(v) && document.body.dataset.meshVersion === String(v) && document.body.dataset.busy === '0',
+    version,
+    { timeout: stepTimeout },
+  );
+}
+
+async function shot(page, name) {
+  const file = path.join(out, name);
+  await page.screenshot({ path: file, timeout: stepTimeout });
+  results.screenshots.push(file);
+}
+
+async function dragGizmo(page, axis, dx, dy) {
+  const handle = await page.evaluate((a) => window.splice.viewer.pixelOfGizmoHandle(a), axis);
+  check(handle, `gizmo handle ${axis} found on screen`);
+  await page.mouse.move(handle.x, handle.y);
+  await page.mouse.down();
+  for (let k = 1; k <= 10; k++) await page.mouse.move(handle.x + (dx * k) / 10, handle.y + (dy * k) / 10);
+  const released = Date.now();
+  await page.mouse.up();
+  return released;
+}
+
+const userDataDir = fs.mkdtempSync(path.join(os.tmpdir(), 'splice-chromium-'));
+let context;
+try {
+  context = await chromium.launchPersistentContext(userDataDir, {
+    executablePath,
+    headless: true,
+    viewport: { width: 1280, height: 800 },
+    timeout: stepTimeout,
+    args: [
+      '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking',
+      '--disable-component-update', '--disable-sync',
+    ],
+  });
+  const page = context.pages()[0] || await context.newPage();
+  page.setDefaultTimeout(stepTimeout);
+  const consoleErrors = [];
+  page.on('pageerror', (error) => consoleErrors.push(String(error)));
+  page.on('console', (message) => { if (message.type() === 'error') consoleErrors.push(message.text()); });
+
+  const loadStart = Date.now();
+  await page.goto(url, { timeout: stepTimeout });
+  await waitForVersion(page, 0);
+  results.timings.first_mesh_ms = Date.now() - loadStart;
+  const initial = await page.evaluate(() => window.splice.state);
+  check(initial.history.cursor === 0, 'a fresh session has no edits');
+  step('loaded', { parts: initial.parts.length });
+
+  // Select the chair's back by clicking it on the canvas.
+  const target = initial.parts.findIndex((p) => p.label === 'back');
+  check(target >= 0, 'the sample has a part labelled back');
+  const pixel = await page.evaluate((i) => window.splice.viewer.pixelOfPart(i), target);
+  check(pixel, 'the back is visible');
+  await page.mouse.click(pixel.x, pixel.y);
+  await page.waitForFunction((i) => document.getElementById('selection-label').dataset.part === String(i), target);
+  const label = await page.textContent('#selection-label');
+  check(label.includes('back'), `selection label names the back (got ${label})`);
+  step('selected', { part: target, label });
+
+  // Drag the gizmo's X arrow: one drag, one history entry.
+  const released = await dragGizmo(page, 'X', 90, 0);
+  await waitForVersion(page, 1);
+  results.timings.release_to_mesh_ms = Date.now() - released;
+  const moved = await page.evaluate(() => window.splice.state);
+  check(moved.history.entries.length === 1, `one drag made one history entry (got ${moved.history.entries.length})`);
+  check(moved.history.entries[0].op === 'move', `the entry is a move (got ${moved.history.entries[0].op})`);
+  const offset = moved.history.entries[0].params.offset;
+  check(Math.abs(offset[0]) > 1e-3 && Math.abs(offset[1]) < 1e-9 && Math.abs(offset[2]) < 1e-9, `moved along x only (${offset})`);
+  check(Math.abs(moved.parts[target].center[0] - initial.parts[target].center[0] - offset[0]) < 1e-9, 'the part centre moved by the offset');
+  check((await page.locator('#history li').count()) === 2, 'the history list shows the original and the move');
+  step('moved', { offset });
+  await shot(page, 'editor-moved.png');
+
+  // Undo through the button.
+  await page.click('#undo');
+  await waitForVersion(page, 2);
+  const undone = await page.evaluate(() => window.splice.state);
+  check(undone.history.cursor === 0 && undone.history.can_redo, 'undo went back to the original and can redo');
+  check(JSON.stringify(undone.parts[target].center) === JSON.stringify(initial.parts[target].center), 'the part is back where it was');
+  const server = await page.evaluate(async () => (await fetch('/api/state')).json());
+  check(server.history.cursor === 0 && server.version === 2, 'the server agrees');
+  check((await page.getAttribute('#history', 'data-cursor')) === '0', 'the history list shows cursor 0');
+  step('undone');
+  await shot(page, 'editor-undone.png');
+
+  if (args.showcase) {
+    // A few more edits through the UI, for the documentation screenshot (showcase.png).
+    let version = 2;
+    const selectInList = async (index) => {
+      await page.click(`#parts li[data-part="${index}"]`);
+      await page.waitForFunction((i) => document.getElementById('selection-label').dataset.part === String(i), index);
+    };
+    await selectInList(target);
+    await page.click('#mode-rotate');
+    await dragGizmo(page, 'X', Number(args.tiltX || 0), Number(args.tiltY || 30));
+    await waitForVersion(page, ++version);
+    const seat = initial.parts.findIndex((p) => p.label === 'seat');
+    await selectInList(seat);
+    await page.selectOption('#op-select', 'copy');
+    await page.fill('#op-params input[data-param="offset"]', '0,-0.25,0');
+    await page.click('#op-apply');
+    await waitForVersion(page, ++version);
+    await page.click('#mode-translate');
+    await page.mouse.move(5, 5);
+    await shot(page, 'showcase.png');
+    step('showcase', { history: (await page.evaluate(() => window.splice.state.history.entries.map((e) => e.op))) });
+  }
+
+  check(consoleErrors.length === 0, `no errors in the page: ${consoleErrors.join(' | ')}`);
+  results.ok = true;
+} catch (error) {
+  results.error = String(error && error.stack ? error.stack : error);
+} finally {
+  if (context) await context.close().catch(() => {});
+  fs.rmSync(userDataDir, { recursive: true, force: true });
+  clearTimeout(hardStop);
+}
+console.log(JSON.stringify(results));
+process.exit(results.ok ? 0 : 1);

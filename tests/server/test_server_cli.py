@@ -1,0 +1,93 @@
+import argparse
+import http.client
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from splice_core import InvalidValueError, sample_shape, save_shape
+from splice_core.cli import cmd_serve
+from splice_core.server import GaussianBoxBackend, build_backend
+
+#: Runs ``splice serve`` through cmd_serve's own parser (the same function ``splice`` calls).
+SERVE = (
+    "import argparse, sys\n"
+    "from splice_core.cli import cmd_serve\n"
+    "parser = argparse.ArgumentParser(prog='splice')\n"
+    "cmd_serve.register(parser.add_subparsers())\n"
+    "args = parser.parse_args(sys.argv[1:])\n"
+    "sys.exit(args.func(args))\n"
+)
+
+
+def parse(*argv):
+    parser = argparse.ArgumentParser()
+    cmd_serve.register(parser.add_subparsers())
+    return parser.parse_args(["serve", *argv])
+
+
+def test_defaults_bind_localhost():
+    args = parse()
+    assert (args.target, args.host, args.port) == ("chair", "127.0.0.1", 8080)
+    assert (args.resolution, args.backend) == (64, "eager")
+    assert args.func is cmd_serve.run
+    assert parse("s.npz", "--port", "0", "--backend", "proxy").port == 0
+
+
+def test_open_target(tmp_path):
+    editor, session = cmd_serve.open_target("chair")
+    assert len(editor.shape) == 6 and session.name == "chair.session.npz"
+    shape_file = save_shape(sample_shape("chair"), tmp_path / "mine.shape.npz")
+    editor, session = cmd_serve.open_target(str(shape_file))
+    assert session == tmp_path / "mine.session.npz" and editor.history.cursor == 0
+    editor.apply("delete", parts=1)
+    session_file = editor.save(tmp_path / "work.session.npz")
+    editor, session = cmd_serve.open_target(str(session_file))
+    assert session == session_file and editor.history.cursor == 1
+    with pytest.raises(InvalidValueError, match="no such file"):
+        cmd_serve.open_target(str(tmp_path / "missing.npz"))
+
+
+def test_without_a_checkpoint_the_backend_is_random_and_says_so_loudly(tmp_path):
+    choice = build_backend("eager", latent_dim=128, checkpoint=tmp_path / "no-checkpoint", device="cpu")
+    assert "RANDOMLY INITIALISED" in choice.warning and "--backend proxy" in choice.warning
+    assert "RANDOM" in choice.label and choice.backend.model.config.latent_dim == 128
+    proxy = build_backend("proxy", latent_dim=128)
+    assert isinstance(proxy.backend, GaussianBoxBackend) and proxy.warning is None
+
+
+def test_splice_serve_runs_until_interrupted(tmp_path):
+    env = {**os.environ, "SPLICE_DISABLE_PLUGIN_AUTOLOAD": "1", "PYTHONUNBUFFERED": "1"}
+    command = [sys.executable, "-c", SERVE, "serve", "--port", "0", "--backend", "proxy", "--resolution", "16",
+               "--session", str(tmp_path / "s.session.npz"), "--reference", "again=sample:chair"]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    try:
+        url = None
+        deadline = time.monotonic() + 60
+        while url is None and time.monotonic() < deadline:
+            line = process.stdout.readline()
+            if not line:
+                break
+            match = re.search(r"http://127\.0\.0\.1:(\d+)/", line)
+            url = match and int(match.group(1))
+        assert url, f"no URL printed; stderr: {process.stderr.read() if process.poll() is not None else ''}"
+        connection = http.client.HTTPConnection("127.0.0.1", url, timeout=10)
+        connection.request("GET", "/api/state")
+        state = json.loads(connection.getresponse().read())
+        connection.close()
+        assert state["backend"].startswith("proxy") and state["resolution"] == 16
+        assert {s["name"] for s in state["sources"]} == {"original", "sample-chair", "again"}
+        assert state["session_path"] == str(tmp_path / "s.session.npz")
+        process.send_signal(signal.SIGINT)
+        out, _ = process.communicate(timeout=20)
+        assert process.returncode == 0 and "stopped" in out
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.communicate(timeout=10)
+
