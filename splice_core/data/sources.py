@@ -1,0 +1,135 @@
+"""Shape sources for dataset preparation: the real set and the procedural generator.
+
+A :class:`ShapeItem` names one shape (unique ``key``), its category, split and source,
+and knows how to load it as a canonical-frame :class:`SegmentedMesh`.
+"""
+
+from __future__ import annotations
+
+import csv
+import importlib
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+import attrs
+
+from .errors import ShapeDataError
+from .segmented_mesh import SegmentedMesh
+
+SPLITS = ("train", "test")
+
+
+@attrs.frozen
+class ShapeItem:
+    """One shape to preprocess.
+
+    Attributes:
+        key: unique, path-safe id, e.g. ``"real/chair/psb_101"``; the record is stored
+            at ``<out_dir>/records/<key>.npz``.
+        category, split (``"train"``/``"test"``), source (``"partnet"``, ``"psb"``,
+        ``"procedural"``, ...).
+        load: returns the canonical-frame mesh.
+    """
+
+    key: str
+    category: str
+    split: str
+    source: str
+    load: Callable[[], SegmentedMesh] = attrs.field(eq=False, repr=False)
+
+
+def real_items(root: str | Path = "/work/shared/data") -> list[ShapeItem]:
+    """Every shape of the curated real set, with the train/test split of ``index.csv``.
+
+    Raises:
+        ShapeDataError: no/unreadable ``index.csv``, a missing column or an unknown split.
+    """
+    from .canonical import load_canonical
+
+    root = Path(root)
+    index = root / "index.csv"
+    if not index.is_file():
+        raise ShapeDataError(f"{index}: file not found (is {root} the real data folder?)")
+    try:
+        with open(index, newline="", encoding="utf-8") as f:
+            rows = list(csv.DictReader(f))
+    except (OSError, csv.Error, UnicodeDecodeError) as exc:
+        raise ShapeDataError(f"{index}: unreadable ({exc})") from exc
+    items = []
+    for line, row in enumerate(rows, start=2):
+        try:
+            category, split, file, source = (row[k] for k in ("category", "split", "file", "source"))
+        except KeyError as exc:
+            raise ShapeDataError(f"{index}:{line}: missing column {exc}") from None
+        if split not in SPLITS:
+            raise ShapeDataError(f"{index}:{line}: unknown split {split!r}")
+        path = root / file
+        items.append(
+            ShapeItem(
+                key=f"real/{category}/{Path(file).stem}",
+                category=category,
+                split=split,
+                source=source,
+                load=_Loader(load_canonical, (path,)),
+            )
+        )
+    return items
+
+
+def procedural_items(
+    n_per_category: int,
+    categories: Sequence[str] | None = None,
+    seed: int = 0,
+    split: str = "train",
+    generator: ModuleType | Any | None = None,
+) -> list[ShapeItem]:
+    """``n_per_category`` procedural shapes per category (seeds ``seed .. seed + n - 1``).
+
+    Args:
+        generator: an object with ``generate(category, seed) -> SegmentedMesh`` and
+            ``CATEGORIES``; default: :mod:`splice_core.data.procedural`.
+    Raises:
+        ShapeDataError: the generator is not importable, or an unknown category.
+    """
+    from .canonical import canonicalize
+
+    if generator is None:
+        try:
+            generator = importlib.import_module("splice_core.data.procedural")
+        except ImportError as exc:
+            raise ShapeDataError(
+                f"procedural generator splice_core.data.procedural is not importable ({exc})"
+            ) from exc
+    known = tuple(getattr(generator, "CATEGORIES", ()))
+    categories = tuple(categories) if categories is not None else known
+    unknown = [c for c in categories if known and c not in known]
+    if unknown:
+        raise ShapeDataError(f"procedural generator has no categories {unknown} (has {known})")
+
+    def make(category: str, s: int) -> SegmentedMesh:
+        return canonicalize(generator.generate(category, s))
+
+    return [
+        ShapeItem(
+            key=f"procedural/{category}/{s:06d}",
+            category=category,
+            split=split,
+            source="procedural",
+            load=_Loader(make, (category, s)),
+        )
+        for category in categories
+        for s in range(seed, seed + n_per_category)
+    ]
+
+
+@attrs.frozen
+class _Loader:
+    """A picklable ``functools.partial`` look-alike with a readable repr."""
+
+    fn: Callable[..., SegmentedMesh]
+    args: tuple
+
+    def __call__(self) -> SegmentedMesh:
+        return self.fn(*self.args)
