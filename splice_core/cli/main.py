@@ -12,6 +12,7 @@ from splice_core.errors import SpliceError
 
 #: Modules that each add sub-commands through ``register(subparsers)``.
 COMMAND_MODULES: tuple[str, ...] = (
+    "splice_core.cli.cmd_data",
     "splice_core.cli.cmd_demo",
     "splice_core.cli.cmd_generate",
     "splice_core.cli.cmd_ops",
