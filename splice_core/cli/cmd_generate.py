@@ -19,7 +19,8 @@ from splice_core.shape import PartShape
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``generate`` and ``diffusion-train`` sub-commands."""
-    from splice_core.diffusion.checkpoint import DEFAULT_DIFFUSION_DIR
+    # The shipped location, spelled out here so building the CLI does not import torch.
+    default_dir = Path(__file__).resolve().parent.parent / "assets" / "checkpoints" / "diffusion"
 
     gen = subparsers.add_parser("generate", help="generate shapes with the diffusion model")
     gen.add_argument(
@@ -28,7 +29,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     gen.add_argument("--n", type=int, default=1, help="number of shapes (default 1)")
     gen.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     gen.add_argument(
-        "--checkpoint", type=Path, default=DEFAULT_DIFFUSION_DIR, help="diffusion checkpoint folder (default: shipped)"
+        "--checkpoint", type=Path, default=default_dir, help="diffusion checkpoint folder (default: shipped)"
     )
     gen.add_argument("--steps", type=int, default=100, help="DDIM steps (default 100)")
     gen.add_argument("--eta", type=float, default=1.0, help="sampling noise: 1 stochastic (default), 0 DDIM")

@@ -14,10 +14,13 @@ from splice_core.errors import SpliceError
 COMMAND_MODULES: tuple[str, ...] = (
     "splice_core.cli.cmd_data",
     "splice_core.cli.cmd_demo",
+    "splice_core.cli.cmd_eval",
     "splice_core.cli.cmd_generate",
+    "splice_core.cli.cmd_mesh",
     "splice_core.cli.cmd_ops",
     "splice_core.cli.cmd_serve",
     "splice_core.cli.cmd_session",
+    "splice_core.cli.cmd_train",
 )
 
 
@@ -43,7 +46,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     try:
         return int(args.func(args) or 0)
-    except (SpliceError, OSError) as error:
+    except (SpliceError, OSError, ValueError) as error:  # bad input: one line, no traceback
         if args.traceback or os.environ.get("SPLICE_TRACEBACK"):
             raise
         print(f"splice: error: {error}", file=sys.stderr)

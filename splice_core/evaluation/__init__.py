@@ -1,0 +1,1 @@
+"""Measuring a checkpoint: reconstruction and editing fidelity against exact ground truth."""

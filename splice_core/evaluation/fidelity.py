@@ -1,0 +1,132 @@
+"""Reconstruction and editing fidelity of a checkpoint, at 64³, printed as JSON.
+
+For each held-out record (the real test split per category, and procedural test shapes):
+
+* ``iou``: volumetric IoU of the decoded shape against the record's ground truth;
+* ``move`` / ``rotate`` / ``scale``: the part with most voxels is moved 0.15 along x
+  (towards the shape's centre line), rotated 30° about y around its centroid, or scaled
+  ×1.3 about its centroid; IoU of the decoded edit against the exact edited ground truth
+  ``OR_i occ_i(T_i⁻¹ x)``;
+* ``ghost``: after the move, the fraction of the part's vacated volume (not covered by
+  the edited ground truth) still decoded as occupied.
+
+Usage: ``splice eval --data cache/data [--checkpoint DIR] [--procedural 40]`` (or
+``python benchmarks/reconstruction.py`` with the same arguments).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from collections import defaultdict
+
+import numpy as np
+
+RESOLUTION = 64
+
+
+def edits(record) -> tuple[int, dict[str, np.ndarray]]:
+    """The largest part and (P, 4, 4) transforms for each test edit."""
+    from splice_core.train.augment import similarity_matrix
+
+    sizes = np.asarray(record.part_voxels).reshape(len(record.part_centroids), -1).sum(axis=1)
+    part = int(np.argmax(sizes))
+    centre = np.asarray(record.part_centroids[part], dtype=np.float64)
+    identity = np.tile(np.eye(4), (len(sizes), 1, 1))
+    angle = np.deg2rad(30.0)
+    rot_y = np.array([[np.cos(angle), 0, np.sin(angle)], [0, 1, 0], [-np.sin(angle), 0, np.cos(angle)]])
+    direction = -1.0 if centre[0] > 0 else 1.0
+    out = {}
+    for name, matrix in (
+        ("move", similarity_matrix(1.0, np.eye(3), np.array([direction * 0.15, 0, 0]))),
+        ("rotate", similarity_matrix(1.0, rot_y, np.zeros(3), pivot=centre)),
+        ("scale", similarity_matrix(1.3, np.eye(3), np.zeros(3), pivot=centre)),
+    ):
+        transforms = identity.copy()
+        transforms[part] = matrix
+        out[name] = transforms
+    return part, out
+
+
+def evaluate_record(model, record, bf16: bool) -> dict[str, float]:
+    """IoU of the reconstruction and of each edit, and the ghost fraction after the move."""
+    from splice_core.metrics.iou import ghost_fraction, grid_points, iou
+    from splice_core.train.targets import part_occupancy, record_bounds
+    from splice_core.train.validate import decode_record
+
+    bounds = record_bounds(record)
+    points = grid_points(bounds, RESOLUTION)
+    grids = np.asarray(record.occupancy_grids)
+    shape3 = (RESOLUTION,) * 3
+    truth_parts = part_occupancy(grids, bounds, points)
+    truth = truth_parts.any(axis=0).reshape(shape3)
+    row = {"iou": iou((decode_record(model, record, points, bf16=bf16) > 0).reshape(shape3), truth)}
+    part, transforms = edits(record)
+    for name, t in transforms.items():
+        edited_truth = part_occupancy(grids, bounds, points, t).any(axis=0).reshape(shape3)
+        decoded = (decode_record(model, record, points, t, bf16=bf16) > 0).reshape(shape3)
+        row[name] = iou(decoded, edited_truth)
+        if name == "move":
+            row["ghost"] = ghost_fraction(decoded, truth_parts[part].reshape(shape3), edited_truth)
+    return row
+
+
+def summarize(rows: list[dict[str, float]]) -> dict[str, float]:
+    keys = rows[0].keys()
+    return {k: round(float(np.nanmean([r[k] for r in rows])), 4) for k in keys} | {"shapes": len(rows)}
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--data", required=True, help="prepared dataset folder (splice data prepare)")
+    parser.add_argument("--checkpoint", default=None, help="checkpoint folder (default: bundled)")
+    parser.add_argument("--procedural", type=int, default=40, help="procedural test shapes to evaluate")
+    parser.add_argument("--fp32", action="store_true", help="decode in fp32 instead of bf16 autocast")
+    parser.add_argument("--out", default=None, help="also write the JSON report to this file")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_arguments(parser)
+    return run(parser.parse_args(argv))
+
+
+def run(args: argparse.Namespace) -> int:
+    """Evaluate and print the JSON report; returns the exit code."""
+    import torch
+
+    from splice_core.atomic import write_text_atomic
+    from splice_core.data import RecordDataset
+    from splice_core.decoding import load_model
+
+    torch.manual_seed(0)
+    model = load_model(args.checkpoint)
+    dataset = RecordDataset(args.data, split="test")
+    groups: dict[str, list[dict[str, float]]] = defaultdict(list)
+    start = time.perf_counter()
+    procedural = 0
+    for index in range(len(dataset)):
+        record = dataset[index]
+        source = record.source
+        if source.startswith("procedural"):
+            if procedural >= args.procedural:
+                continue
+            procedural += 1
+            group = "procedural"
+        else:
+            group = f"real/{record.category}"
+        groups[group].append(evaluate_record(model, record, bf16=not args.fp32))
+        print(f"{group} {source}: {groups[group][-1]}", file=sys.stderr, flush=True)
+    report = {group: summarize(rows) for group, rows in sorted(groups.items())}
+    report["seconds"] = round(time.perf_counter() - start, 1)
+    report["resolution"] = RESOLUTION
+    text = json.dumps(report, indent=2)
+    print(text)
+    if args.out:
+        write_text_atomic(args.out, text + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
