@@ -47,7 +47,13 @@ def run(args: argparse.Namespace) -> int:
     editor.undo()  # bring the deleted leg back
     print("  undo    (the delete)")
     written = [editor.save(out / "demo.session.npz"), editor.save_shape(out / "after.shape.npz")]
-    if not args.no_mesh:
+    from splice_core.decoding import default_checkpoint_dir
+
+    if args.no_mesh:
+        pass
+    elif not (default_checkpoint_dir() / "config.json").is_file():
+        print(f"no checkpoint in {default_checkpoint_dir()}; skipping meshes (edits and session saved)")
+    else:
         written += _decode_pair(before, editor.shape, out, args.resolution)
     print(f"{editor.history.cursor} edits applied (1 undone); wrote:")
     for path in written:
