@@ -24,6 +24,8 @@ _CHAIR_BOXES = (
 )
 
 BUNDLED = ("chair",)
+#: The procedural shape each bundled sample is encoded from: name -> (category, seed).
+SAMPLE_SOURCES = {"chair": ("chair", 10)}
 
 
 def box_gaussian(center: tuple[float, ...], size: tuple[float, ...]) -> Gaussian:
@@ -58,3 +60,36 @@ def sample_shape(name: str = "chair") -> PartShape:
         with resources.as_file(asset) as path:
             return load_shape(path)
     return geometric_chair()
+
+
+def encode_sample(model: object, name: str = "chair") -> PartShape:
+    """Generate the procedural shape behind bundled sample ``name`` and encode it with ``model``.
+
+    This is how ``splice_core/assets/samples/<name>.shape.npz`` is made
+    (``python -m splice_core.samples``), so the package ships only shapes it generates.
+    """
+    from splice_core.data.canonical import canonicalize
+    from splice_core.data.procedural import generate
+    from splice_core.encoding import encode_mesh
+
+    category, seed = SAMPLE_SOURCES[name]
+    shape = encode_mesh(model, canonicalize(generate(category, seed)))
+    return shape.with_metadata(name=f"sample-{name}", category=category, source=f"procedural:{category}:{seed}")
+
+
+def main() -> None:
+    """Re-encode every bundled sample with the bundled checkpoint."""
+    from splice_core.decoding import load_model
+    from splice_core.file_format import save_shape
+
+    model = load_model()
+    for name in BUNDLED:
+        path = resources.files("splice_core").joinpath("assets", "samples", f"{name}.shape.npz")
+        with resources.as_file(path) as target:
+            shape = encode_sample(model, name)
+            save_shape(shape, target)
+            print(f"{target}: {len(shape)} parts, labels {sorted(set(map(str, shape.labels)))}")
+
+
+if __name__ == "__main__":
+    main()

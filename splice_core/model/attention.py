@@ -8,10 +8,13 @@ the set of parts is small (tens), so the score matrix is cheap.
 from __future__ import annotations
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 #: Score given to masked (invalid) keys; finite so a set with no valid part stays finite.
 MASKED_SCORE = -1.0e9
+#: softplus(-1.4) ≈ 0.22: at the endpoint radius (d² = 1.75² ≈ 3) the bias is about -0.7.
+INITIAL_BIAS_RAW = -1.4
 
 
 class MultiHeadAttention(nn.Module):
@@ -27,7 +30,9 @@ class MultiHeadAttention(nn.Module):
     middle dimension, contiguous in N), and the weighted sum is another GEMM.
     """
 
-    def __init__(self, query_dim: int, kv_dim: int, heads: int) -> None:
+    def __init__(
+        self, query_dim: int, kv_dim: int, heads: int, distance_bias: bool = False, local_dim: int = 0
+    ) -> None:
         super().__init__()
         if query_dim % heads:
             raise ValueError(f"heads ({heads}) must divide query_dim ({query_dim})")
@@ -40,6 +45,19 @@ class MultiHeadAttention(nn.Module):
         self.to_v = nn.Linear(kv_dim, query_dim, bias=False)
         self.to_out = nn.Linear(query_dim, query_dim)
         self.register_buffer("head_eye", torch.eye(heads), persistent=False)
+        # Per-head weight w_h = softplus(raw) of the distance bias -w_h·d²; a buffer (not
+        # trained) when the bias is off, so every parameter gets a gradient under DDP.
+        self.use_local = local_dim > 0
+        # (H, F, d): per-head map of attention-mixed part-frame features (see forward).
+        if self.use_local:
+            self.local_proj = nn.Parameter(torch.randn(heads, local_dim, self.head_dim) * 0.02)
+        else:
+            self.register_buffer("local_proj", torch.zeros(heads, 1, self.head_dim), persistent=False)
+        raw = torch.full((heads,), INITIAL_BIAS_RAW)
+        if distance_bias:
+            self.bias_weight_raw = nn.Parameter(raw)
+        else:
+            self.register_buffer("bias_weight_raw", raw, persistent=False)
 
     def _block_diagonal(self, x: torch.Tensor) -> torch.Tensor:
         """(B, P, H·d) -> (B, H·P, H·d): row ``h·P + p`` holds head h's slice of x[p]."""
@@ -50,13 +68,22 @@ class MultiHeadAttention(nn.Module):
         return blocks.reshape(batch, self.heads * parts, self.heads * self.head_dim)
 
     def forward(
-        self, queries: torch.Tensor, keys: torch.Tensor, valid: torch.Tensor
+        self,
+        queries: torch.Tensor,
+        keys: torch.Tensor,
+        valid: torch.Tensor,
+        distance: torch.Tensor | None = None,
+        local: torch.Tensor | None = None,
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """
         Args:
             queries: (B, N, Dq)
             keys: (B, P, Dkv) (also the values)
             valid: (B, P) bool; False keys get no weight.
+            distance: optional (B, P, N) float32 squared distances; adds ``-w_h·d`` to
+                head h's scores.
+            local: optional (B, P, N, F) per point-and-part features; each head adds
+                ``(Σ_p w_hp · local_p) @ local_proj[h]`` to its output.
         Returns:
             output (B, N, Dq), weights (B, N, P) float32 (mean over heads).
         """
@@ -67,10 +94,17 @@ class MultiHeadAttention(nn.Module):
         v = self._block_diagonal(self.to_v(keys))
         scores = torch.matmul(k, q.transpose(1, 2)).float() * self.scale  # (B, H·P, N)
         scores = scores.reshape(batch, self.heads, parts, length)
+        if distance is not None:
+            weight = F.softplus(self.bias_weight_raw).reshape(1, self.heads, 1, 1)
+            scores = scores - weight * distance.unsqueeze(1)
         scores = scores.masked_fill(~valid[:, None, :, None], self.masked_score)
         weights = torch.softmax(scores, dim=2)  # (B, H, P, N)
         flat = weights.to(v.dtype).reshape(batch, self.heads * parts, length)
         out = torch.matmul(flat.transpose(1, 2), v)  # (B, N, Dq)
+        if self.use_local and local is not None:
+            mixed = torch.einsum("bhpn,bpnf->bhnf", weights.to(local.dtype), local)
+            extra = torch.einsum("bhnf,hfd->bnhd", mixed, self.local_proj.to(mixed.dtype))
+            out = out + extra.reshape(batch, length, self.heads * self.head_dim).to(out.dtype)
         return self.to_out(out), weights.mean(dim=1).transpose(1, 2)
 
 
@@ -91,16 +125,32 @@ class FeedForward(nn.Module):
 class CrossAttentionBlock(nn.Module):
     """Pre-LN block: ``x += Attn(LN(x), LN(h)); x += FFN(x)``. No self-attention among x."""
 
-    def __init__(self, dim: int, kv_dim: int, heads: int, ffn_multiplier: int) -> None:
+    def __init__(
+        self,
+        dim: int,
+        kv_dim: int,
+        heads: int,
+        ffn_multiplier: int,
+        distance_bias: bool = False,
+        local_dim: int = 0,
+    ) -> None:
         super().__init__()
         self.norm_q = nn.LayerNorm(dim)
         self.norm_kv = nn.LayerNorm(kv_dim)
-        self.attention = MultiHeadAttention(dim, kv_dim, heads)
+        self.attention = MultiHeadAttention(dim, kv_dim, heads, distance_bias, local_dim)
         self.ffn = FeedForward(dim, ffn_multiplier)
 
-    def forward(self, x: torch.Tensor, parts: torch.Tensor, valid: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """x (B, N, D), parts (B, P, Dkv), valid (B, P) -> x (B, N, D), weights (B, N, P)."""
-        attended, weights = self.attention(self.norm_q(x), self.norm_kv(parts), valid)
+    def forward(
+        self,
+        x: torch.Tensor,
+        parts: torch.Tensor,
+        valid: torch.Tensor,
+        distance: torch.Tensor | None = None,
+        local: torch.Tensor | None = None,
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """x (B, N, D), parts (B, P, Dkv), valid (B, P), distance (B, P, N) or None,
+        local (B, P, N, F) or None -> x (B, N, D), weights (B, N, P)."""
+        attended, weights = self.attention(self.norm_q(x), self.norm_kv(parts), valid, distance, local)
         x = x + attended
         x = x + self.ffn(x)
         return x, weights

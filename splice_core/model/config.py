@@ -13,7 +13,7 @@ from typing import Any
 import attrs
 from attrs import validators as v
 
-from splice_core.geometry import ENDPOINT_RADIUS
+from splice_core.geometry import ENDPOINT_RADIUS, PACKED_SIZE
 
 
 def _power_of_two(instance: Any, attribute: attrs.Attribute, value: int) -> None:
@@ -92,6 +92,19 @@ class ModelConfig:
     """Hidden width of each block's feed-forward layer, as a multiple of ``width``."""
     occupancy_mlp_layers: int = attrs.field(default=4, validator=v.ge(2))
     """Linear layers of the final MLP on ``[φ(x); h_x]``."""
+    attention_gaussian_bias: bool = True
+    """Add ``-w_h · d²(x, g_i)`` (squared Mahalanobis distance of the query point to part
+    i's Gaussian, learnable ``w_h >= 0`` per head and layer) to the attention scores.
+    Not in the paper: a geometric prior that lets attention follow an edited Gaussian
+    from the first step. The packed Gaussian then travels as the last 15 numbers of
+    ``h``. False = the paper's decoder (pose reaches it only through ``h``)."""
+    attention_local_features: bool = False
+    """Experimental (not in the paper; needs ``attention_gaussian_bias``): the first
+    cross-attention block also mixes, with its per-head attention weights, Fourier
+    features of the query's coordinates in each part's Gaussian frame
+    (``diag(1/r) Rᵀ (x - c)``), so the decoder sees "where am I inside this part"."""
+    local_frequencies: int = attrs.field(default=5, validator=v.ge(0))
+    """Fourier octaves of the part-frame coordinates (periods 8, 4, ... standard deviations)."""
     attention_readout: str = attrs.field(default="mean", validator=v.in_(("mean", "last")))
     """Which attention weights ``decode`` returns (and the guiding loss supervises):
     ``"mean"`` averages over heads and all layers, ``"last"`` over heads of the last
@@ -100,6 +113,14 @@ class ModelConfig:
     def __attrs_post_init__(self) -> None:
         if self.width % self.heads:
             raise ValueError(f"heads ({self.heads}) must divide width ({self.width})")
+        if self.attention_local_features and not self.attention_gaussian_bias:
+            raise ValueError("attention_local_features needs attention_gaussian_bias")
+
+    @property
+    def part_embedding_dim(self) -> int:
+        """Width of ``h`` as ``embed`` returns it (``embed_dim``, plus the 15 packed
+        Gaussian numbers with ``attention_gaussian_bias``)."""
+        return self.embed_dim + (PACKED_SIZE if self.attention_gaussian_bias else 0)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-JSON dictionary of all fields."""

@@ -44,12 +44,16 @@ class SkipMLP(nn.Module):
 class PoseMixer(nn.Module):
     """``embed``: z (B, P, Z), g_packed (B, P, 15), valid (B, P) -> h (B, P, H).
 
-    Invalid (padded) parts get ``h = 0``. TorchScript-compatible.
+    ``H = config.part_embedding_dim``: the mixed feature (``embed_dim``), followed by
+    the packed Gaussian itself when ``attention_gaussian_bias`` is on (the decoder's
+    attention bias reads it; to a backend ``h`` stays one opaque tensor). Invalid
+    (padded) parts get a zero feature. TorchScript-compatible.
     """
 
     def __init__(self, config: ModelConfig) -> None:
         super().__init__()
         self.use_endpoints = config.pose_input == "endpoints"
+        self.append_gaussian = config.attention_gaussian_bias
         self.gaussian = PackedGaussian(config.endpoint_radius)
         pose_in = 18 if self.use_endpoints else PACKED_SIZE
         self.pose_encoding = CoordinateEncoding(
@@ -80,4 +84,7 @@ class PoseMixer(nn.Module):
         h = self.mlp(torch.cat([z.to(pose_feature.dtype), pose_feature], dim=-1))
         for block in self.self_attention:
             h = block(h, valid)
-        return h * valid.unsqueeze(-1).to(h.dtype)
+        h = h * valid.unsqueeze(-1).to(h.dtype)
+        if self.append_gaussian:
+            h = torch.cat([h.float(), g_packed.float()], dim=-1)
+        return h

@@ -7,6 +7,10 @@ Inference is split so a backend can cache part embeddings and script the decoder
 * :meth:`SpliceModel.decode` — ``(h, valid, points)`` -> occupancy logits and attention.
 
 :class:`EmbedDecode` bundles the last two as one TorchScript-able module.
+
+Shapes: ``Z = config.latent_dim``; ``H = config.part_embedding_dim`` (``embed_dim``, plus
+the 15 packed Gaussian numbers when ``attention_gaussian_bias`` is on — treat ``h`` as
+opaque). ``attention`` rows sum to 1 over the valid parts.
 """
 
 from __future__ import annotations

@@ -19,7 +19,8 @@ def test_split_inference_shapes(model, tiny_config, tiny_inputs):
     assert z.shape == (2, 4, tiny_config.latent_dim)
     assert g.shape == (2, 4, PACKED_SIZE) and g.dtype == torch.float32
     h = model.embed(z, g, valid)
-    assert h.shape == (2, 4, tiny_config.embed_dim)
+    assert h.shape == (2, 4, tiny_config.part_embedding_dim)
+    assert tiny_config.part_embedding_dim == tiny_config.embed_dim + PACKED_SIZE
     logits, attention = model.decode(h, valid, points)
     assert logits.shape == (2, 50) and attention.shape == (2, 50, 4)
     torch.testing.assert_close(attention.sum(-1), torch.ones(2, 50))
@@ -85,6 +86,8 @@ def test_self_attention_ablation_mixes_parts(tiny_config, tiny_inputs):
         {"part_self_attention_layers": 1},
         {"encoder_convs_per_level": 2},
         {"encoder_stem": "conv"},
+        {"attention_gaussian_bias": False},
+        {"attention_local_features": True},
     ],
 )
 def test_variants_run_and_backprop(tiny_config, tiny_inputs, change):
@@ -139,3 +142,39 @@ def test_config_roundtrip_and_validation(tiny_config):
         ModelConfig(width=30, heads=8)
     with pytest.raises(ValueError, match="power of two"):
         ModelConfig(voxel_resolution=24)
+
+
+def test_mahalanobis_distance(model):
+    from splice_core.geometry import pack_gaussian_arrays
+    from splice_core.model.rotation import quaternion_to_matrix
+
+    rotation = quaternion_to_matrix(torch.tensor([[0.9, 0.2, -0.3, 0.1]]))
+    g = pack_gaussian_arrays(torch.tensor([[0.1, 0.0, -0.1]]), torch.tensor([[0.2, 0.05, 0.1]]), rotation)[None]
+    points = torch.rand(1, 20, 3) - 0.5
+    local = (points[0] - g[0, 0, :3]) @ rotation[0] / torch.tensor([0.2, 0.05, 0.1])
+    expected = (local**2).sum(-1)
+    torch.testing.assert_close(model.decoder.mahalanobis(g, points)[0, 0], expected, rtol=1e-5, atol=1e-5)
+
+
+def test_gaussian_bias_makes_attention_follow_the_part(model, tiny_inputs):
+    voxels, centroids, valid, _ = tiny_inputs
+    z, g = model.encode(voxels[:1], centroids[:1], valid[:1])
+    with torch.no_grad():
+        for block in model.decoder.blocks:
+            block.attention.bias_weight_raw.fill_(5.0)  # a strong geometric prior
+        h = model.embed(z, g, valid[:1])
+        _, attention = model.decode(h, valid[:1], g[:, :, :3])  # query each part's centre
+    assert torch.equal(attention[0].argmax(-1), torch.arange(4))
+
+
+@pytest.mark.filterwarnings("ignore:`torch.jit:DeprecationWarning")
+def test_torchscript_with_part_frame_features(tiny_config, tiny_inputs):
+    model = SpliceModel(attrs.evolve(tiny_config, attention_local_features=True)).eval()
+    voxels, centroids, valid, points = tiny_inputs
+    z, g = model.encode(voxels, centroids, valid)
+    module = model.embed_decode()
+    with torch.no_grad():
+        eager = module(z, g, valid, points)
+        scripted = torch.jit.script(module)(z, g, valid, points)
+    for a, b in zip(scripted, eager, strict=True):
+        torch.testing.assert_close(a, b, atol=1e-4, rtol=1e-4)

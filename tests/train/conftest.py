@@ -1,0 +1,65 @@
+import numpy as np
+import pytest
+
+from splice_core.train.config import TrainConfig
+from splice_core.train.synthetic import make_box_chair, make_random_boxes
+
+TINY_MODEL = dict(
+    voxel_resolution=8,
+    encoder_base_channels=4,
+    encoder_max_channels=16,
+    encoder_feature_dim=16,
+    latent_dim=8,
+    pose_feature_dim=16,
+    mixer_hidden_dim=16,
+    embed_dim=16,
+    width=16,
+    heads=4,
+    cross_attention_layers=2,
+    point_frequencies=4,
+    pose_frequencies=3,
+)
+
+
+def tiny_train_config(**overrides) -> TrainConfig:
+    base = dict(
+        model=TINY_MODEL,
+        batch_shapes=3,
+        n_uniform=64,
+        n_surface=64,
+        progress=False,
+        val_shapes=1,
+        val_resolution=8,
+        val_every_minutes=0,
+        checkpoint_every_minutes=0,
+        log_every_steps=2,
+        lr_warmup_steps=0,
+        minutes=1000.0,
+        num_threads=1,
+    )
+    base.update(overrides)
+    return TrainConfig.from_dict(base)
+
+
+@pytest.fixture
+def tiny_train():
+    return tiny_train_config
+
+
+@pytest.fixture
+def records():
+    rng = np.random.default_rng(0)
+    out = [make_box_chair(rng, voxel_resolution=8, grid_resolution=16) for _ in range(2)]
+    out += [make_random_boxes(rng, n, voxel_resolution=8, grid_resolution=16) for n in (2, 4)]
+    return out
+
+
+@pytest.fixture(autouse=True)
+def _one_thread():
+    """Tiny tensors: one thread avoids OpenMP oversubscription on a shared 2-core box."""
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)

@@ -1,0 +1,49 @@
+import argparse
+import json
+
+import pytest
+
+from splice_core.cli import cmd_train
+from splice_core.errors import InvalidValueError
+from splice_core.model.checkpoint import save_checkpoint
+from splice_core.model.network import SpliceModel
+
+
+def _parse(argv):
+    parser = argparse.ArgumentParser()
+    cmd_train.register(parser.add_subparsers(dest="command"))
+    return parser.parse_args(argv)
+
+
+def test_register_adds_train(tmp_path):
+    args = _parse(["train", "--data", "d", "--out", "o", "--minutes", "5", "--resume"])
+    assert args.func is cmd_train.run
+    assert (args.data, args.out, args.minutes, args.resume, args.config) == ("d", "o", 5.0, True, None)
+
+
+def test_config_overrides_inline_and_file(tmp_path):
+    args = _parse(
+        ["train", "--data", "d", "--out", str(tmp_path), "--config", '{"batch_shapes": 3, "model": {"width": 64}}']
+    )
+    config = cmd_train.build_config(args)
+    assert config.batch_shapes == 3 and config.model.width == 64 and config.model.heads == 8
+    path = tmp_path / "c.json"
+    path.write_text(json.dumps({"bf16": True}))
+    args = _parse(["train", "--data", "d", "--out", str(tmp_path), "--config", str(path), "--minutes", "2"])
+    config = cmd_train.build_config(args)
+    assert config.bf16 and config.minutes == 2.0
+
+
+def test_bad_config_is_a_user_error(tmp_path):
+    for value in ('{"no_such_field": 1}', "missing.json", "[1]"):
+        args = _parse(["train", "--data", "d", "--out", str(tmp_path), "--config", value])
+        with pytest.raises(InvalidValueError):
+            cmd_train.build_config(args)
+
+
+def test_resume_reads_the_stored_config(tmp_path, tiny_train):
+    stored = tiny_train(seed=11)
+    save_checkpoint(SpliceModel(stored.model), stored, tmp_path / "checkpoint")
+    args = _parse(["train", "--data", "d", "--out", str(tmp_path), "--resume", "--minutes", "3"])
+    config = cmd_train.build_config(args)
+    assert config.seed == 11 and config.model == stored.model and config.minutes == 3.0

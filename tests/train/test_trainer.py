@@ -1,0 +1,71 @@
+import json
+
+import numpy as np
+import pytest
+import torch
+from safetensors.torch import load_file
+
+from splice_core.model.checkpoint import load_checkpoint, read_checkpoint_config
+from splice_core.train.config import TrainConfig
+from splice_core.train.synthetic import sample_box_points
+from splice_core.train.trainer import Trainer, learning_rate
+
+
+def _train(config, records, out, resume=False):
+    trainer = Trainer(config, records, records[:1], out, sampler=sample_box_points, resume=resume)
+    return trainer, trainer.run()
+
+
+def test_run_writes_metrics_and_a_loadable_checkpoint(tiny_train, records, tmp_path):
+    trainer, summary = _train(tiny_train(max_steps=4), records, tmp_path)
+    assert summary["steps"] == 4
+    assert set(summary["validation"]) >= {"iou", "ghost", "edit_iou"}
+    rows = [json.loads(line) for line in (tmp_path / "metrics.jsonl").read_text().splitlines()]
+    kinds = [row["kind"] for row in rows]
+    assert kinds.count("train") == 2 and kinds[-2:] == ["val", "end"]
+    assert all(np.isfinite(row["total"]) for row in rows if row["kind"] == "train")
+    model = load_checkpoint(tmp_path / "checkpoint")
+    assert model.config == trainer.config.model
+    stored = read_checkpoint_config(tmp_path / "checkpoint")
+    assert TrainConfig.from_dict(stored["train"]) == trainer.config
+    assert stored["metadata"]["step"] == 4
+
+
+def test_resume_reproduces_the_uninterrupted_run(tiny_train, records, tmp_path):
+    config = tiny_train(max_steps=4, val_shapes=0, lr_final_fraction=1.0)  # constant LR
+    _train(config, records, tmp_path / "straight")
+    _train(config.merged({"max_steps": 2}), records, tmp_path / "split")
+    trainer, summary = _train(config, records, tmp_path / "split", resume=True)
+    assert summary["steps"] == 4
+    a = load_file(str(tmp_path / "straight" / "checkpoint" / "weights.safetensors"))
+    b = load_file(str(tmp_path / "split" / "checkpoint" / "weights.safetensors"))
+    for key in a:
+        torch.testing.assert_close(a[key], b[key], rtol=1e-5, atol=1e-6)
+
+
+def test_time_budget_stops_training(tiny_train, records, tmp_path):
+    _, summary = _train(tiny_train(minutes=1e-4, val_shapes=0), records, tmp_path)
+    assert summary["steps"] <= 1
+
+
+def test_learning_rate_schedule():
+    config = TrainConfig(lr=1e-3, lr_warmup_steps=10, lr_final_fraction=0.1)
+    assert learning_rate(config, 0, 0.0) == pytest.approx(1e-4)
+    assert learning_rate(config, 50, 0.0) == pytest.approx(1e-3)
+    assert learning_rate(config, 50, 0.5) == pytest.approx(0.55e-3)
+    assert learning_rate(config, 50, 2.0) == pytest.approx(1e-4)
+
+
+def test_empty_training_set_is_an_error(tiny_train, tmp_path):
+    with pytest.raises(ValueError, match="no training records"):
+        Trainer(tiny_train(), [], [], tmp_path, sampler=sample_box_points)
+
+
+def test_prefetch_draws_the_same_batches(tiny_train, records, tmp_path):
+    weights = []
+    for prefetch in (False, True):
+        config = tiny_train(max_steps=3, val_shapes=0, prefetch=prefetch)
+        trainer, _ = _train(config, records, tmp_path / str(prefetch))
+        weights.append({k: v.clone() for k, v in trainer.model.state_dict().items()})
+    for key in weights[0]:
+        torch.testing.assert_close(weights[0][key], weights[1][key], rtol=1e-5, atol=1e-6)
