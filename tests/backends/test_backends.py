@@ -7,24 +7,13 @@ from hypothesis import strategies as st
 from splice_backends import PARITY_ATOL, DecoderBackend, EagerBackend, TorchScriptBackend
 from splice_backends.device import choose_device
 from splice_core import Editor, InvalidValueError, PluginRegistry
-from splice_core.model.config import ModelConfig
-from splice_core.model.network import SpliceModel
-from tests.strategies import shapes
-
-
-def tiny_model(**overrides) -> SpliceModel:
-    torch.manual_seed(0)
-    config = ModelConfig(
-        voxel_resolution=8, latent_dim=4, encoder_feature_dim=16, pose_feature_dim=16, mixer_hidden_dim=16,
-        embed_dim=16, width=16, heads=4, cross_attention_layers=2, point_frequencies=3, pose_frequencies=2,
-        **overrides,
-    )
-    return SpliceModel(config).eval()
+from tests.strategies import DIM_Z, shapes
+from tests.tiny_models import tiny_model
 
 
 @pytest.fixture(scope="module")
 def model():
-    return tiny_model()
+    return tiny_model(latent_dim=DIM_Z)
 
 
 @pytest.fixture(scope="module")
@@ -84,7 +73,7 @@ def test_cache_reembeds_only_edited_parts_and_matches_a_fresh_backend(model):
 def test_whole_shape_cache_when_parts_mix(model):
     from tests.strategies import small_chair
 
-    mixing = EagerBackend(tiny_model(part_self_attention_layers=1), device="cpu")
+    mixing = EagerBackend(tiny_model(latent_dim=DIM_Z, part_self_attention_layers=1), device="cpu")
     shape = small_chair()
     before = mixing.occupancy(mixing.embed(shape), points())[0]
     mixing.embed(shape)

@@ -7,22 +7,9 @@ from splice_core.model.config import ModelConfig
 from splice_core.model.network import SpliceModel
 from splice_core.train.synthetic import make_box_chair
 from tests.diffusion.diffusion_helpers import tiny_config
+from tests.tiny_models import TINY_MODEL
 
-TINY_AUTOENCODER = dict(
-    voxel_resolution=8,
-    encoder_base_channels=4,
-    encoder_max_channels=16,
-    encoder_feature_dim=16,
-    latent_dim=8,
-    pose_feature_dim=16,
-    mixer_hidden_dim=16,
-    embed_dim=16,
-    width=16,
-    heads=4,
-    cross_attention_layers=1,
-    point_frequencies=2,
-    pose_frequencies=2,
-)
+TINY_AUTOENCODER = {**TINY_MODEL, "cross_attention_layers": 1, "point_frequencies": 2, "pose_frequencies": 2}
 
 
 def test_encoded_records_become_labelled_part_sets_that_train(tmp_path):

@@ -2,22 +2,9 @@ import pytest
 import torch
 
 from splice_core.model.config import ModelConfig
+from tests.tiny_models import TINY_MODEL
 
-TINY = dict(
-    voxel_resolution=8,
-    encoder_base_channels=4,
-    encoder_max_channels=16,
-    encoder_feature_dim=16,
-    latent_dim=8,
-    pose_feature_dim=16,
-    mixer_hidden_dim=16,
-    embed_dim=16,
-    width=16,
-    heads=4,
-    cross_attention_layers=2,
-    point_frequencies=4,
-    pose_frequencies=3,
-)
+TINY = TINY_MODEL
 
 
 @pytest.fixture

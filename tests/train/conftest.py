@@ -3,22 +3,7 @@ import pytest
 
 from splice_core.train.config import TrainConfig
 from splice_core.train.synthetic import make_box_chair, make_random_boxes
-
-TINY_MODEL = dict(
-    voxel_resolution=8,
-    encoder_base_channels=4,
-    encoder_max_channels=16,
-    encoder_feature_dim=16,
-    latent_dim=8,
-    pose_feature_dim=16,
-    mixer_hidden_dim=16,
-    embed_dim=16,
-    width=16,
-    heads=4,
-    cross_attention_layers=2,
-    point_frequencies=4,
-    pose_frequencies=3,
-)
+from tests.tiny_models import TINY_MODEL
 
 
 def tiny_train_config(**overrides) -> TrainConfig:
