@@ -59,6 +59,9 @@ class Operation:
     name: ClassVar[str] = ""
     #: One line shown by ``splice ops``.
     summary: ClassVar[str] = ""
+    #: Names of ``ctx.services`` entries the op needs (e.g. ``("diffusion",)``); hosts
+    #: such as the CLI use this to load them only when such an op runs.
+    services: ClassVar[tuple[str, ...]] = ()
 
     def apply(self, shape: PartShape, ctx: OpContext) -> PartShape:
         raise NotImplementedError

@@ -71,6 +71,7 @@ class RefineOp(Operation):
 
     name = "refine"
     summary = "make the shape coherent with the diffusion model (noise to step t, denoise)"
+    services = (DIFFUSION_SERVICE,)
 
     t: int = attrs.field(
         default=100, converter=_int_at_least("t", 0), metadata={"help": "noise level 0..1000 (0: no change)"}

@@ -37,6 +37,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     edit.add_argument("-p", "--param", action="append", default=[], metavar="NAME=VALUE", help="op parameter")
     edit.add_argument("--seed", type=int, default=None, help="seed for ops that use randomness")
     edit.add_argument(
+        "--diffusion", type=Path, default=None, help="diffusion checkpoint folder for `refine` (default: bundled)"
+    )
+    edit.add_argument(
         "--reference", action="append", default=[], metavar="NAME=FILE", help="a shape file ops can read (mix source)"
     )
     edit.set_defaults(func=run_edit)
@@ -71,8 +74,24 @@ def run_new(args: argparse.Namespace) -> int:
     return 0
 
 
+def _services(op_class: type, args: argparse.Namespace) -> dict:
+    """Load the services an op declares it needs (only those)."""
+    services = {}
+    if "diffusion" in op_class.services:
+        from splice_core.diffusion.checkpoint import DEFAULT_DIFFUSION_DIR, load_diffusion
+
+        directory = args.diffusion or DEFAULT_DIFFUSION_DIR
+        if not (Path(directory) / "config.json").is_file():
+            raise InvalidValueError(
+                f"{args.op!r} needs a diffusion checkpoint; none in {directory} (see `splice diffusion-train`)"
+            )
+        services["diffusion"] = load_diffusion(directory)
+    return services
+
+
 def run_edit(args: argparse.Namespace) -> int:
     editor = Editor.open(args.session)
+    editor.services.update(_services(editor.registry.op_class(args.op), args))
     for pair in args.reference:
         name, sep, file = pair.partition("=")
         if not sep:

@@ -50,16 +50,24 @@ def edits(record) -> tuple[int, dict[str, np.ndarray]]:
     return part, out
 
 
-def evaluate_record(model, record, bf16: bool) -> dict[str, float]:
-    """IoU of the reconstruction and of each edit, and the ghost fraction after the move."""
+def evaluate_record(model, record, bf16: bool, grid_sample: int | None = None, seed: int = 0) -> dict[str, float]:
+    """IoU of the reconstruction and of each edit, and the ghost fraction after the move.
+
+    With ``grid_sample`` the metrics are computed on that many grid points drawn
+    uniformly (seeded) from the 64³ grid: an unbiased estimate of the full-grid values
+    at a fraction of the decoding cost.
+    """
     from splice_core.metrics.iou import ghost_fraction, grid_points, iou
     from splice_core.train.targets import part_occupancy, record_bounds
     from splice_core.train.validate import decode_record
 
     bounds = record_bounds(record)
     points = grid_points(bounds, RESOLUTION)
+    shape3: tuple[int, ...] = (RESOLUTION,) * 3
+    if grid_sample is not None and grid_sample < len(points):
+        points = points[np.random.default_rng(seed).choice(len(points), grid_sample, replace=False)]
+        shape3 = (grid_sample,)
     grids = np.asarray(record.occupancy_grids)
-    shape3 = (RESOLUTION,) * 3
     truth_parts = part_occupancy(grids, bounds, points)
     truth = truth_parts.any(axis=0).reshape(shape3)
     row = {"iou": iou((decode_record(model, record, points, bf16=bf16) > 0).reshape(shape3), truth)}
@@ -84,6 +92,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--procedural", type=int, default=40, help="procedural test shapes to evaluate")
     parser.add_argument("--fp32", action="store_true", help="decode in fp32 instead of bf16 autocast")
     parser.add_argument("--out", default=None, help="also write the JSON report to this file")
+    parser.add_argument(
+        "--grid-sample", type=int, default=None, metavar="N",
+        help="estimate the 64³ metrics on N random grid points per shape (default: the full grid)",
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -116,11 +128,12 @@ def run(args: argparse.Namespace) -> int:
             group = "procedural"
         else:
             group = f"real/{record.category}"
-        groups[group].append(evaluate_record(model, record, bf16=not args.fp32))
+        groups[group].append(evaluate_record(model, record, bf16=not args.fp32, grid_sample=args.grid_sample))
         print(f"{group} {source}: {groups[group][-1]}", file=sys.stderr, flush=True)
     report = {group: summarize(rows) for group, rows in sorted(groups.items())}
     report["seconds"] = round(time.perf_counter() - start, 1)
     report["resolution"] = RESOLUTION
+    report["grid_sample"] = args.grid_sample
     text = json.dumps(report, indent=2)
     print(text)
     if args.out:

@@ -88,3 +88,12 @@ def test_ops_lists_builtins_with_parameters(capsys):
     for name in ("move", "rotate", "scale", "copy", "delete", "mix", "refine"):
         assert f"{name}  (splice_ops)" in out
     assert "quaternion" in out and "fit" in out
+
+
+def test_refine_without_a_diffusion_checkpoint_fails_cleanly(tmp_path, capsys):
+    s = tmp_path / "s.npz"
+    assert main(["new", str(s)]) == 0
+    before = s.read_bytes()
+    assert main(["edit", str(s), "refine", "--diffusion", str(tmp_path / "none")]) == 2
+    assert "needs a diffusion checkpoint" in capsys.readouterr().err
+    assert s.read_bytes() == before
