@@ -39,6 +39,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     prepare.add_argument("--method", choices=("auto", "winding", "flood"), default="auto",
                          help="inside/outside method (default auto: flood fill for closed "
                          "meshes, winding number otherwise)")
+    prepare.add_argument("--workers", type=int, default=1, help="processes building records in parallel (default 1)")
     prepare.add_argument("--quiet", action="store_true", help="no progress bar")
     prepare.set_defaults(func=run_prepare)
 
@@ -61,7 +62,7 @@ def run_prepare(args: argparse.Namespace) -> int:
         manifest = prepare_dataset(
             items, args.out, voxel_resolution=args.voxel_res,
             occupancy_resolution=args.occ_res, n_surface=args.n_surface, seed=args.seed,
-            method=args.method, progress=not args.quiet,
+            method=args.method, progress=not args.quiet, workers=args.workers,
         )
     except ShapeDataError as exc:
         print(f"error: {exc}")

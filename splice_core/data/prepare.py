@@ -13,11 +13,14 @@ manifest is rewritten atomically after every shape.
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import json
 import os
 import time
 import zlib
 from collections.abc import Iterable
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -41,6 +44,7 @@ def prepare_dataset(
     seed: int = 0,
     method: str = "auto",
     progress: bool = True,
+    workers: int = 1,
 ) -> dict[str, Any]:
     """Build and store a :class:`TrainingRecord` for every item not done yet.
 
@@ -50,7 +54,9 @@ def prepare_dataset(
         voxel_resolution, occupancy_resolution, n_surface, method: passed to
             :func:`build_record`; they must match an existing manifest's config.
         seed: base seed; each shape's generator is seeded by ``(seed, crc32(key))`` so
-            results do not depend on order or resumption.
+            results do not depend on order, resumption or the number of workers.
+        workers: processes building records in parallel (each item's ``load`` must be
+            picklable, as the built-in sources' are).
     Returns:
         The manifest (also written to ``out_dir/manifest.json``).
     Raises:
@@ -83,34 +89,50 @@ def prepare_dataset(
     done = {e["key"] for e in manifest["shapes"] if (out / e["file"]).is_file()}
     manifest["shapes"] = [e for e in manifest["shapes"] if e["key"] in done]
     todo = [item for item in items if item.key not in done]
-    bar = tqdm(todo, desc="preparing shapes", unit="shape", disable=not progress)
-    for item in bar:
-        bar.set_postfix_str(item.key, refresh=False)
-        start = time.perf_counter()
-        rng = np.random.default_rng([seed, zlib.crc32(item.key.encode())])
-        try:
-            mesh = item.load()
-            record = build_record(
-                mesh, voxel_resolution, occupancy_resolution, n_surface, rng, method=method
-            )
-        except ShapeDataError as exc:
-            manifest["failed"] = [f for f in manifest["failed"] if f["key"] != item.key]
-            manifest["failed"].append({"key": item.key, "error": str(exc)})
-            tqdm.write(f"skipped {item.key}: {exc}")
+    build = functools.partial(
+        _prepare_one, out=out, seed=seed, voxel_resolution=voxel_resolution,
+        occupancy_resolution=occupancy_resolution, n_surface=n_surface, method=method,
+    )
+    with contextlib.ExitStack() as stack:
+        if workers > 1 and len(todo) > 1:
+            pool = stack.enter_context(ProcessPoolExecutor(max_workers=workers))
+            results = pool.map(build, todo)  # in input order, so the manifest is too
+        else:
+            results = map(build, todo)
+        bar = tqdm(results, total=len(todo), desc="preparing shapes", unit="shape", disable=not progress)
+        for result in bar:
+            bar.set_postfix_str(result["key"], refresh=False)
+            manifest["failed"] = [f for f in manifest["failed"] if f["key"] != result["key"]]
+            if "error" in result:
+                manifest["failed"].append(result)
+                tqdm.write(f"skipped {result['key']}: {result['error']}")
+            else:
+                manifest["shapes"].append(result)
             _write_manifest(out, manifest)
-            continue
-        file = f"records/{item.key}.npz"
-        (out / file).parent.mkdir(parents=True, exist_ok=True)
-        save_record(record, out / file)
-        manifest["shapes"].append({
-            "key": item.key, "file": file, "category": item.category, "split": item.split,
-            "source": item.source, "n_parts": record.n_parts,
-            "seconds": round(time.perf_counter() - start, 3),
-        })
-        manifest["failed"] = [f for f in manifest["failed"] if f["key"] != item.key]
-        _write_manifest(out, manifest)
     _write_manifest(out, manifest)
     return manifest
+
+
+def _prepare_one(
+    item: ShapeItem, out: Path, seed: int, voxel_resolution: int, occupancy_resolution: int,
+    n_surface: int, method: str,
+) -> dict[str, Any]:
+    """Build and save one record; returns its manifest entry, or ``{"key", "error"}``."""
+    start = time.perf_counter()
+    rng = np.random.default_rng([seed, zlib.crc32(item.key.encode())])
+    try:
+        mesh = item.load()
+        record = build_record(mesh, voxel_resolution, occupancy_resolution, n_surface, rng, method=method)
+    except ShapeDataError as exc:
+        return {"key": item.key, "error": str(exc)}
+    file = f"records/{item.key}.npz"
+    (out / file).parent.mkdir(parents=True, exist_ok=True)
+    save_record(record, out / file)
+    return {
+        "key": item.key, "file": file, "category": item.category, "split": item.split,
+        "source": item.source, "n_parts": record.n_parts,
+        "seconds": round(time.perf_counter() - start, 3),
+    }
 
 
 def read_manifest(out_dir: str | Path) -> dict[str, Any]:

@@ -156,3 +156,15 @@ def test_cli_prepare(tmp_path, real_root, monkeypatch, capsys):
     assert args.func(args) == 2
     with pytest.raises(SystemExit):
         parser.parse_args(["data"])  # a subcommand is required
+
+
+def test_parallel_workers_give_the_same_records(real_root, tmp_path):
+    serial = prepare_dataset(real_items(real_root), tmp_path / "serial", progress=False, **SMALL)
+    parallel = prepare_dataset(real_items(real_root), tmp_path / "parallel", progress=False, workers=2, **SMALL)
+    strip = [{k: v for k, v in e.items() if k != "seconds"} for e in serial["shapes"]]
+    assert strip == [{k: v for k, v in e.items() if k != "seconds"} for e in parallel["shapes"]]
+    for entry in serial["shapes"]:
+        a = np.load(tmp_path / "serial" / entry["file"])
+        b = np.load(tmp_path / "parallel" / entry["file"])
+        assert sorted(a.files) == sorted(b.files)
+        assert all(np.array_equal(a[k], b[k]) for k in a.files)
