@@ -77,7 +77,7 @@ def test_new_refuses_to_overwrite(tmp_path, capsys):
 
 
 def test_demo_writes_session_and_shapes(tmp_path, capsys):
-    assert main(["demo", "--out", str(tmp_path / "demo")]) == 0
+    assert main(["demo", "--out", str(tmp_path / "demo"), "--no-mesh"]) == 0
     assert (tmp_path / "demo" / "demo.session.npz").is_file() and (tmp_path / "demo" / "after.shape.npz").is_file()
     assert main(["replay", str(tmp_path / "demo" / "demo.session.npz")]) == 0
 

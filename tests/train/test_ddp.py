@@ -13,7 +13,13 @@ WORKER = Path(__file__).with_name("ddp_worker.py")
 
 
 def test_two_process_ddp_keeps_replicas_identical(tmp_path):
-    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    # The worker imports the test helpers (tests.tiny_models), so the repository root goes on its path.
+    root = str(Path(__file__).resolve().parents[2])
+    env = {
+        **os.environ,
+        "OMP_NUM_THREADS": "1",
+        "PYTHONPATH": os.pathsep.join(filter(None, [root, os.environ.get("PYTHONPATH")])),
+    }
     command = [
         sys.executable, "-m", "torch.distributed.run",
         "--standalone", "--nproc_per_node", "2",
