@@ -2,7 +2,8 @@
 
 import pytest
 
-from splice_core import Editor, PluginRegistry, sample_shape
+from splice_core import Editor, PluginRegistry
+from splice_core.samples import geometric_chair
 from splice_core.server import EditorState, GaussianBoxBackend
 
 #: Coarse enough to decode in well under a second, fine enough for a leg to have faces.
@@ -14,7 +15,7 @@ def make_state(tmp_path):
     """Build an EditorState on the bundled chair (built-in ops only), the box proxy and ``tmp_path`` files."""
 
     def make(shape=None, backend=None, resolution=TEST_RESOLUTION, **kwargs):
-        editor = Editor(shape if shape is not None else sample_shape("chair"), registry=PluginRegistry(autoload=False))
+        editor = Editor(shape if shape is not None else geometric_chair(), registry=PluginRegistry(autoload=False))
         editor.add_reference("original", editor.history.original)
         return EditorState(
             editor,

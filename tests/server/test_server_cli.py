@@ -10,8 +10,9 @@ import time
 
 import pytest
 
-from splice_core import InvalidValueError, sample_shape, save_shape
+from splice_core import InvalidValueError, save_shape
 from splice_core.cli import cmd_serve
+from splice_core.samples import geometric_chair
 from splice_core.server import GaussianBoxBackend, build_backend
 
 #: Runs ``splice serve`` through cmd_serve's own parser (the same function ``splice`` calls).
@@ -42,7 +43,7 @@ def test_defaults_bind_localhost():
 def test_open_target(tmp_path):
     editor, session = cmd_serve.open_target("chair")
     assert len(editor.shape) == 6 and session.name == "chair.session.npz"
-    shape_file = save_shape(sample_shape("chair"), tmp_path / "mine.shape.npz")
+    shape_file = save_shape(geometric_chair(), tmp_path / "mine.shape.npz")
     editor, session = cmd_serve.open_target(str(shape_file))
     assert session == tmp_path / "mine.session.npz" and editor.history.cursor == 0
     editor.apply("delete", parts=1)

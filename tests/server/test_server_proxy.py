@@ -1,13 +1,13 @@
 import attrs
 import numpy as np
 
-from splice_core import sample_shape
 from splice_core.decoding import decode_mesh
+from splice_core.samples import geometric_chair
 from splice_core.server import GaussianBoxBackend
 
 
 def test_boxes_come_back_from_box_gaussians():
-    shape = sample_shape("chair")
+    shape = geometric_chair()
     field = GaussianBoxBackend().field(shape)
     seat = shape[0].g
     inside = seat.center[None] + np.array([[0.0, 0.0, 0.0], [0.2, 0.0, 0.2]])
@@ -20,7 +20,7 @@ def test_boxes_come_back_from_box_gaussians():
 
 
 def test_deleted_parts_get_no_weight_and_an_empty_shape_is_empty():
-    shape = sample_shape("chair")
+    shape = geometric_chair()
     shape = shape.replace_parts({0: attrs.evolve(shape[0], valid=False)})
     logits, weights = GaussianBoxBackend().field(shape)(np.zeros((3, 3), np.float32))
     assert np.all(weights[:, 0] == 0)
@@ -30,7 +30,7 @@ def test_deleted_parts_get_no_weight_and_an_empty_shape_is_empty():
 
 
 def test_decoded_faces_are_coloured_by_their_part():
-    shape = sample_shape("chair")
+    shape = geometric_chair()
     result = decode_mesh(shape, GaussianBoxBackend(), resolution=32)
     assert len(result.mesh.faces) > 0
     assert set(np.unique(result.face_part)) == set(range(len(shape)))
