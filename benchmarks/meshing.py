@@ -7,7 +7,12 @@ Measured in one run, so every comparison shares the machine's state:
 * decoder points/second: eager vs TorchScript, fp32 vs bf16 autocast;
 * the same machine's fp32 and bf16 matrix-multiply rate (4096² GEMM), and the decoder's
   achieved FLOP rate as a fraction of it (FLOPs counted with torch's FlopCounterMode);
-* an edit-to-mesh update: move one part, re-embed (only that part), re-mesh at 64³.
+* where one decoder call spends its time (torch profiler, top operators), and the
+  stages of a 64³ mesh (grid sampling, marching cubes, colouring);
+* colouring faces from grid labels vs querying face centroids: agreement and time;
+* edit-to-mesh updates at 64³: move / rotate / scale of the smallest and the largest
+  part, full re-decode vs incremental (only the stale region re-evaluated), with the
+  incremental result's error against the full re-decode.
 
     python benchmarks/meshing.py [--shapes 2] [--resolutions 64 128] [--dense-max 128]
 """
@@ -58,6 +63,75 @@ def points_per_second(backend, shape, n: int = 65536) -> float:
     start = time.perf_counter()
     backend.occupancy(embedding, points)
     return n / (time.perf_counter() - start)
+
+
+def decoder_profile(backend, shape, n: int = 16384, top: int = 8) -> list[dict]:
+    """Share of self CPU time of the top operators in one ``occupancy`` call of n points."""
+    from torch.profiler import ProfilerActivity, profile
+
+    embedding = backend.embed(shape)
+    points = np.random.default_rng(1).uniform(-0.55, 0.55, (n, 3)).astype(np.float32)
+    backend.occupancy(embedding, points)
+    with profile(activities=[ProfilerActivity.CPU]) as prof:
+        backend.occupancy(embedding, points)
+    events = sorted(prof.key_averages(), key=lambda e: e.self_cpu_time_total, reverse=True)
+    total = sum(e.self_cpu_time_total for e in events)
+    return [{"op": e.key, "share": round(e.self_cpu_time_total / total, 3), "calls": e.count} for e in events[:top]]
+
+
+def colouring(backend, shape, resolution: int = 64) -> dict:
+    """Faces coloured from grid labels vs by querying each face centroid."""
+    out = {}
+    results = {}
+    for color_at in ("faces", "grid"):
+        start = time.perf_counter()
+        results[color_at] = decode_mesh(shape, backend, resolution=resolution, color_at=color_at)
+        out[f"{color_at}_seconds"] = round(time.perf_counter() - start, 3)
+        out[f"{color_at}_queries"] = int(results[color_at].queries)
+    out["face_agreement"] = round(float(np.mean(results["grid"].face_part == results["faces"].face_part)), 4)
+    out["stages_seconds_grid_colouring"] = {k: round(v, 3) for k, v in results["grid"].timings.items()}
+    return out
+
+
+def incremental_updates(backend, shape, resolution: int = 64) -> list[dict]:
+    """Edit-to-mesh after move / rotate / scale: full re-decode vs incremental update."""
+    from splice_core.editor import Editor
+    from splice_core.meshing.incremental import edit_stale_region
+
+    volumes = [float(np.prod(p.g.radii)) for p in shape.parts]
+    picks = {"smallest": int(np.argmin(volumes)), "largest": int(np.argmax(volumes))}
+    edits = {
+        "move": {"offset": (0.06, 0.0, 0.04)},
+        "rotate": {"axis": (0, 1, 0), "degrees": 20.0},
+        "scale": {"factors": 1.2},
+    }
+    rows = []
+    for which, index in picks.items():
+        for op, params in edits.items():
+            editor = Editor(shape)
+            before = decode_mesh(editor.shape, backend, resolution=resolution)
+            editor.apply(op, parts=index, **params)
+            after = editor.shape
+            start = time.perf_counter()
+            full = decode_mesh(after, backend, resolution=resolution)
+            t_full = time.perf_counter() - start
+            start = time.perf_counter()
+            update = decode_mesh(after, backend, resolution=resolution, previous=before, previous_shape=shape)
+            t_update = time.perf_counter() - start
+            stale = edit_stale_region(before.grid.spec, shape, after)
+            both = update.grid.evaluated & full.grid.evaluated & ~stale
+            a, b = full.grid.volume > 0, update.grid.volume > 0
+            rows.append({
+                "part": which, "label": shape.parts[index].label, "op": op,
+                "full_seconds": round(t_full, 3), "full_queries": int(full.grid_queries),
+                "update_seconds": round(t_update, 3), "update_queries": int(update.grid_queries),
+                "stale_fraction": round(float(stale.mean()), 4),
+                "max_abs_logit_error_outside_stale": round(
+                    float(np.abs(update.grid.volume - full.grid.volume)[both].max(initial=0.0)), 4),
+                "sign_flips": int((a != b).sum()),
+                "iou_update_vs_full": round(float((a & b).sum() / max((a | b).sum(), 1)), 5),
+            })
+    return rows
 
 
 def main() -> None:
@@ -119,14 +193,9 @@ def main() -> None:
             meshing.append(row)
     report["meshing"] = meshing
 
-    from splice_core.editor import Editor
-
-    editor = Editor(shapes[0])
-    decode_mesh(editor.shape, backend, resolution=64)
-    editor.apply("move", parts=0, offset=(0.05, 0, 0))
-    start = time.perf_counter()
-    decode_mesh(editor.shape, backend, resolution=64)
-    report["edit_to_mesh_seconds_64"] = round(time.perf_counter() - start, 3)
+    report["profile_decoder_call"] = decoder_profile(backend, shapes[0])
+    report["colouring_64"] = colouring(backend, shapes[0])
+    report["edit_to_mesh_64"] = incremental_updates(backend, shapes[0])
     print(json.dumps(report, indent=2))
 
 

@@ -10,6 +10,8 @@ import os
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from splice_core.errors import InvalidValueError
 from splice_core.plugins import PluginRegistry
 from splice_core.shape import PartShape
@@ -56,21 +58,52 @@ def decode_mesh(
     resolution: int = 128,
     method: str = "coarse_to_fine",
     split_parts: bool = False,
+    *,
+    previous: Any | None = None,
+    previous_shape: PartShape | None = None,
+    color_at: str = "grid",
     **meshing_options: Any,
 ) -> Any:
     """Mesh a shape's occupancy field; faces coloured by the part each point attends to.
 
+    Args:
+        shape: the shape to mesh.
+        backend: a decoder backend (:func:`make_backend`).
+        resolution, method, split_parts: see :func:`splice_core.meshing.mesh_field`.
+        previous, previous_shape: the :class:`~splice_core.meshing.MeshResult` of an
+            earlier shape of the same edit session and that shape. When given (same
+            resolution and bounds, and a decoder whose attention is local), only the
+            region the edit can have changed is re-evaluated
+            (:mod:`splice_core.meshing.incremental`).
+        color_at: ``"grid"`` (default: part labels recorded while sampling, no extra
+            queries), ``"faces"`` or ``"vertices"``.
     Returns:
         :class:`splice_core.meshing.MeshResult` (``.mesh`` is a ``trimesh.Trimesh``).
     """
-    from splice_core.meshing import mesh_field
+    from splice_core.meshing import DEFAULT_BOUNDS, mesh_field
+    from splice_core.meshing.grid import as_bounds
+    from splice_core.meshing.incremental import edit_stale_region, region_is_local
 
     if shape.n_valid == 0:
         raise InvalidValueError("the shape has no valid parts to decode")
+    reuse: dict[str, Any] = {}
+    grid = getattr(previous, "grid", None)
+    if (
+        grid is not None
+        and previous_shape is not None
+        and grid.spec.resolution == resolution
+        and (grid.labels is not None or color_at != "grid")
+        and region_is_local(getattr(getattr(backend, "model", None), "config", None))
+    ):
+        bounds = as_bounds(meshing_options.get("bounds", DEFAULT_BOUNDS))
+        if np.array_equal(bounds, grid.spec.bounds):
+            reuse = {"previous": grid, "stale": edit_stale_region(grid.spec, previous_shape, shape)}
     return mesh_field(
         backend.field(shape, with_attention=True),
         resolution=resolution,
         method=method,
         split_parts=split_parts,
+        color_at=color_at,
+        **reuse,
         **meshing_options,
     )

@@ -2,13 +2,17 @@
 
 ``splice data prepare --real /work/shared/data --procedural 100 --out cache/data``
 preprocesses the real set (its own train/test split) and 100 procedural shapes per
-category (train) into training records.
+category (train) into training records; ``splice data encode cache/data --out set.npz``
+encodes them with a checkpoint for diffusion training.
 """
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
+
+# First seed of procedural test shapes; training seeds count up from --seed (0).
+PROCEDURAL_TEST_SEED = 100_000
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -26,7 +30,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     prepare.add_argument("--real", type=Path, default=None, metavar="DIR",
                          help="real data folder with index.csv (e.g. /work/shared/data)")
     prepare.add_argument("--procedural", type=int, default=0, metavar="N",
-                         help="procedural shapes per category (default 0)")
+                         help="procedural training shapes per category (default 0)")
+    prepare.add_argument("--procedural-test", type=int, default=0, metavar="N",
+                         help="procedural test shapes per category, seeds from "
+                         f"{PROCEDURAL_TEST_SEED} so they never overlap the training seeds (default 0)")
     prepare.add_argument("--out", type=Path, required=True, metavar="DIR",
                          help="output dataset folder")
     prepare.add_argument("--voxel-res", type=int, default=32, metavar="R",
@@ -43,6 +50,20 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     prepare.add_argument("--quiet", action="store_true", help="no progress bar")
     prepare.set_defaults(func=run_prepare)
 
+    encode = commands.add_parser(
+        "encode",
+        help="encode prepared datasets into one shape-set file (the diffusion model's training data)",
+        description="Encode every record of one or more prepared dataset folders with a SPLICE "
+        "checkpoint into a shape-set file that `splice diffusion-train --data` reads.",
+    )
+    encode.add_argument("datasets", type=Path, nargs="+", metavar="DIR", help="prepared dataset folders")
+    encode.add_argument("--out", type=Path, required=True, metavar="FILE", help="output shape-set file (.npz)")
+    encode.add_argument("--split", choices=("train", "test", "all"), default="train",
+                        help="which split to encode (default train: never diffuse on the test split)")
+    encode.add_argument("--checkpoint", type=Path, default=None, help="SPLICE checkpoint folder (default: bundled)")
+    encode.add_argument("--quiet", action="store_true", help="no progress bar")
+    encode.set_defaults(func=run_encode)
+
 
 def run_prepare(args: argparse.Namespace) -> int:
     """Handler of ``data prepare``; returns the process exit code."""
@@ -56,8 +77,10 @@ def run_prepare(args: argparse.Namespace) -> int:
             items += real_items(args.real)
         if args.procedural:
             items += procedural_items(args.procedural, seed=args.seed)
+        if args.procedural_test:
+            items += procedural_items(args.procedural_test, seed=PROCEDURAL_TEST_SEED, split="test")
         if not items:
-            print("nothing to prepare: give --real DIR and/or --procedural N")
+            print("nothing to prepare: give --real DIR and/or --procedural N / --procedural-test N")
             return 2
         manifest = prepare_dataset(
             items, args.out, voxel_resolution=args.voxel_res,
@@ -71,4 +94,35 @@ def run_prepare(args: argparse.Namespace) -> int:
     splits = {s: sum(e["split"] == s for e in shapes) for s in ("train", "test")}
     print(f"{len(shapes)} shapes in {args.out} (train {splits['train']}, test "
           f"{splits['test']}); {len(manifest['failed'])} failed")
+    return 0
+
+
+def run_encode(args: argparse.Namespace) -> int:
+    """Handler of ``data encode``; returns the process exit code."""
+    import torch
+
+    from splice_core.data.errors import ShapeDataError
+    from splice_core.data.record_dataset import RecordDataset
+    from splice_core.decoding import load_model
+    from splice_core.diffusion.encode import encode_training_set
+    from splice_core.diffusion.shape_set import save_shape_set
+    from splice_core.errors import SpliceError
+
+    try:
+        model = load_model(args.checkpoint)
+        shapes = []
+        split = None if args.split == "all" else args.split
+        for folder in args.datasets:
+            dataset = RecordDataset(folder, split=split)
+            with torch.inference_mode():
+                shapes += encode_training_set(model, dataset, progress=not args.quiet)
+        if not shapes:
+            print(f"error: no {args.split} shapes in {', '.join(map(str, args.datasets))}")
+            return 1
+        save_shape_set(shapes, args.out)
+    except (ShapeDataError, SpliceError) as exc:
+        print(f"error: {exc}")
+        return 1
+    parts = sum(len(shape) for shape in shapes)
+    print(f"{len(shapes)} shapes ({parts} parts) -> {args.out}")
     return 0

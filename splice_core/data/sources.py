@@ -93,8 +93,6 @@ def procedural_items(
     Raises:
         ShapeDataError: the generator is not importable, or an unknown category.
     """
-    from .canonical import canonicalize
-
     if generator is None:
         try:
             generator = importlib.import_module("splice_core.data.procedural")
@@ -108,20 +106,28 @@ def procedural_items(
     if unknown:
         raise ShapeDataError(f"procedural generator has no categories {unknown} (has {known})")
 
-    def make(category: str, s: int) -> SegmentedMesh:
-        return canonicalize(generator.generate(category, s))
-
+    # Modules do not pickle, so worker processes get the module's name and import it.
+    source = generator.__name__ if isinstance(generator, ModuleType) else generator
     return [
         ShapeItem(
             key=f"procedural/{category}/{s:06d}",
             category=category,
             split=split,
             source="procedural",
-            load=_Loader(make, (category, s)),
+            load=_Loader(_procedural_shape, (source, category, s)),
         )
         for category in categories
         for s in range(seed, seed + n_per_category)
     ]
+
+
+def _procedural_shape(generator: str | Any, category: str, seed: int) -> SegmentedMesh:
+    """One generated shape in the canonical frame; ``generator`` is a module name or an object."""
+    from .canonical import canonicalize
+
+    if isinstance(generator, str):
+        generator = importlib.import_module(generator)
+    return canonicalize(generator.generate(category, seed))
 
 
 @attrs.frozen

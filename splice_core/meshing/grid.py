@@ -99,12 +99,15 @@ class GridLogits:
             an interpolated estimate (coarse-to-fine), not a field query.
         evaluated: ``spec.shape`` bool, True where ``volume`` holds a field query.
         queries: number of points the field was asked for.
+        labels: ``spec.shape`` int16 part index per evaluated sample (argmax of the
+            field's part weights; -1 where unknown), when recorded; else None.
     """
 
     spec: GridSpec
     volume: np.ndarray
     evaluated: np.ndarray
     queries: int
+    labels: np.ndarray | None = None
 
 
 def evaluate_on_grid(

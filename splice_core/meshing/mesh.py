@@ -16,12 +16,13 @@ from splice_core.meshing.coarse_to_fine import (
     coarse_to_fine_logits,
 )
 from splice_core.meshing.field import DEFAULT_BATCH_SIZE, FieldFn, evaluate_field
-from splice_core.meshing.grid import DEFAULT_BOUNDS, BoundsLike, GridLogits, dense_logits
+from splice_core.meshing.grid import DEFAULT_BOUNDS, BoundsLike, GridLogits, GridSpec, dense_logits
+from splice_core.meshing.grid_field import GridField, face_labels_from_grid
 from splice_core.meshing.palette import NEUTRAL_COLOR, part_colors
 from splice_core.meshing.surface import extract_surface
 
 MeshingMethod = Literal["coarse_to_fine", "dense"]
-ColorAt = Literal["faces", "vertices"]
+ColorAt = Literal["faces", "vertices", "grid"]
 
 
 @attrs.frozen(eq=False)
@@ -39,6 +40,8 @@ class MeshResult:
         grid_queries: field queries spent sampling the grid.
         color_queries: field queries spent colouring faces.
         timings: seconds per stage: ``grid``, ``surface``, ``color``, ``split``, ``total``.
+        grid: the sampled grid (logits, which samples were queried, part labels when
+            coloured from the grid); what :mod:`.incremental` updates after an edit.
     """
 
     mesh: trimesh.Trimesh
@@ -47,6 +50,7 @@ class MeshResult:
     grid_queries: int
     color_queries: int
     timings: dict[str, float]
+    grid: GridLogits | None = None
 
     @property
     def queries(self) -> int:
@@ -64,17 +68,36 @@ def sample_grid(
     batch_size: int = DEFAULT_BATCH_SIZE,
     coarse_resolution: int = DEFAULT_COARSE_RESOLUTION,
     band: float = DEFAULT_BAND,
+    record_labels: bool = False,
+    previous: GridLogits | None = None,
+    stale: np.ndarray | None = None,
 ) -> GridLogits:
     """Sample ``field_fn`` on the ``resolution`` grid with the chosen method.
 
     ``coarse_to_fine`` falls back to a dense evaluation when ``resolution`` is not
     greater than ``coarse_resolution``. See
     :func:`~splice_core.meshing.coarse_to_fine.coarse_to_fine_logits` for the rest.
+
+    Args:
+        record_labels: also keep the argmax part per queried sample (``labels``).
+        previous, stale: answer from ``previous`` wherever it queried a sample and
+            ``stale`` (a bool volume of the grid's shape) is False; see
+            :class:`~splice_core.meshing.grid_field.GridField`. ``queries`` then counts
+            only the points really sent to the field.
     """
-    if method == "dense" or (method == "coarse_to_fine" and resolution <= coarse_resolution):
-        return dense_logits(field_fn, resolution, bounds=bounds, batch_size=batch_size)
-    if method == "coarse_to_fine":
-        return coarse_to_fine_logits(
+    if method not in ("coarse_to_fine", "dense"):
+        raise InvalidValueError(f"method must be 'coarse_to_fine' or 'dense', got {method!r}")
+    wrapper = None
+    if record_labels or previous is not None:
+        wrapper = GridField(
+            field_fn, GridSpec(bounds=bounds, resolution=resolution),
+            record_labels=record_labels, previous=previous, stale=stale,
+        )
+        field_fn = wrapper
+    if method == "dense" or resolution <= coarse_resolution:
+        grid = dense_logits(field_fn, resolution, bounds=bounds, batch_size=batch_size)
+    else:
+        grid = coarse_to_fine_logits(
             field_fn,
             resolution,
             bounds=bounds,
@@ -83,7 +106,9 @@ def sample_grid(
             band=band,
             batch_size=batch_size,
         )
-    raise InvalidValueError(f"method must be 'coarse_to_fine' or 'dense', got {method!r}")
+    if wrapper is None:
+        return grid
+    return attrs.evolve(grid, queries=wrapper.queried, labels=wrapper.labels)
 
 
 def face_parts(
@@ -152,6 +177,8 @@ def mesh_field(
     color_by_part: bool = True,
     color_at: ColorAt = "faces",
     split_parts: bool = False,
+    previous: GridLogits | None = None,
+    stale: np.ndarray | None = None,
 ) -> MeshResult:
     """Mesh the ``level`` iso-surface of a field and colour its faces by part.
 
@@ -167,8 +194,12 @@ def mesh_field(
             :mod:`~splice_core.meshing.coarse_to_fine`).
         color_by_part: query the part weights to colour faces; False paints every face
             neutral grey and leaves ``face_part`` None.
-        color_at: where to query the part weights, see :func:`face_parts`.
+        color_at: where to query the part weights, see :func:`face_parts`; ``"grid"``
+            takes each face's part from the grid samples at its vertices (labels kept
+            while sampling: no extra queries).
         split_parts: also return one sub-mesh per part.
+        previous, stale: reuse an earlier grid outside ``stale``, see :func:`sample_grid`
+            and :mod:`~splice_core.meshing.incremental`.
     Returns:
         :class:`MeshResult`.
     """
@@ -182,13 +213,28 @@ def mesh_field(
         batch_size=batch_size,
         coarse_resolution=coarse_resolution,
         band=band,
+        record_labels=color_by_part and color_at == "grid",
+        previous=previous,
+        stale=stale,
     )
     t_grid = time.perf_counter()
     mesh = extract_surface(grid, level=level)
     t_surface = time.perf_counter()
 
     face_part, color_queries = (None, 0)
-    if color_by_part:
+    if color_by_part and color_at == "grid":
+        face_part = face_labels_from_grid(grid.labels, grid.spec, mesh.vertices, mesh.faces)
+        unknown = np.flatnonzero(face_part < 0)
+        if unknown.size:  # e.g. caps on the grid boundary: ask the field there
+            weights = evaluate_field(
+                field_fn, mesh.triangles_center[unknown], batch_size=batch_size, want_weights=True
+            ).part_weights
+            color_queries = int(unknown.size)
+            if weights is None:
+                face_part = None
+            else:
+                face_part[unknown] = np.argmax(weights, axis=1)
+    elif color_by_part:
         face_part, color_queries = face_parts(
             field_fn, mesh, color_at=color_at, batch_size=batch_size
         )
@@ -207,6 +253,7 @@ def mesh_field(
         parts=parts,
         grid_queries=grid.queries,
         color_queries=color_queries,
+        grid=grid,
         timings={
             "grid": t_grid - start,
             "surface": t_surface - t_grid,

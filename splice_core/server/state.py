@@ -197,8 +197,12 @@ class EditorState:
                 self._meshes.move_to_end(id(shape))
                 return cached
             start = time.perf_counter()
+            # Re-evaluate only where the edit can have changed the field, starting from
+            # the last mesh decoded (usually the shape just before the edit).
+            last = self._last_decode
+            reuse = {} if last is None or last.result is None else {"previous": last.result, "previous_shape": last.shape}
             result = (
-                decode_mesh(shape, self.backend, resolution=self.resolution, method=self.method)
+                decode_mesh(shape, self.backend, resolution=self.resolution, method=self.method, **reuse)
                 if shape.n_valid
                 else None
             )
