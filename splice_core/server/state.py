@@ -200,7 +200,9 @@ class EditorState:
             # Re-evaluate only where the edit can have changed the field, starting from
             # the last mesh decoded (usually the shape just before the edit).
             last = self._last_decode
-            reuse = {} if last is None or last.result is None else {"previous": last.result, "previous_shape": last.shape}
+            reuse = {}
+            if last is not None and last.result is not None:
+                reuse = {"previous": last.result, "previous_shape": last.shape}
             result = (
                 decode_mesh(shape, self.backend, resolution=self.resolution, method=self.method, **reuse)
                 if shape.n_valid
