@@ -60,6 +60,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     encode.add_argument("--out", type=Path, required=True, metavar="FILE", help="output shape-set file (.npz)")
     encode.add_argument("--split", choices=("train", "test", "all"), default="train",
                         help="which split to encode (default train: never diffuse on the test split)")
+    encode.add_argument("--sources", nargs="+", default=None, metavar="SOURCE",
+                        help="only records of these sources (e.g. partnet psb procedural)")
     encode.add_argument("--checkpoint", type=Path, default=None, help="SPLICE checkpoint folder (default: bundled)")
     encode.add_argument("--quiet", action="store_true", help="no progress bar")
     encode.set_defaults(func=run_encode)
@@ -113,7 +115,7 @@ def run_encode(args: argparse.Namespace) -> int:
         shapes = []
         split = None if args.split == "all" else args.split
         for folder in args.datasets:
-            dataset = RecordDataset(folder, split=split)
+            dataset = RecordDataset(folder, split=split, sources=args.sources)
             with torch.inference_mode():
                 shapes += encode_training_set(model, dataset, progress=not args.quiet)
         if not shapes:

@@ -96,6 +96,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--grid-sample", type=int, default=None, metavar="N",
         help="estimate the 64³ metrics on N random grid points per shape (default: the full grid)",
     )
+    report = parser.add_argument_group(
+        "report", "with --report: the full markdown report (reconstruction CD/EMD/ACC with floors, editing "
+        "fidelity of every op, sequential robustness, ablations, qualitative figure)"
+    )
+    report.add_argument("--report", default=None, metavar="DIR", help="write report.md, results.json and PNGs here")
+    report.add_argument("--ablation", action="append", default=[], metavar="NAME=CHECKPOINT",
+                        help="also evaluate this checkpoint as an ablation row (repeatable)")
+    report.add_argument("--ablation-notes", default="", help="text placed under the ablation table")
+    report.add_argument("--real", type=int, default=None, metavar="N",
+                        help="real test shapes per category (default all)")
+    report.add_argument("--procedural-per-category", type=int, default=3, metavar="N",
+                        help="procedural test shapes per category in the report (default 3)")
+    report.add_argument("--quick", action="store_true", help="tiny grids and one shape per group (a smoke test)")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -104,9 +117,52 @@ def main(argv: list[str] | None = None) -> int:
     return run(parser.parse_args(argv))
 
 
+def run_report(args: argparse.Namespace) -> int:
+    """``splice eval --report DIR``: write the markdown report; returns the exit code."""
+    import shlex
+
+    import attrs
+
+    from splice_core.data import RecordDataset
+    from splice_core.decoding import load_model, make_backend
+    from splice_core.errors import SpliceError
+    from splice_core.evaluation.report import ReportConfig, quick_config, write_report
+
+    cfg = quick_config() if args.quick else ReportConfig(
+        real_per_category=args.real, procedural_per_category=args.procedural_per_category
+    )
+    checkpoints = {"default" if args.checkpoint is None else str(args.checkpoint): args.checkpoint}
+    for spec in args.ablation:
+        name, sep, path = spec.partition("=")
+        if not sep or not name or not path:
+            print(f"error: --ablation expects NAME=CHECKPOINT, got {spec!r}")
+            return 2
+        checkpoints[name] = path
+    try:
+        backends = {
+            name: make_backend("eager", model=load_model(path), device="cpu", autocast_bf16=not args.fp32)
+            for name, path in checkpoints.items()
+        }
+        dataset = RecordDataset(args.data, split="test")
+        path = write_report(
+            args.report, dataset, backends, cfg,
+            command="splice eval " + " ".join(shlex.quote(a) for a in sys.argv[2:]),
+            progress=lambda line: print(line, file=sys.stderr, flush=True),
+            ablation_notes=args.ablation_notes,
+        )
+    except (SpliceError, ValueError, OSError) as exc:
+        print(f"error: {exc}")
+        return 1
+    print(f"report: {path} ({attrs.asdict(cfg)})")
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     """Evaluate and print the JSON report; returns the exit code."""
     import torch
+
+    if getattr(args, "report", None):
+        return run_report(args)
 
     from splice_core.atomic import write_text_atomic
     from splice_core.data import RecordDataset

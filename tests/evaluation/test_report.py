@@ -1,0 +1,73 @@
+"""The evaluation report: exact edited ground truth, and a quick run on a tiny model."""
+
+from __future__ import annotations
+
+import json
+
+import attrs
+import numpy as np
+import pytest
+
+from splice_core.data.prepare import prepare_dataset
+from splice_core.data.record_dataset import RecordDataset
+from splice_core.data.sources import procedural_items
+from splice_core.encoding import encode_record
+from splice_core.evaluation.edits import EVAL_OPS, largest_part, make_edit, truth_parts, union_occupancy
+from splice_core.evaluation.report import corner_points, quick_config, write_report
+from tests.tiny_models import tiny_model
+
+
+@pytest.fixture(scope="module")
+def tiny_dataset(tmp_path_factory):
+    out = tmp_path_factory.mktemp("evalset")
+    items = procedural_items(1, categories=["chair", "table"], seed=100_000, split="test")
+    # the same shapes again as a stand-in "real" source, so both table sections appear
+    items += [attrs.evolve(i, key=i.key.replace("procedural", "fixture"), source="fixture") for i in items]
+    prepare_dataset(items, out, voxel_resolution=8, occupancy_resolution=24, n_surface=1024, progress=False)
+    return RecordDataset(out, split="test")
+
+
+def test_edited_truth_is_the_transformed_part(tiny_dataset) -> None:
+    model = tiny_model(seed=0)
+    record = tiny_dataset[0]
+    shape = encode_record(model, record)
+    parts = truth_parts(record)
+    index = largest_part(record)
+    points = corner_points(24)
+    move = make_edit("move", shape, record)
+    offset = np.asarray(move.params["offset"])
+    np.testing.assert_array_equal(move.truth[index].occupancy(points), parts[index].occupancy(points - offset))
+    assert move.truth[index].occupancy(points).sum() > 0
+    delete = make_edit("delete", shape, record)
+    expected = union_occupancy([p for i, p in enumerate(parts) if i != index], points)
+    np.testing.assert_array_equal(union_occupancy(delete.truth, points), expected)
+    copy = make_edit("copy", shape, record)
+    assert len(copy.truth) == len(parts) + 1 and copy.edited == (index, len(parts))
+    scale = make_edit("scale", shape, record)
+    # scaling ×1.3 about the centre grows the part's volume by about 1.3³
+    ratio = scale.truth[index].occupancy(points).sum() / parts[index].occupancy(points).sum()
+    assert 1.6 < ratio < 2.8
+    with pytest.raises(ValueError, match="donor"):
+        make_edit("mix", shape, record)
+    with pytest.raises(ValueError, match="unknown evaluation op"):
+        make_edit("twist", shape, record)
+
+
+def test_quick_report_on_a_tiny_model(tiny_dataset, tmp_path) -> None:
+    from splice_backends.eager import EagerBackend
+
+    backends = {"tiny": EagerBackend(tiny_model(seed=1)), "tiny-b": EagerBackend(tiny_model(seed=2))}
+    path = write_report(tmp_path / "report", tiny_dataset, backends, quick_config())
+    text = path.read_text()
+    assert "| group | shapes | IoU | CD | EMD | ACC |" in text
+    assert "## Ablations" in text and "tiny-b" in text
+    for name in ("qualitative.png", "sequence.png", "results.json"):
+        assert (tmp_path / "report" / name).stat().st_size > 0
+    results = json.loads((tmp_path / "report" / "results.json").read_text())["results"]["tiny"]
+    assert set(results["reconstruction"]) == {"real/chair", "real/table", "procedural/chair", "procedural/table"}
+    assert set(results["editing"]["procedural"]) == set(EVAL_OPS)
+    floor = results["reconstruction"]["procedural/chair"]
+    # two samplings of one surface are closer than anything a random network decodes
+    assert 0 < floor["cd_sampling_floor"] < 50
+    assert len(results["sequence"]) == 1 and len(results["sequence"][0]) == 3
+    assert all(0.0 <= v <= 1.0 for v in results["sequence"][0])
