@@ -9,10 +9,20 @@ the architecture only. The machines are shared; compare numbers from one run.
 
 ``--quality`` also runs :func:`extreme_edit_experiment` and :func:`generation_quality`
 on synthetic box chairs, using :func:`ellipsoid_point_cloud` as the stand-in for the
-decoder (it sees the poses only, not ``z``); wire a real decoder in by passing any
-``PartShape -> (N, 3) points`` callable to those functions.
+decoder (it sees the poses only, not ``z``).
+
+``--real DATA`` runs them for real: shapes are decoded with the SPLICE checkpoint
+(``--decoder``, default the bundled one) and meshed, and the references are the real
+test split of the prepared dataset ``DATA`` (ground-truth surface samples). Beside the
+generated set it scores two reference sets through the same metric, so the numbers
+have a scale: the real *train* split (what a perfect generator of the data would get)
+and the test shapes encoded and decoded by the autoencoder (the decoder's own floor).
+The extreme edit on the real test shapes also counts connected components of the
+meshes (floating fragments) and the IoU of the decoded occupancy to the un-stretched
+shape's, before and after refinement.
 
     python benchmarks/diffusion.py [--checkpoint DIR] [--tiny] [--repeats 3] [--threads N] [--quality]
+    python benchmarks/diffusion.py --checkpoint DIR --real cache/data [--decoder DIR] [--generate 16]
 """
 
 from __future__ import annotations
@@ -188,6 +198,85 @@ def timings(model: DiffusionModel, shape: PartShape, repeats: int = 3) -> dict[s
     }
 
 
+def mesh_fragments(mesh: Any) -> dict[str, float]:
+    """Connected components of a mesh and the share of its area outside the largest one."""
+    import trimesh
+
+    if len(mesh.faces) == 0:
+        return {"components": 0, "stray_area_fraction": float("nan")}
+    labels = trimesh.graph.connected_component_labels(mesh.face_adjacency, node_count=len(mesh.faces))
+    area = np.bincount(labels, weights=mesh.area_faces)
+    return {"components": int(len(area)), "stray_area_fraction": float(1.0 - area.max() / area.sum())}
+
+
+def real_quality(
+    model: DiffusionModel, backend: Any, data: Path, n_generate: int, n_extreme: int, resolution: int, seed: int = 0
+) -> dict[str, Any]:
+    """Generation quality against the real test split, and the extreme edit on real test shapes."""
+    from splice_core.data.record_dataset import RecordDataset
+    from splice_core.encoding import encode_record
+    from splice_core.metrics.sampling import sample_surface
+
+    n_points = 2048
+    rng = np.random.default_rng(seed)
+
+    def record_points(record: Any) -> np.ndarray:
+        pts = np.asarray(record.surface_points, np.float64)
+        return pts[rng.choice(len(pts), min(n_points, len(pts)), replace=False)]
+
+    def shape_points(shape: PartShape) -> tuple[np.ndarray, Any]:
+        mesh = decode_mesh_grid(backend, shape, resolution)[0]
+        if len(mesh.faces) == 0:
+            return np.zeros((1, 3)), mesh
+        return sample_surface(mesh, n_points, seed), mesh
+
+    test = [r for r in RecordDataset(data, split="test") if r.source != "procedural"]
+    train = [r for r in RecordDataset(data, split="train") if r.source != "procedural"]
+    references = [record_points(r) for r in test]
+    encoded = [encode_record(backend.model, r) for r in test]
+    start = time.perf_counter()
+    generated = generate_shapes(model, n=n_generate, seed=seed, steps=100)
+    gen_seconds = time.perf_counter() - start
+    generated_points = [shape_points(s)[0] for s in generated]
+    train_points = [record_points(r) for r in rng.permutation(np.array(train, dtype=object))[:n_generate]]
+    out: dict[str, Any] = {
+        "references": f"{len(test)} real test shapes (ground-truth surface samples, {n_points} points)",
+        "generated": mmd_cov_cd(generated_points, references)
+        | {"parts_mean": float(np.mean([s.n_valid for s in generated])), "seconds_total": round(gen_seconds, 2)},
+        "real_train_split": mmd_cov_cd(train_points, references),
+        "autoencoded_test_shapes": mmd_cov_cd([shape_points(s)[0] for s in encoded], references),
+    }
+
+    rows = []
+    for k, shape in enumerate(encoded[:n_extreme]):
+        edited = stretch_edit(shape)
+        refined = refine_shape(model, edited, t=100, keep_positions=True, seed=seed + k)
+        results = {name: decode_mesh_grid(backend, s, resolution) for name, s in
+                   (("original", shape), ("edited", edited), ("refined", refined))}
+        row = {}
+        for name in ("edited", "refined"):
+            mesh, occupied = results[name]
+            row[name] = mesh_fragments(mesh) | {"iou_to_unstretched": _iou(occupied, results["original"][1])}
+        row["original"] = mesh_fragments(results["original"][0])
+        rows.append(row)
+    summary = {}
+    for name in ("original", "edited", "refined"):
+        summary[name] = {key: float(np.nanmean([r[name][key] for r in rows])) for key in rows[0][name]}
+    out["extreme_edit_real"] = {"shapes": len(rows), "stretch": 2.0, "squash": 0.6, "t": 100, "mean": summary}
+    return out
+
+
+def decode_mesh_grid(backend: Any, shape: PartShape, resolution: int) -> tuple[Any, np.ndarray]:
+    from splice_core.decoding import decode_mesh
+
+    result = decode_mesh(shape, backend, resolution=resolution)
+    return result.mesh, result.grid.volume > 0
+
+
+def _iou(a: np.ndarray, b: np.ndarray) -> float:
+    return float((a & b).sum() / max((a | b).sum(), 1))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--checkpoint", type=Path, help="trained diffusion checkpoint (default: random weights)")
@@ -196,6 +285,11 @@ def main() -> None:
     parser.add_argument("--threads", type=int, help="torch.set_num_threads")
     parser.add_argument("--quality", action="store_true", help="also run the extreme-edit and MMD/COV experiments")
     parser.add_argument("--quality-shapes", type=int, default=32)
+    parser.add_argument("--real", type=Path, help="prepared dataset: score against its real test split")
+    parser.add_argument("--decoder", type=Path, help="SPLICE checkpoint that decodes shapes (default: bundled)")
+    parser.add_argument("--generate", type=int, default=16, help="with --real: shapes to generate")
+    parser.add_argument("--extreme", type=int, default=8, help="with --real: real test shapes to stretch")
+    parser.add_argument("--resolution", type=int, default=64, help="with --real: meshing resolution")
     args = parser.parse_args()
     if args.threads:
         torch.set_num_threads(args.threads)
@@ -220,6 +314,11 @@ def main() -> None:
     if args.quality:
         report["extreme_edit"] = extreme_edit_experiment(model, shapes, ellipsoid_point_cloud)
         report["generation"] = generation_quality(model, shapes, ellipsoid_point_cloud)
+    if args.real is not None:
+        from splice_core.decoding import load_model, make_backend
+
+        backend = make_backend("eager", model=load_model(args.decoder), device="cpu", autocast_bf16=True)
+        report["real"] = real_quality(model, backend, args.real, args.generate, args.extreme, args.resolution)
     print(json.dumps(report, indent=2))
 
 

@@ -54,7 +54,27 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="a shape to mix parts from: a shape/session file or sample:NAME (repeatable)",
     )
     parser.add_argument("--session", type=Path, default=None, help="where Save writes the session")
+    parser.add_argument(
+        "--diffusion", type=Path, default=None,
+        help="diffusion checkpoint for the refine op (default: the bundled one, when present)",
+    )
     parser.set_defaults(func=run)
+
+
+def load_diffusion_service(directory: Path | None) -> tuple[object | None, str]:
+    """The diffusion model for ``refine`` and a line saying what was loaded.
+
+    An explicit ``directory`` must hold a checkpoint; the bundled default is optional
+    (without it the editor works, and ``refine`` says what is missing).
+    """
+    from splice_core.diffusion.checkpoint import DEFAULT_DIFFUSION_DIR, load_diffusion
+
+    folder = directory or DEFAULT_DIFFUSION_DIR
+    if not (Path(folder) / "config.json").is_file():
+        if directory is not None:
+            raise InvalidValueError(f"--diffusion {directory}: no diffusion checkpoint there (no config.json)")
+        return None, "refine unavailable: no bundled diffusion checkpoint"
+    return load_diffusion(folder), f"refine uses the diffusion model in {folder}"
 
 
 def open_target(target: str) -> tuple[Editor, Path]:
@@ -78,6 +98,10 @@ def run(args: argparse.Namespace) -> int:
     editor, session_path = open_target(args.target)
     session_path = args.session or session_path
     shape = editor.shape
+    diffusion, diffusion_line = load_diffusion_service(args.diffusion)
+    if diffusion is not None:
+        editor.services["diffusion"] = diffusion
+    print(diffusion_line, flush=True)
     editor.add_reference("original", editor.history.original)
     editor.add_reference("sample-chair", sample_shape("chair"))
 

@@ -177,6 +177,7 @@ class EditorState:
                     for name, s in sorted(self.editor.references.items())
                 ],
                 "backend": self.backend_label,
+                "refine": "diffusion" in self.editor.services and "refine" in self.editor.ops,
                 "resolution": self.resolution,
                 "session_path": str(self.session_path),
                 "export_path": str(self.export_path),

@@ -213,3 +213,45 @@ def test_resolution_is_checked(make_state):
         make_state(resolution=48)
     assert make_state(resolution=48, method="dense").resolution == 48
 
+
+
+def _tiny_backend():
+    import torch
+
+    torch.manual_seed(0)
+    config = ModelConfig(
+        voxel_resolution=8, latent_dim=8, encoder_feature_dim=16, pose_feature_dim=16, mixer_hidden_dim=16,
+        embed_dim=16, width=16, heads=4, cross_attention_layers=2, point_frequencies=3, pose_frequencies=2,
+    )
+    return EagerBackend(SpliceModel(config).eval(), device="cpu")
+
+
+def test_an_edit_re_decodes_only_the_stale_region(make_state):
+    backend = _tiny_backend()
+    state = make_state(shape=geometric_chair(dim_z=8), backend=backend, resolution=32, method="dense")
+    first = state.mesh()
+    state.select(3)
+    state.apply("move", {"offset": [0.05, 0.0, 0.0]})
+    update = state.mesh()
+    assert 0 < update.result.grid_queries < first.result.grid_queries / 2
+    state.undo()
+    again = state.mesh()  # the shape before the edit is still cached: no decode at all
+    assert again is first
+
+
+def test_refine_from_the_editor_uses_the_diffusion_service(make_state):
+    from tests.diffusion.diffusion_helpers import random_tiny_model
+
+    state = make_state(shape=geometric_chair(dim_z=8), backend=_tiny_backend(), resolution=16)
+    assert state.snapshot()["refine"] is False
+    with pytest.raises(InvalidValueError, match="diffusion"):
+        state.apply("refine", {"t": 50})
+    assert len(state.editor.history.entries) == 0
+    state.editor.services["diffusion"] = random_tiny_model()
+    assert state.snapshot()["refine"] is True
+    state.select(0)
+    state.apply("refine", {"t": 50, "steps": 5, "keep_parts": [0]})
+    after = state.shape
+    assert state.snapshot()["history"]["entries"][-1]["op"] == "refine"
+    assert after.parts[0] == geometric_chair(dim_z=8).parts[0]  # the held part is unchanged
+    assert any(a != b for a, b in zip(after.parts[1:], geometric_chair(dim_z=8).parts[1:], strict=True))

@@ -30,6 +30,7 @@ class EditorPage {
       mix: (body) => this.#post('/api/mix', body),
       loadSource: (spec) => this.#post('/api/sources', { spec }),
       apply: (op, params) => this.#post('/api/apply', { op, params, raw: true }),
+      refine: (params) => this.#post('/api/apply', { op: 'refine', params }),
       save: (path) => this.#post('/api/save', { path }).then((r) => r && this.#note(`saved ${r.saved}`)),
       exportMesh: (path) => this.#post('/api/export', { path }).then((r) => r && this.#note(`exported ${r.exported}`)),
       setMode: (mode) => this.setMode(mode),

@@ -42,6 +42,10 @@ export class Panels {
     for (const id of ['copy', 'delete', 'deselect', 'mode-translate', 'mode-rotate', 'mode-scale']) {
       $(id).disabled = state.selection === null;
     }
+    $('refine-all').disabled = !state.refine;
+    $('refine-positions').disabled = !state.refine;
+    $('refine-others').disabled = !state.refine || state.selection === null;
+    $('refine-note').textContent = state.refine ? '' : 'no diffusion checkpoint loaded (splice serve --diffusion DIR)';
     $('undo').disabled = !state.history.can_undo;
     $('redo').disabled = !state.history.can_redo;
     this.#renderParts(state);
@@ -133,6 +137,9 @@ export class Panels {
     $('copy').addEventListener('click', () => this.actions.copy());
     $('delete').addEventListener('click', () => this.actions.remove());
     $('deselect').addEventListener('click', () => this.actions.selectPart(null));
+    $('refine-all').addEventListener('click', () => this.actions.refine({ t: 100 }));
+    $('refine-positions').addEventListener('click', () => this.actions.refine({ t: 100, keep: 'positions' }));
+    $('refine-others').addEventListener('click', () => this.actions.refine({ t: 100, keep_parts: [this.state.selection] }));
     for (const button of document.querySelectorAll('[data-mode]')) button.addEventListener('click', () => this.actions.setMode(button.dataset.mode));
     $('mix-source').addEventListener('change', () => this.#renderTake());
     $('mix-apply').addEventListener('click', () => this.actions.mix({
