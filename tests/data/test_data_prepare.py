@@ -168,3 +168,49 @@ def test_parallel_workers_give_the_same_records(real_root, tmp_path):
         b = np.load(tmp_path / "parallel" / entry["file"])
         assert sorted(a.files) == sorted(b.files)
         assert all(np.array_equal(a[k], b[k]) for k in a.files)
+
+
+def test_procedural_shapes_prepare_in_worker_processes(tmp_path):
+    """The real generator's items must pickle (a module cannot): --workers 2 on procedural shapes."""
+    items = procedural_items(1, categories=["chair", "table"], seed=3)
+    items += procedural_items(1, categories=["chair"], seed=100_000, split="test")
+    parallel = prepare_dataset(items, tmp_path / "parallel", progress=False, workers=2, **SMALL)
+    serial = prepare_dataset(items, tmp_path / "serial", progress=False, **SMALL)
+    assert parallel["failed"] == [] and len(parallel["shapes"]) == 3
+    assert [e["split"] for e in parallel["shapes"]] == ["train", "train", "test"]
+    for entry in serial["shapes"]:
+        a = np.load(tmp_path / "serial" / entry["file"])
+        b = np.load(tmp_path / "parallel" / entry["file"])
+        assert all(np.array_equal(a[k], b[k]) for k in a.files)
+
+
+def test_cli_procedural_test_split_and_encode(tmp_path, capsys):
+    from splice_core.cli.cmd_data import PROCEDURAL_TEST_SEED, register
+    from splice_core.diffusion.shape_set import load_shape_set
+    from splice_core.model.checkpoint import save_checkpoint
+    from splice_core.train.config import TrainConfig
+    from tests.tiny_models import tiny_model
+
+    parser = argparse.ArgumentParser(prog="splice")
+    register(parser.add_subparsers(dest="command"))
+    out = tmp_path / "ds"
+    args = parser.parse_args(["data", "prepare", "--procedural", "1", "--procedural-test", "1", "--out", str(out),
+                              "--voxel-res", "8", "--occ-res", "16", "--n-surface", "256", "--quiet"])
+    assert args.func(args) == 0
+    shapes = read_manifest(out)["shapes"]
+    test_keys = {e["key"] for e in shapes if e["split"] == "test"}
+    assert len(test_keys) == 4 and all(k.endswith(f"{PROCEDURAL_TEST_SEED:06d}") for k in test_keys)
+
+    model = tiny_model(seed=0)
+    checkpoint = tmp_path / "ckpt"
+    save_checkpoint(model, TrainConfig(model=model.config), checkpoint)
+    encoded = tmp_path / "set.npz"
+    args = parser.parse_args(["data", "encode", str(out), "--checkpoint", str(checkpoint), "--out", str(encoded),
+                              "--quiet"])
+    assert args.func(args) == 0
+    assert "4 shapes" in capsys.readouterr().out
+    shapes_out = load_shape_set(encoded)
+    assert len(shapes_out) == 4 and all(s.dim_z == model.config.latent_dim for s in shapes_out)
+    args = parser.parse_args(["data", "encode", str(out), "--sources", "psb", "--checkpoint", str(checkpoint),
+                              "--out", str(tmp_path / "none.npz"), "--quiet"])
+    assert args.func(args) == 1 and "no train shapes" in capsys.readouterr().out
