@@ -86,10 +86,28 @@ def summarize(rows: list[dict[str, float]]) -> dict[str, float]:
     return {k: round(float(np.nanmean([r[k] for r in rows])), 4) for k in keys} | {"shapes": len(rows)}
 
 
+def evaluation_order(entries: list[dict], n_procedural: int) -> list[int]:
+    """Indices to evaluate: every real entry, then ``n_procedural`` procedural ones taken
+    round-robin over categories (the manifest lists them category by category)."""
+    real = [i for i, e in enumerate(entries) if not e["source"].startswith("procedural")]
+    by_category: dict[str, list[int]] = defaultdict(list)
+    for i, e in enumerate(entries):
+        if e["source"].startswith("procedural"):
+            by_category[e["category"]].append(i)
+    procedural: list[int] = []
+    queues = [list(v) for _, v in sorted(by_category.items())]
+    while len(procedural) < n_procedural and any(queues):
+        for queue in queues:
+            if queue and len(procedural) < n_procedural:
+                procedural.append(queue.pop(0))
+    return real + sorted(procedural)
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--data", required=True, help="prepared dataset folder (splice data prepare)")
     parser.add_argument("--checkpoint", default=None, help="checkpoint folder (default: bundled)")
-    parser.add_argument("--procedural", type=int, default=40, help="procedural test shapes to evaluate")
+    parser.add_argument("--procedural", type=int, default=40,
+                        help="procedural test shapes to evaluate, spread over the categories")
     parser.add_argument("--fp32", action="store_true", help="decode in fp32 instead of bf16 autocast")
     parser.add_argument("--out", default=None, help="also write the JSON report to this file")
     parser.add_argument(
@@ -173,17 +191,10 @@ def run(args: argparse.Namespace) -> int:
     dataset = RecordDataset(args.data, split="test")
     groups: dict[str, list[dict[str, float]]] = defaultdict(list)
     start = time.perf_counter()
-    procedural = 0
-    for index in range(len(dataset)):
+    for index in evaluation_order(dataset.entries, args.procedural):
         record = dataset[index]
         source = record.source
-        if source.startswith("procedural"):
-            if procedural >= args.procedural:
-                continue
-            procedural += 1
-            group = "procedural"
-        else:
-            group = f"real/{record.category}"
+        group = "procedural" if source.startswith("procedural") else f"real/{record.category}"
         groups[group].append(evaluate_record(model, record, bf16=not args.fp32, grid_sample=args.grid_sample))
         print(f"{group} {source}: {groups[group][-1]}", file=sys.stderr, flush=True)
     report = {group: summarize(rows) for group, rows in sorted(groups.items())}

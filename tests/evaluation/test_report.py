@@ -71,3 +71,16 @@ def test_quick_report_on_a_tiny_model(tiny_dataset, tmp_path) -> None:
     assert 0 < floor["cd_sampling_floor"] < 50
     assert len(results["sequence"]) == 1 and len(results["sequence"][0]) == 3
     assert all(0.0 <= v <= 1.0 for v in results["sequence"][0])
+
+
+def test_eval_spreads_procedural_shapes_over_categories() -> None:
+    from splice_core.evaluation.fidelity import evaluation_order
+
+    entries = [{"source": "psb", "category": "chair"}] + [
+        {"source": "procedural", "category": c} for c in ("chair",) * 5 + ("lamp",) * 5 + ("table",) * 5
+    ]
+    order = evaluation_order(entries, 6)
+    assert order[0] == 0
+    categories = [entries[i]["category"] for i in order[1:]]
+    assert sorted(categories) == ["chair", "chair", "lamp", "lamp", "table", "table"]
+    assert len(evaluation_order(entries, 100)) == 16
