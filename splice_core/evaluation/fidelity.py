@@ -161,9 +161,11 @@ def run_report(args: argparse.Namespace) -> int:
             name: make_backend("eager", model=load_model(path), device="cpu", autocast_bf16=not args.fp32)
             for name, path in checkpoints.items()
         }
+        main = dict([next(iter(backends.items()))])
+        ablations = {name: b for name, b in backends.items() if name not in main}
         dataset = RecordDataset(args.data, split="test")
         path = write_report(
-            args.report, dataset, backends, cfg,
+            args.report, dataset, main, cfg, ablations,
             command="splice eval " + " ".join(shlex.quote(a) for a in sys.argv[2:]),
             progress=lambda line: print(line, file=sys.stderr, flush=True),
             ablation_notes=args.ablation_notes,

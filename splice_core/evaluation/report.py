@@ -70,6 +70,8 @@ class ReportConfig:
         n_emd: points per set for EMD (exact assignment).
         sequence_shapes, sequence_steps: sequential-robustness runs.
         figure_shapes: real test shapes in the qualitative figure.
+        ops: the edits evaluated (a subset of ``EVAL_OPS``).
+        floors: also compute the metric floors (they do not depend on the model).
         seed: every random choice.
     """
 
@@ -81,7 +83,18 @@ class ReportConfig:
     sequence_shapes: int = 3
     sequence_steps: int = 10
     figure_shapes: int = 2
+    ops: tuple[str, ...] = EVAL_OPS
+    floors: bool = True
     seed: int = 0
+
+
+def ablation_config(cfg: ReportConfig) -> ReportConfig:
+    """The cheaper protocol every ablation row shares: reconstruction and the move edit,
+    three real shapes per category, one procedural, one edit sequence, no floors."""
+    return attrs.evolve(
+        cfg, real_per_category=min(3, cfg.real_per_category or 3), procedural_per_category=1,
+        sequence_shapes=1, ops=("move",), floors=False,
+    )
 
 
 def quick_config() -> ReportConfig:
@@ -167,6 +180,8 @@ def reconstruction_row(backend: Any, shape: Any, record: Any, cfg: ReportConfig,
     gt_a, gt_b = split_samples(np.asarray(record.surface_points, np.float64), cfg.n_points, rng)
     row = {"iou": iou(decoded.occupied, truth)}
     row |= aligned_metrics(mesh_samples(decoded.mesh, len(gt_a), cfg.seed), gt_a, cfg.n_emd, cfg.seed)
+    if not cfg.floors:
+        return row
     floor = aligned_metrics(gt_b, gt_a, cfg.n_emd, cfg.seed)
     row |= {f"{k}_sampling_floor": v for k, v in floor.items()}
     spec = GridSpec(bounds=BOUNDS, resolution=cfg.resolution)
@@ -290,7 +305,7 @@ def evaluate_model(
             recon[group].append(reconstruction_row(backend, shape, record, cfg, before))
             donor_index = indices[(k + 1) % len(indices)] if len(indices) > 1 else index
             donor = encoded.get(donor_index) or (encode_record(model, dataset[donor_index]), dataset[donor_index])
-            for op in EVAL_OPS:
+            for op in cfg.ops:
                 row, _ = edit_row(backend, shape, record, op, cfg, before, donor, registry)
                 edits[kind][op].append(row)
             if progress:
@@ -395,7 +410,8 @@ def markdown(results: dict[str, dict[str, Any]], cfg: ReportConfig, meta: dict[s
     ]
     for group, row in main["reconstruction"].items():
         cells = [
-            f"{_fmt(row[m], 2)} / {_fmt(row[m + '_sampling_floor'], 2)} / {_fmt(row[m + '_voxel_floor'], 2)}"
+            f"{_fmt(row[m], 2)} / {_fmt(row.get(m + '_sampling_floor', float('nan')), 2)} / "
+            f"{_fmt(row.get(m + '_voxel_floor', float('nan')), 2)}"
             for m in ("cd", "emd", "acc")
         ]
         lines.append(f"| {group} | {row['shapes']} | {_fmt(row['iou'])} | " + " | ".join(cells) + " |")
@@ -418,20 +434,26 @@ def markdown(results: dict[str, dict[str, Any]], cfg: ReportConfig, meta: dict[s
             )
         lines.append("")
     lines += ["## Sequential robustness", "", "![sequential robustness](sequence.png)", ""]
-    for name, res in results.items():
+    for name, res in {**results, **(meta.get("ablations") or {})}.items():
         if res["sequence"]:
             values = np.array(res["sequence"]).mean(axis=0)
             lines.append(f"- `{name}`: IoU after each edit " + ", ".join(f"{v:.3f}" for v in values))
     lines.append("")
-    if len(results) > 1:
+    ablations = meta.get("ablations") or {}
+    if ablations:
+        acfg = meta["ablation_config"]
         lines += [
             "## Ablations (same training budget)",
+            "",
+            f"Each row is a separate training run of the same length; all rows share a cheaper protocol: "
+            f"reconstruction and the move edit on {acfg['real_per_category']} real shapes per category and "
+            f"{acfg['procedural_per_category']} procedural shape per category, one edit sequence.",
             "",
             "| model | recon IoU (real) | recon IoU (procedural) | CD (real) | move IoU | move ghost | "
             f"leakage (move) | IoU after {cfg.sequence_steps} edits |",
             "|---|---|---|---|---|---|---|---|",
         ]
-        for name, res in results.items():
+        for name, res in ablations.items():
             recon = res["reconstruction"]
             real_rows = [r for g, r in recon.items() if g.startswith("real")]
             proc_rows = [r for g, r in recon.items() if g.startswith("procedural")]
@@ -455,12 +477,14 @@ def write_report(
     dataset: Any,
     backends: dict[str, Any],
     cfg: ReportConfig = ReportConfig(),
+    ablation_backends: dict[str, Any] | None = None,
     command: str = "splice eval --report",
     progress: Callable[[str], None] | None = None,
     ablation_notes: str = "",
 ) -> Path:
-    """Evaluate every backend (the first is the main model) and write ``report.md``,
-    ``results.json``, ``sequence.png`` and ``qualitative.png`` into ``out_dir``."""
+    """Evaluate the main model (``backends``' one entry) with ``cfg`` and each ablation
+    with :func:`ablation_config`, and write ``report.md``, ``results.json``,
+    ``sequence.png`` and ``qualitative.png`` into ``out_dir``."""
     import platform
 
     from splice_core.atomic import write_text_atomic
@@ -468,19 +492,23 @@ def write_report(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
-    results = {name: evaluate_model(backend, dataset, cfg, progress) for name, backend in backends.items()}
-    main_backend = next(iter(backends.values()))
+    main_name, main_backend = next(iter(backends.items()))
+    results = {main_name: evaluate_model(main_backend, dataset, cfg, progress)}
+    acfg = ablation_config(cfg)
+    ablations = {name: evaluate_model(b, dataset, acfg, progress) for name, b in (ablation_backends or {}).items()}
     qualitative_figure(main_backend, dataset, cfg, out / "qualitative.png")
-    sequence_figure({name: r["sequence"] for name, r in results.items()}, out / "sequence.png")
+    sequence_figure({name: r["sequence"] for name, r in {**results, **ablations}.items()}, out / "sequence.png")
     meta = {
         "command": command,
         "seconds": time.perf_counter() - start,
         "machine": f"{platform.processor() or platform.machine()}, {__import__('os').cpu_count()} CPUs",
         "backend": getattr(main_backend, "name", type(main_backend).__name__),
         "ablation_notes": ablation_notes,
+        "ablation_config": attrs.asdict(acfg),
     }
-    write_text_atomic(out / "results.json", json.dumps({"config": attrs.asdict(cfg), "meta": meta, "results": results},
-                                                       indent=2, default=float) + "\n")
+    payload = {"config": attrs.asdict(cfg), "meta": meta, "results": results, "ablations": ablations}
+    write_text_atomic(out / "results.json", json.dumps(payload, indent=2, default=float) + "\n")
+    meta["ablations"] = ablations
     path = out / "report.md"
     write_text_atomic(path, markdown(results, cfg, meta))
     return path

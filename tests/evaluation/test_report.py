@@ -56,14 +56,18 @@ def test_edited_truth_is_the_transformed_part(tiny_dataset) -> None:
 def test_quick_report_on_a_tiny_model(tiny_dataset, tmp_path) -> None:
     from splice_backends.eager import EagerBackend
 
-    backends = {"tiny": EagerBackend(tiny_model(seed=1)), "tiny-b": EagerBackend(tiny_model(seed=2))}
-    path = write_report(tmp_path / "report", tiny_dataset, backends, quick_config())
+    path = write_report(
+        tmp_path / "report", tiny_dataset, {"tiny": EagerBackend(tiny_model(seed=1))}, quick_config(),
+        {"tiny-b": EagerBackend(tiny_model(seed=2))},
+    )
     text = path.read_text()
     assert "| group | shapes | IoU | CD | EMD | ACC |" in text
     assert "## Ablations" in text and "tiny-b" in text
     for name in ("qualitative.png", "sequence.png", "results.json"):
         assert (tmp_path / "report" / name).stat().st_size > 0
-    results = json.loads((tmp_path / "report" / "results.json").read_text())["results"]["tiny"]
+    payload = json.loads((tmp_path / "report" / "results.json").read_text())
+    results = payload["results"]["tiny"]
+    assert set(payload["ablations"]["tiny-b"]["editing"]["real"]) == {"move"}
     assert set(results["reconstruction"]) == {"real/chair", "real/table", "procedural/chair", "procedural/table"}
     assert set(results["editing"]["procedural"]) == set(EVAL_OPS)
     floor = results["reconstruction"]["procedural/chair"]
