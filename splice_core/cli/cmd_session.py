@@ -1,4 +1,4 @@
-"""Session commands: ``new``, ``edit``, ``undo``, ``redo``, ``history``, ``show``, ``replay``.
+"""Session commands: ``new``, ``edit``, ``refine``, ``undo``, ``redo``, ``history``, ``show``, ``replay``.
 
 A session file holds a shape and its whole edit history; every command that changes
 it rewrites it atomically, and a failing command leaves it untouched.
@@ -43,6 +43,21 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--reference", action="append", default=[], metavar="NAME=FILE", help="a shape file ops can read (mix source)"
     )
     edit.set_defaults(func=run_edit)
+
+    refine = subparsers.add_parser(
+        "refine",
+        help="refine a session's shape with the diffusion model (one undoable edit)",
+        description="Noise the current shape's part tokens to step T and denoise them; the same as "
+        "`splice edit SESSION refine -p t=T ...`.",
+    )
+    refine.add_argument("session", type=Path)
+    refine.add_argument("-t", type=int, default=100, help="noise level 0..1000 (default 100, the paper's)")
+    refine.add_argument("--steps", type=int, default=None, help="denoising steps (default: t, every step)")
+    refine.add_argument("--keep-positions", action="store_true", help="hold every part's centre")
+    refine.add_argument("--keep-parts", default=None, metavar="PARTS", help="parts to hold unchanged, e.g. seat,0")
+    refine.add_argument("--seed", type=int, default=None, help="seed (default: derived from the session)")
+    refine.add_argument("--diffusion", type=Path, default=None, help="diffusion checkpoint folder (default: bundled)")
+    refine.set_defaults(func=run_refine)
 
     for name, helptext in (("undo", "undo the last edit"), ("redo", "redo the last undone edit")):
         command = subparsers.add_parser(name, help=helptext)
@@ -102,6 +117,20 @@ def run_edit(args: argparse.Namespace) -> int:
     entry = editor.history.entries[editor.history.cursor - 1]
     print(f"{args.session}: step {editor.history.cursor}: {entry.op} {json.dumps(dict(entry.params))}")
     return 0
+
+
+def run_refine(args: argparse.Namespace) -> int:
+    params = [f"t={args.t}"]
+    if args.steps is not None:
+        params.append(f"steps={args.steps}")
+    if args.keep_positions:
+        params.append("keep=positions")
+    if args.keep_parts:
+        params.append(f"keep_parts={args.keep_parts}")
+    edit_args = argparse.Namespace(
+        session=args.session, op="refine", param=params, seed=args.seed, diffusion=args.diffusion, reference=[]
+    )
+    return run_edit(edit_args)
 
 
 def run_undo_redo(args: argparse.Namespace) -> int:

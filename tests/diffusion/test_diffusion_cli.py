@@ -44,3 +44,27 @@ def test_clear_errors(tmp_path):
     with pytest.raises(InvalidValueError, match="--minutes"):
         _run(["diffusion-train", "--synthetic", "4", "--out", str(tmp_path / "c")])
     assert cmd_generate.numbered_path(tmp_path / "a.shape.npz", 3, 5).name == "a-003.shape.npz"
+
+
+def test_refine_command_is_one_undoable_replayable_edit(tmp_path, chairs):
+    from splice_core.cli.main import main
+    from splice_core.editor import Editor
+
+    data = save_shape_set(chairs, tmp_path / "encoded.npz")
+    ckpt = tmp_path / "ckpt"
+    tiny = ["--width", "32", "--layers", "1", "--heads", "4", "--max-parts", "12", "--threads", "1"]
+    train = ["diffusion-train", "--data", str(data), "--out", str(ckpt), "--steps", "2", "--no-progress", *tiny]
+    assert _run(train) == 0
+    source = save_shape(chairs[0], tmp_path / "chair.shape.npz")
+    session = tmp_path / "s.session.npz"
+    assert main(["new", str(session), "--shape", str(source)]) == 0
+    argv = ["refine", str(session), "-t", "40", "--steps", "4", "--keep-parts", "0", "--diffusion", str(ckpt)]
+    assert main(argv) == 0
+    editor = Editor.open(session)
+    entry = editor.history.entries[-1]
+    assert entry.op == "refine" and entry.params["t"] == 40 and editor.history.cursor == 1
+    assert editor.shape.parts[0] == chairs[0].parts[0]  # held
+    assert editor.shape != chairs[0]
+    assert main(["undo", str(session)]) == 0
+    assert Editor.open(session).shape == chairs[0]
+    assert main(["refine", str(session), "--diffusion", str(tmp_path / "missing")]) == 2
