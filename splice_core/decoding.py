@@ -62,6 +62,7 @@ def decode_mesh(
     previous: Any | None = None,
     previous_shape: PartShape | None = None,
     color_at: str = "grid",
+    progress: bool = False,
     **meshing_options: Any,
 ) -> Any:
     """Mesh a shape's occupancy field; faces coloured by the part each point attends to.
@@ -77,6 +78,7 @@ def decode_mesh(
             (:mod:`splice_core.meshing.incremental`).
         color_at: ``"grid"`` (default: part labels recorded while sampling, no extra
             queries), ``"faces"`` or ``"vertices"``.
+        progress: show a tqdm counter of field queries on a terminal (stderr).
     Returns:
         :class:`splice_core.meshing.MeshResult` (``.mesh`` is a ``trimesh.Trimesh``).
     """
@@ -98,12 +100,30 @@ def decode_mesh(
         bounds = as_bounds(meshing_options.get("bounds", DEFAULT_BOUNDS))
         if np.array_equal(bounds, grid.spec.bounds):
             reuse = {"previous": grid, "stale": edit_stale_region(grid.spec, previous_shape, shape)}
-    return mesh_field(
-        backend.field(shape, with_attention=True),
-        resolution=resolution,
-        method=method,
-        split_parts=split_parts,
-        color_at=color_at,
-        **reuse,
-        **meshing_options,
-    )
+    field = backend.field(shape, with_attention=True)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        # disable=None: silent when stderr is not a terminal (logs, CI)
+        bar = tqdm(desc=f"decoding {resolution}³", unit="pt", unit_scale=True, disable=None, leave=False)
+        inner = field
+
+        def field(points: np.ndarray) -> Any:
+            out = inner(points)
+            bar.update(len(points))
+            return out
+
+    try:
+        return mesh_field(
+            field,
+            resolution=resolution,
+            method=method,
+            split_parts=split_parts,
+            color_at=color_at,
+            **reuse,
+            **meshing_options,
+        )
+    finally:
+        if bar is not None:
+            bar.close()

@@ -80,7 +80,9 @@ def run_decode(args: argparse.Namespace) -> int:
 
     shape = Editor.open(args.file).shape
     start = time.perf_counter()
-    result = decode_mesh(shape, _backend(args), resolution=args.resolution, method=args.method, split_parts=args.parts)
+    result = decode_mesh(
+        shape, _backend(args), resolution=args.resolution, method=args.method, split_parts=args.parts, progress=True
+    )
     export_mesh(result.mesh, args.out)
     written = [str(args.out)]
     if args.parts and result.parts:
@@ -98,12 +100,16 @@ def run_render(args: argparse.Namespace) -> int:
     from splice_core.render import render_mesh_png, render_pair_png
 
     backend = _backend(args)
-    after = decode_mesh(Editor.open(args.file).shape, backend, resolution=args.resolution, method=args.method).mesh
+    after = decode_mesh(
+        Editor.open(args.file).shape, backend, resolution=args.resolution, method=args.method, progress=True
+    ).mesh
     size = (args.size, args.size)
     if args.before is None:
         render_mesh_png(after, args.out, size=size)
     else:
-        before = decode_mesh(Editor.open(args.before).shape, backend, resolution=args.resolution, method=args.method)
+        before = decode_mesh(
+            Editor.open(args.before).shape, backend, resolution=args.resolution, method=args.method, progress=True
+        )
         render_pair_png(before.mesh, after, args.out, size=size)
     print(f"wrote {args.out}")
     return 0

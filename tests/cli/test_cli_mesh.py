@@ -1,0 +1,65 @@
+"""``splice import`` / ``decode`` / ``export`` / ``render`` end to end on a tiny checkpoint."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+from PIL import Image
+
+from splice_core.cli.main import main
+from splice_core.file_format import load_shape
+from splice_core.model.checkpoint import save_checkpoint
+from splice_core.train.config import TrainConfig
+from tests.tiny_models import tiny_model
+
+REAL = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "chair" / "test"
+
+
+@pytest.fixture(scope="module")
+def checkpoint(tmp_path_factory) -> Path:
+    model = tiny_model(seed=4)
+    directory = tmp_path_factory.mktemp("ckpt")
+    save_checkpoint(model, TrainConfig(model=model.config), directory)
+    return directory
+
+
+@pytest.mark.skipif(not REAL.is_dir(), reason="the real data folder ../shared/data is not beside the checkout")
+def test_import_decode_export_render(checkpoint, tmp_path, capsys) -> None:
+    source = sorted(REAL.glob("*.npz"))[0]
+    shape_file = tmp_path / "chair.shape.npz"
+    assert main(["import", str(source), "--out", str(shape_file), "--checkpoint", str(checkpoint)]) == 0
+    shape = load_shape(shape_file)
+    assert len(shape) >= 2 and shape.dim_z == 8
+
+    glb = tmp_path / "chair.glb"
+    argv = ["decode", str(shape_file), "--out", str(glb), "--checkpoint", str(checkpoint), "--resolution", "32",
+            "--parts"]
+    assert main(argv) == 0
+    report = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert report["queries"] > 0 and str(glb) in report["written"]
+    mesh = trimesh.load(glb, force="mesh")
+    assert len(mesh.faces) == report["faces"] > 0
+
+    obj = tmp_path / "chair.obj"
+    assert main(["export", str(shape_file), "--out", str(obj), "--checkpoint", str(checkpoint),
+                 "--resolution", "32"]) == 0
+    assert obj.stat().st_size > 0
+
+    png = tmp_path / "pair.png"
+    assert main(["render", str(shape_file), "--before", str(shape_file), "--out", str(png), "--size", "96",
+                 "--checkpoint", str(checkpoint), "--resolution", "32"]) == 0
+    image = np.asarray(Image.open(png))
+    assert image.shape[0] == 96 and image.shape[1] > 2 * 96 and image.std() > 0
+
+
+def test_bad_inputs_exit_2_with_one_line(checkpoint, tmp_path, capsys) -> None:
+    missing = tmp_path / "nothing.npz"
+    assert main(["decode", str(missing), "--out", str(tmp_path / "x.glb"), "--checkpoint", str(checkpoint)]) == 2
+    assert main(["import", str(missing), "--out", str(tmp_path / "y.shape.npz"), "--checkpoint", str(checkpoint)]) == 2
+    err = capsys.readouterr()
+    assert "Traceback" not in err.out + err.err
+    assert main(["decode", str(missing), "--out", str(tmp_path / "x.glb"), "--checkpoint", str(tmp_path)]) == 2
