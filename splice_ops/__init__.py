@@ -10,10 +10,11 @@ from splice_ops.move import MoveOp
 from splice_ops.refine import RefineOp
 from splice_ops.rotate import RotateOp
 from splice_ops.scale import ScaleOp
+from splice_ops.vary import VaryOp
 
-__all__ = ["CopyOp", "DeleteOp", "MixOp", "MoveOp", "RefineOp", "RotateOp", "ScaleOp"]
+__all__ = ["CopyOp", "DeleteOp", "MixOp", "MoveOp", "RefineOp", "RotateOp", "ScaleOp", "VaryOp"]
 
 
 @hookimpl
 def splice_register_ops() -> list[type]:
-    return [MoveOp, RotateOp, ScaleOp, CopyOp, DeleteOp, MixOp, RefineOp]
+    return [MoveOp, RotateOp, ScaleOp, CopyOp, DeleteOp, MixOp, RefineOp, VaryOp]

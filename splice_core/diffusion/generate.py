@@ -6,6 +6,8 @@
   replacement of their tokens at every step) and the other slots are inpainted.
 * :func:`generate_with_structure` — structure-preserving generation: every pose ``g`` and
   validity flag is held, new codes ``z`` are generated.
+* :func:`vary_parts` — the same for chosen parts only: their codes are regenerated,
+  every pose and every other part's code is held (the ``vary`` op).
 
 All functions are pure given ``seed``; ``n`` results are sampled as one batch.
 """
@@ -163,3 +165,30 @@ def generate_with_structure(
         metadata = {**shape.metadata, GENERATOR_KEY: "structure", "seed": seed, "index": index}
         results.append(shape.replace_parts(replacements).with_metadata(**metadata))
     return results
+
+
+def vary_parts(
+    model: DiffusionModel, shape: PartShape, parts: Sequence[int], seed: int = 0, steps: int = 50, eta: float = 1.0
+) -> PartShape:
+    """New codes ``z`` for ``parts`` (valid part indices); every pose and every other code is held.
+
+    Returns:
+        the shape with only those parts' ``z`` replaced (labels, poses, indices kept).
+    """
+    _check_dim(model, shape)
+    config = model.config
+    indices = shape.valid_indices
+    chosen = set(int(i) for i in parts)
+    if not chosen or not chosen <= set(indices):
+        raise InvalidValueError(f"vary_parts: parts {sorted(chosen)} must be valid parts of the shape ({indices})")
+    z, g, valid = shape_slots(shape, config.max_parts, config.latent_dim)
+    values = slot_tensor(model, z, g, valid)[None]
+    mask = column_mask(model, ["valid", "gaussian"]).expand(1, config.max_parts, -1).clone()
+    mask[:, len(indices) :] = True
+    z_columns = token_layout(config.latent_dim)["z"]
+    for slot, index in enumerate(indices):
+        if index not in chosen:
+            mask[0, slot, z_columns] = True
+    slots = decode_tokens(model, _sample(model, 1, seed, steps, eta, Known(values, mask))[0])
+    replacements = {i: attrs.evolve(shape.parts[i], z=slots[slot][0]) for slot, i in enumerate(indices) if i in chosen}
+    return shape.replace_parts(replacements)

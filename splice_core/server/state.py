@@ -178,6 +178,7 @@ class EditorState:
                 ],
                 "backend": self.backend_label,
                 "refine": "diffusion" in self.editor.services and "refine" in self.editor.ops,
+                "vary": "diffusion" in self.editor.services and "vary" in self.editor.ops,
                 "resolution": self.resolution,
                 "session_path": str(self.session_path),
                 "export_path": str(self.export_path),

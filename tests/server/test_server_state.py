@@ -255,3 +255,7 @@ def test_refine_from_the_editor_uses_the_diffusion_service(make_state):
     assert state.snapshot()["history"]["entries"][-1]["op"] == "refine"
     assert after.parts[0] == geometric_chair(dim_z=8).parts[0]  # the held part is unchanged
     assert any(a != b for a, b in zip(after.parts[1:], geometric_chair(dim_z=8).parts[1:], strict=True))
+    assert state.snapshot()["vary"] is True
+    state.select(2)
+    state.apply("vary", {"steps": 4})  # the selected part by default
+    assert state.shape.parts[2].g == after.parts[2].g and state.shape.parts[2] != after.parts[2]

@@ -31,6 +31,7 @@ class EditorPage {
       loadSource: (spec) => this.#post('/api/sources', { spec }),
       apply: (op, params) => this.#post('/api/apply', { op, params, raw: true }),
       refine: (params) => this.#post('/api/apply', { op: 'refine', params }),
+      vary: () => this.#post('/api/apply', { op: 'vary', params: {} }),
       save: (path) => this.#post('/api/save', { path }).then((r) => r && this.#note(`saved ${r.saved}`)),
       exportMesh: (path) => this.#post('/api/export', { path }).then((r) => r && this.#note(`exported ${r.exported}`)),
       setMode: (mode) => this.setMode(mode),
@@ -158,6 +159,9 @@ class EditorPage {
       else if (key === 'escape') this.#post('/api/select', { part: null });
       else if ((key === 'delete' || key === 'backspace') && this.state && this.state.selection !== null) this.#post('/api/delete');
       else if (key === 'c' && this.state && this.state.selection !== null) this.#post('/api/copy');
+      else if (key === 'v' && this.state && this.state.vary && this.state.selection !== null) {
+        this.#post('/api/apply', { op: 'vary', params: {} });
+      }
     });
   }
 }

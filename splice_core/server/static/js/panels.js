@@ -45,6 +45,7 @@ export class Panels {
     $('refine-all').disabled = !state.refine;
     $('refine-positions').disabled = !state.refine;
     $('refine-others').disabled = !state.refine || state.selection === null;
+    $('vary').disabled = !state.vary || state.selection === null;
     $('refine-note').textContent = state.refine ? '' : 'no diffusion checkpoint loaded (splice serve --diffusion DIR)';
     $('undo').disabled = !state.history.can_undo;
     $('redo').disabled = !state.history.can_redo;
@@ -140,6 +141,7 @@ export class Panels {
     $('refine-all').addEventListener('click', () => this.actions.refine({ t: 100 }));
     $('refine-positions').addEventListener('click', () => this.actions.refine({ t: 100, keep: 'positions' }));
     $('refine-others').addEventListener('click', () => this.actions.refine({ t: 100, keep_parts: [this.state.selection] }));
+    $('vary').addEventListener('click', () => this.actions.vary());
     for (const button of document.querySelectorAll('[data-mode]')) button.addEventListener('click', () => this.actions.setMode(button.dataset.mode));
     $('mix-source').addEventListener('change', () => this.#renderTake());
     $('mix-apply').addEventListener('click', () => this.actions.mix({
