@@ -139,7 +139,7 @@ def main() -> None:
     parser.add_argument("--data", default="../shared/data", help="real data folder (test split is used)")
     parser.add_argument("--checkpoint", default=None)
     parser.add_argument("--shapes", type=int, default=2, help="real test shapes to mesh")
-    parser.add_argument("--resolutions", type=int, nargs="+", default=[64, 128])
+    parser.add_argument("--resolutions", type=int, nargs="+", default=[64, 128, 256])
     parser.add_argument("--dense-max", type=int, default=128, help="largest resolution meshed densely too")
     args = parser.parse_args()
 
