@@ -172,7 +172,8 @@ def make_editor(shape: Any, donor: tuple[Any, Any] | None = None, registry: Any 
 # --- per shape -----------------------------------------------------------------------
 
 
-def reconstruction_row(backend: Any, shape: Any, record: Any, cfg: ReportConfig, decoded: Decoded) -> dict[str, float]:
+def reconstruction_row(record: Any, cfg: ReportConfig, decoded: Decoded) -> dict[str, float]:
+    """IoU, CD / EMD / ACC of one decoded record, and (``cfg.floors``) the two floors."""
     rng = np.random.default_rng(cfg.seed)
     parts = truth_parts(record)
     points = corner_points(cfg.resolution)
@@ -302,7 +303,7 @@ def evaluate_model(
             shape = encode_record(model, record)
             encoded[index] = (shape, record)
             before = decode(backend, shape, cfg.resolution)
-            recon[group].append(reconstruction_row(backend, shape, record, cfg, before))
+            recon[group].append(reconstruction_row(record, cfg, before))
             donor_index = indices[(k + 1) % len(indices)] if len(indices) > 1 else index
             donor = encoded.get(donor_index) or (encode_record(model, dataset[donor_index]), dataset[donor_index])
             for op in cfg.ops:
