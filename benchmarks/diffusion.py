@@ -225,6 +225,8 @@ def real_quality(
         return pts[rng.choice(len(pts), min(n_points, len(pts)), replace=False)]
 
     def shape_points(shape: PartShape) -> tuple[np.ndarray, Any]:
+        if shape.n_valid == 0:  # a generation may end with no valid part
+            return np.zeros((1, 3)), None
         mesh = decode_mesh_grid(backend, shape, resolution)[0]
         if len(mesh.faces) == 0:
             return np.zeros((1, 3)), mesh

@@ -129,7 +129,7 @@ def incremental_updates(backend, shape, resolution: int = 64) -> list[dict]:
                 "max_abs_logit_error_outside_stale": round(
                     float(np.abs(update.grid.volume - full.grid.volume)[both].max(initial=0.0)), 4),
                 "sign_flips": int((a != b).sum()),
-                "iou_update_vs_full": round(float((a & b).sum() / max((a | b).sum(), 1)), 5),
+                "iou_update_vs_full": round(float((a & b).sum() / (a | b).sum()), 5) if (a | b).any() else 1.0,
             })
     return rows
 
