@@ -226,10 +226,10 @@ def real_quality(
 
     def shape_points(shape: PartShape) -> tuple[np.ndarray, Any]:
         if shape.n_valid == 0:  # a generation may end with no valid part
-            return np.zeros((1, 3)), None
+            return None, None
         mesh = decode_mesh_grid(backend, shape, resolution)[0]
         if len(mesh.faces) == 0:
-            return np.zeros((1, 3)), mesh
+            return None, mesh
         return sample_surface(mesh, n_points, seed), mesh
 
     test = [r for r in RecordDataset(data, split="test") if r.source != "procedural"]
@@ -239,18 +239,21 @@ def real_quality(
     start = time.perf_counter()
     generated = generate_shapes(model, n=n_generate, seed=seed, steps=100)
     gen_seconds = time.perf_counter() - start
-    generated_points = [shape_points(s)[0] for s in generated]
+    generated_points = [p for p in (shape_points(s)[0] for s in generated) if p is not None]
+    autoencoded_points = [p for p in (shape_points(s)[0] for s in encoded) if p is not None]
     train_points = [record_points(r) for r in rng.permutation(np.array(train, dtype=object))[:n_generate]]
     out: dict[str, Any] = {
         "references": f"{len(test)} real test shapes (ground-truth surface samples, {n_points} points)",
         "generated": mmd_cov_cd(generated_points, references)
-        | {"parts_mean": float(np.mean([s.n_valid for s in generated])), "seconds_total": round(gen_seconds, 2)},
+        | {"parts_mean": float(np.mean([s.n_valid for s in generated])), "seconds_total": round(gen_seconds, 2),
+           "empty": len(generated) - len(generated_points)},
         "real_train_split": mmd_cov_cd(train_points, references),
-        "autoencoded_test_shapes": mmd_cov_cd([shape_points(s)[0] for s in encoded], references),
+        "autoencoded_test_shapes": mmd_cov_cd(autoencoded_points, references),
     }
 
     rows = []
-    for k, shape in enumerate(encoded[:n_extreme]):
+    fitting = [shape for shape in encoded if shape.n_valid <= model.config.max_parts]
+    for k, shape in enumerate(fitting[:n_extreme]):
         edited = stretch_edit(shape)
         refined = refine_shape(model, edited, t=100, keep_positions=True, seed=seed + k)
         results = {name: decode_mesh_grid(backend, s, resolution) for name, s in
