@@ -332,6 +332,7 @@ def qualitative_figure(backend: Any, dataset: Any, cfg: ReportConfig, path: Path
 
     from splice_core.encoding import encode_record
     from splice_core.plugins import PluginRegistry
+    from splice_core.render.camera import three_quarter_camera
     from splice_core.render.picture import render_mesh, save_png
 
     registry = PluginRegistry()
@@ -350,11 +351,17 @@ def qualitative_figure(backend: Any, dataset: Any, cfg: ReportConfig, path: Path
             editor = make_editor(shape, donor, registry)
             editor.apply(edit.op, **edit.params)
             states.append((op, editor.shape))
+        meshes = [(name, decode(backend, state, cfg.resolution).mesh) for name, state in states]
+        shown = [m for _, m in meshes if m is not None and len(m.faces)]
+        # one camera per row, framing every state, so moves and scales are visible
+        bounds = np.array([np.min([m.bounds[0] for m in shown], axis=0), np.max([m.bounds[1] for m in shown], axis=0)])
+        camera = three_quarter_camera(bounds)
         tiles = []
-        for name, state in states:
-            mesh = decode(backend, state, cfg.resolution).mesh
-            image = render_mesh(mesh, size=(tile, tile)) if mesh is not None and len(mesh.faces) else np.full(
-                (tile, tile, 3), 255, np.uint8)
+        for name, mesh in meshes:
+            if mesh is not None and len(mesh.faces):
+                image = render_mesh(mesh, size=(tile, tile), camera=camera)
+            else:
+                image = np.full((tile, tile, 3), 255, np.uint8)
             picture = Image.fromarray(image)
             ImageDraw.Draw(picture).text((6, 4), name, fill=(20, 20, 20))
             tiles.append(np.asarray(picture))
