@@ -425,6 +425,12 @@ def markdown(results: dict[str, dict[str, Any]], cfg: ReportConfig, meta: dict[s
         lines.append(f"| {group} | {row['shapes']} | {_fmt(row['iou'])} | " + " | ".join(cells) + " |")
     lines += [
         "",
+        "For reference, the paper's Table 1 (its own protocol, point counts and scale, which are not stated "
+        "precisely enough to reproduce; note that our *sampling floor* alone exceeds its CD, so the scales "
+        "differ): chair — SPAGHETTI 0.261 / 9.660 / 17.677, SPLICE 0.279 / 10.780 / 18.423, SPLICE without "
+        "attention guidance 0.349 / 11.130 / 21.480; airplane — SPAGHETTI 0.090 / 7.046 / 8.587, SPLICE "
+        "0.052 / 7.120 / 7.423 (CD / EMD / ACC). Compare ratios to the floors, not raw values.",
+        "",
         "## Editing fidelity (the record's largest part)",
         "",
         "move 0.15 along x; rotate 30° about y; scale ×1.3; copy at +0.25 x; delete; mix = append a "
