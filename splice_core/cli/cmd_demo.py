@@ -15,16 +15,21 @@ from pathlib import Path
 
 from splice_core.editor import Editor
 from splice_core.samples import sample_shape
+from splice_core.shape import PartShape
 
-#: (op, parameters) applied in order by the demo.
-DEMO_EDITS: tuple[tuple[str, dict], ...] = (
-    ("scale", {"parts": "leg", "factors": [1.0, 1.3, 1.0]}),
-    ("move", {"parts": "leg", "offset": [0.0, -0.03, 0.0]}),
-    ("rotate", {"parts": "back", "axis": [1.0, 0.0, 0.0], "degrees": -12.0, "pivot": "group"}),
-    ("copy", {"parts": "seat", "offset": [0.0, -0.22, 0.0]}),
-    ("scale", {"parts": -1, "factors": [0.9, 0.6, 0.9]}),
-    ("delete", {"parts": 2}),
-)
+
+def demo_edits(shape: PartShape) -> tuple[tuple[str, dict], ...]:
+    """(op, parameters) applied in order by the demo to the bundled chair."""
+    seat = next(part for part in shape.parts if part.label == "seat")
+    seat_height = float(seat.g.center[1])
+    return (
+        # legs 30 % longer, growing downwards from the seat (the pivot's x and z do not matter)
+        ("scale", {"parts": "leg", "factors": [1.0, 1.3, 1.0], "pivot": [0.0, seat_height, 0.0]}),
+        ("rotate", {"parts": "back", "axis": [1.0, 0.0, 0.0], "degrees": -12.0, "pivot": "group"}),
+        ("copy", {"parts": "seat", "offset": [0.0, -0.22, 0.0]}),
+        ("scale", {"parts": -1, "factors": [0.9, 0.6, 0.9]}),
+        ("delete", {"parts": 2}),
+    )
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -41,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
     editor = Editor(sample_shape("chair"))
     before = editor.shape
     editor.save_shape(out / "before.shape.npz")
-    for op, params in DEMO_EDITS:
+    for op, params in demo_edits(before):
         editor.apply(op, **params)
         print(f"  {op:<7} {json.dumps(params)}")
     editor.undo()  # bring the deleted leg back
