@@ -58,6 +58,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--diffusion", type=Path, default=None,
         help="diffusion checkpoint for the refine op (default: the bundled one, when present)",
     )
+    parser.add_argument("--no-diffusion", action="store_true", help="do not load a diffusion model (faster start)")
     parser.set_defaults(func=run)
 
 
@@ -98,7 +99,9 @@ def run(args: argparse.Namespace) -> int:
     editor, session_path = open_target(args.target)
     session_path = args.session or session_path
     shape = editor.shape
-    diffusion, diffusion_line = load_diffusion_service(args.diffusion)
+    diffusion, diffusion_line = (
+        (None, "refine off (--no-diffusion)") if args.no_diffusion else load_diffusion_service(args.diffusion)
+    )
     if diffusion is not None:
         editor.services["diffusion"] = diffusion
     print(diffusion_line, flush=True)

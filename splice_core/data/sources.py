@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import csv
 import importlib
+import importlib.util
+import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from types import ModuleType
@@ -106,8 +108,7 @@ def procedural_items(
     if unknown:
         raise ShapeDataError(f"procedural generator has no categories {unknown} (has {known})")
 
-    # Modules do not pickle, so worker processes get the module's name and import it.
-    source = generator.__name__ if isinstance(generator, ModuleType) else generator
+    source = _picklable(generator)
     return [
         ShapeItem(
             key=f"procedural/{category}/{s:06d}",
@@ -119,6 +120,23 @@ def procedural_items(
         for category in categories
         for s in range(seed, seed + n_per_category)
     ]
+
+
+def _picklable(generator: Any) -> str | Any:
+    """What a worker process can rebuild the generator from.
+
+    Modules do not pickle: an importable module travels as its name and is imported in
+    the worker; an in-memory module (not importable by name) stays the object, which
+    works in this process only (``prepare_dataset(workers=1)``).
+    """
+    if not isinstance(generator, ModuleType):
+        return generator
+    name = generator.__name__
+    try:
+        importable = sys.modules.get(name) is generator or importlib.util.find_spec(name) is not None
+    except (ImportError, ValueError):
+        importable = False
+    return name if importable else generator
 
 
 def _procedural_shape(generator: str | Any, category: str, seed: int) -> SegmentedMesh:

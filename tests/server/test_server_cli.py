@@ -65,7 +65,7 @@ def test_without_a_checkpoint_the_backend_is_random_and_says_so_loudly(tmp_path)
 def test_splice_serve_runs_until_interrupted(tmp_path):
     env = {**os.environ, "SPLICE_DISABLE_PLUGIN_AUTOLOAD": "1", "PYTHONUNBUFFERED": "1"}
     command = [sys.executable, "-c", SERVE, "serve", "--port", "0", "--backend", "proxy", "--resolution", "16",
-               "--session", str(tmp_path / "s.session.npz"), "--reference", "again=sample:chair"]
+               "--session", str(tmp_path / "s.session.npz"), "--reference", "again=sample:chair", "--no-diffusion"]
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     try:
         url = None
@@ -85,7 +85,7 @@ def test_splice_serve_runs_until_interrupted(tmp_path):
         assert {s["name"] for s in state["sources"]} == {"original", "sample-chair", "again"}
         assert state["session_path"] == str(tmp_path / "s.session.npz")
         process.send_signal(signal.SIGINT)
-        out, _ = process.communicate(timeout=20)
+        out, _ = process.communicate(timeout=60)  # generous: CI machines can be very busy
         assert process.returncode == 0 and "stopped" in out
     finally:
         if process.poll() is None:
