@@ -232,8 +232,8 @@ def real_quality(
             return None, mesh
         return sample_surface(mesh, n_points, seed), mesh
 
-    test = [r for r in RecordDataset(data, split="test") if r.source != "procedural"]
-    train = [r for r in RecordDataset(data, split="train") if r.source != "procedural"]
+    test = [r for r in RecordDataset(data, split="test") if not r.source.startswith("procedural")]
+    train = [r for r in RecordDataset(data, split="train") if not r.source.startswith("procedural")]
     references = [record_points(r) for r in test]
     encoded = [encode_record(backend.model, r) for r in test]
     start = time.perf_counter()
