@@ -24,6 +24,18 @@ KEEP_POSITIONS = "positions"
 _KEEPS = (KEEP_NONE, KEEP_POSITIONS)
 
 
+def diffusion_service(ctx: OpContext, op: str) -> Any:
+    """The diffusion model an op needs, or a clear error saying how to provide one."""
+    model = ctx.services.get(DIFFUSION_SERVICE)
+    if model is None:
+        raise InvalidValueError(
+            f"{op} needs a diffusion model, and none is available: pass "
+            "services={'diffusion': splice_core.diffusion.load_diffusion(DIR)} to the Editor "
+            "(train one with 'splice diffusion-train')"
+        )
+    return model
+
+
 def _keep(value: Any) -> str:
     text = KEEP_NONE if value is None else str(value)
     if text not in _KEEPS:
@@ -90,13 +102,7 @@ class RefineOp(Operation):
     eta: float = attrs.field(default=1.0, converter=_eta, metadata={"help": "sampling noise (1: DDPM, 0: DDIM)"})
 
     def apply(self, shape: PartShape, ctx: OpContext) -> PartShape:
-        model = ctx.services.get(DIFFUSION_SERVICE)
-        if model is None:
-            raise InvalidValueError(
-                "refine needs a diffusion model, and none is available: pass "
-                "services={'diffusion': splice_core.diffusion.load_diffusion(DIR)} to the Editor "
-                "(train one with 'splice diffusion-train')"
-            )
+        model = diffusion_service(ctx, self.name)
         from splice_core.diffusion.refine import refine_shape
 
         kept = select_parts(shape, self.keep_parts) if self.keep_parts is not None else ()

@@ -11,11 +11,10 @@ from __future__ import annotations
 
 import attrs
 
-from splice_core.errors import InvalidValueError
 from splice_core.op import OpContext, Operation, parts_field
 from splice_core.selection import select_parts
 from splice_core.shape import PartShape
-from splice_ops.refine import DIFFUSION_SERVICE, _int_at_least
+from splice_ops.refine import DIFFUSION_SERVICE, _int_at_least, diffusion_service
 
 
 @attrs.frozen
@@ -32,12 +31,7 @@ class VaryOp(Operation):
     )
 
     def apply(self, shape: PartShape, ctx: OpContext) -> PartShape:
-        model = ctx.services.get(DIFFUSION_SERVICE)
-        if model is None:
-            raise InvalidValueError(
-                "vary needs a diffusion model, and none is available: pass "
-                "services={'diffusion': splice_core.diffusion.load_diffusion(DIR)} to the Editor"
-            )
+        model = diffusion_service(ctx, self.name)
         from splice_core.diffusion.generate import vary_parts
 
         return vary_parts(model, shape, select_parts(shape, self.parts), seed=ctx.seed, steps=self.steps)
