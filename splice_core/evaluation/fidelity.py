@@ -135,6 +135,11 @@ def main(argv: list[str] | None = None) -> int:
     return run(parser.parse_args(argv))
 
 
+def _eval_arguments(argv: list[str]) -> list[str]:
+    """The arguments after the ``eval`` command word (global options come before it)."""
+    return argv[argv.index("eval") + 1 :] if "eval" in argv else argv[1:]
+
+
 def run_report(args: argparse.Namespace) -> int:
     """``splice eval --report DIR``: write the markdown report; returns the exit code."""
     import shlex
@@ -166,7 +171,7 @@ def run_report(args: argparse.Namespace) -> int:
         dataset = RecordDataset(args.data, split="test")
         path = write_report(
             args.report, dataset, main, cfg, ablations,
-            command="splice eval " + " ".join(shlex.quote(a) for a in sys.argv[2:]),
+            command="splice eval " + " ".join(shlex.quote(a) for a in _eval_arguments(sys.argv)),
             progress=lambda line: print(line, file=sys.stderr, flush=True),
             ablation_notes=args.ablation_notes,
         )
