@@ -7,7 +7,9 @@ editor page on http://127.0.0.1:8080/ (loopback only unless ``--host`` says othe
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -78,6 +80,20 @@ def load_diffusion_service(directory: Path | None) -> tuple[object | None, str]:
     return load_diffusion(folder), f"refine uses the diffusion model in {folder}"
 
 
+def _stop_on_interrupt() -> None:
+    """Make Ctrl-C (SIGINT) and SIGTERM stop the server even when this process inherited
+    SIGINT as ignored (Python then installs no handler of its own: launchers, ``nohup``,
+    some test runners)."""
+    if threading.current_thread() is not threading.main_thread():
+        return
+
+    def interrupt(signum: int, frame: object) -> None:
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, interrupt)
+
+
 def open_target(target: str) -> tuple[Editor, Path]:
     """The editor for ``target`` and where its session is saved by default."""
     path = Path(target)
@@ -144,6 +160,7 @@ def run(args: argparse.Namespace) -> int:
             flush=True,
         )
     print(f"SPLICE editor on {server.url}  (Ctrl-C stops it)", flush=True)
+    _stop_on_interrupt()
     try:
         server.serve_forever()
     except KeyboardInterrupt:
