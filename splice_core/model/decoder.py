@@ -107,9 +107,6 @@ class OccupancyDecoder(nn.Module):
                 # u = ℓ/4: octave k has a period of 8/2^k standard deviations.
                 local = self.local_features(frame.clamp(-self.local_clamp, self.local_clamp) * 0.25)
             h = h[..., : self.embed_dim]
-        # The decoder may hold bf16 weights (TorchBackend precision="bf16"); the pose maths
-        # above stays float32 whatever the weights are.
-        h = h.to(self.norm_out.weight.dtype)
         phi = self.point_encoding(points)
         x = phi
         total = torch.zeros(points.shape[0], points.shape[1], h.shape[1], device=points.device)

@@ -79,9 +79,7 @@ class CoordinateEncoding(nn.Module):
             self.linear = nn.Linear(fourier.out_dim, out_dim)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        """(..., in_dim) -> (..., out_dim) in the linear layer's dtype. Fourier features are
-        computed in float32 (high octaves need the mantissa), then cast."""
-        dtype = self.linear.weight.dtype
+        """(..., in_dim) -> (..., out_dim). Fourier features are computed in float32."""
         if self.is_siren:
-            return torch.sin(self.siren_omega * self.linear(x.to(dtype)))
-        return self.linear(self.features(x.float()).to(dtype))
+            return torch.sin(self.siren_omega * self.linear(x.float()))
+        return self.linear(self.features(x))
