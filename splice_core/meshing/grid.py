@@ -83,6 +83,11 @@ class GridSpec:
         ijk = np.stack(np.unravel_index(np.asarray(flat_index), self.shape), axis=-1)
         return self.bounds[0] + ijk * self.spacing
 
+    def nearest(self, points: np.ndarray) -> np.ndarray:
+        """(N, 3) int64 ``[i, j, k]`` of the sample nearest to each of (N, 3) ``points``
+        (the inverse of :meth:`points`; not clipped to the grid)."""
+        return np.rint((np.asarray(points, dtype=np.float64) - self.bounds[0]) / self.spacing).astype(np.int64)
+
     @property
     def size(self) -> int:
         """Number of samples, ``(resolution + 1) ** 3``."""

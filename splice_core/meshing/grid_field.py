@@ -38,9 +38,9 @@ class GridField:
             required with ``previous``.
 
     Attributes:
-        labels: ``spec.shape`` int16 part index per sample, :data:`NO_LABEL` where unknown.
+        labels: ``spec.shape`` int16 part index per sample, :data:`NO_LABEL` where unknown;
+            None unless ``record_labels``.
         queried: points actually sent to ``field_fn``.
-        reused: points answered from ``previous``.
     """
 
     def __init__(
@@ -54,10 +54,8 @@ class GridField:
     ) -> None:
         self.field_fn = field_fn
         self.spec = spec
-        self.record_labels = bool(record_labels)
         self.labels = np.full(spec.shape, NO_LABEL, dtype=np.int16) if record_labels else None
         self.queried = 0
-        self.reused = 0
         self._reusable: np.ndarray | None = None
         if previous is not None:
             if stale is None or stale.shape != spec.shape:
@@ -72,12 +70,10 @@ class GridField:
 
     def flat_index(self, points: np.ndarray) -> np.ndarray:
         """(N,) flat final-grid indices of (N, 3) sample points."""
-        ijk = np.rint((np.asarray(points, dtype=np.float64) - self.spec.bounds[0]) / self.spec.spacing)
-        n = self.spec.shape[0]
-        if ijk.size and (ijk.min() < 0 or ijk.max() > n - 1):
+        ijk = self.spec.nearest(points)
+        if ijk.size and (ijk.min() < 0 or ijk.max() > self.spec.shape[0] - 1):
             raise InvalidValueError("a query point lies outside the grid")
-        ijk = ijk.astype(np.int64)
-        return (ijk[:, 0] * n + ijk[:, 1]) * n + ijk[:, 2]
+        return np.ravel_multi_index(ijk.T, self.spec.shape)
 
     def __call__(self, points: np.ndarray) -> tuple[np.ndarray, None]:
         """Logits (N,) at grid samples ``points`` (N, 3); part weights are kept, not returned."""
@@ -90,7 +86,6 @@ class GridField:
             logits[~fresh] = self._old_logits[old]
             if self.labels is not None:
                 self.labels.reshape(-1)[old] = self._old_labels[old]
-            self.reused += int(old.size)
         if fresh.any():
             values, weights = self.field_fn(np.ascontiguousarray(points[fresh], dtype=np.float32))
             logits[fresh] = np.asarray(values, dtype=np.float32).reshape(-1)
@@ -112,8 +107,7 @@ def labels_at_vertices(labels: np.ndarray, spec: GridSpec, vertices: np.ndarray)
     Returns:
         (V,) int64 labels (:data:`NO_LABEL` where the sample has none).
     """
-    ijk = np.rint((vertices - spec.bounds[0]) / spec.spacing).astype(np.int64)
-    ijk = np.clip(ijk, 0, spec.shape[0] - 1)
+    ijk = np.clip(spec.nearest(vertices), 0, spec.shape[0] - 1)
     return labels[ijk[:, 0], ijk[:, 1], ijk[:, 2]].astype(np.int64)
 
 
