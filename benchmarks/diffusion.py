@@ -214,6 +214,7 @@ def real_quality(
 ) -> dict[str, Any]:
     """Generation quality against the real test split, and the extreme edit on real test shapes."""
     from splice_core.data.record_dataset import RecordDataset
+    from splice_core.data.sources import is_procedural
     from splice_core.encoding import encode_record
     from splice_core.metrics.sampling import sample_surface
 
@@ -232,8 +233,8 @@ def real_quality(
             return None, mesh
         return sample_surface(mesh, n_points, seed), mesh
 
-    test = [r for r in RecordDataset(data, split="test") if not r.source.startswith("procedural")]
-    train = [r for r in RecordDataset(data, split="train") if not r.source.startswith("procedural")]
+    test = [r for r in RecordDataset(data, split="test") if not is_procedural(r.source)]
+    train = [r for r in RecordDataset(data, split="train") if not is_procedural(r.source)]
     references = [record_points(r) for r in test]
     encoded = [encode_record(backend.model, r) for r in test]
     start = time.perf_counter()

@@ -21,6 +21,13 @@ from .errors import ShapeDataError
 from .segmented_mesh import SegmentedMesh
 
 SPLITS = ("train", "test")
+#: ``ShapeItem.source`` of generated shapes; their records' ``source`` adds ``:<category>:<seed>``.
+PROCEDURAL_SOURCE = "procedural"
+
+
+def is_procedural(source: str) -> bool:
+    """Whether a manifest entry's or a record's ``source`` names a generated shape."""
+    return str(source).startswith(PROCEDURAL_SOURCE)
 
 
 @attrs.frozen
@@ -114,7 +121,7 @@ def procedural_items(
             key=f"procedural/{category}/{s:06d}",
             category=category,
             split=split,
-            source="procedural",
+            source=PROCEDURAL_SOURCE,
             load=_Loader(_procedural_shape, (source, category, s)),
         )
         for category in categories

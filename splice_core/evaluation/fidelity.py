@@ -24,6 +24,8 @@ from collections import defaultdict
 
 import numpy as np
 
+from splice_core.data.sources import is_procedural
+
 RESOLUTION = 64
 
 
@@ -89,10 +91,10 @@ def summarize(rows: list[dict[str, float]]) -> dict[str, float]:
 def evaluation_order(entries: list[dict], n_procedural: int) -> list[int]:
     """Indices to evaluate: every real entry, then ``n_procedural`` procedural ones taken
     round-robin over categories (the manifest lists them category by category)."""
-    real = [i for i, e in enumerate(entries) if not e["source"].startswith("procedural")]
+    real = [i for i, e in enumerate(entries) if not is_procedural(e["source"])]
     by_category: dict[str, list[int]] = defaultdict(list)
     for i, e in enumerate(entries):
-        if e["source"].startswith("procedural"):
+        if is_procedural(e["source"]):
             by_category[e["category"]].append(i)
     procedural: list[int] = []
     queues = [list(v) for _, v in sorted(by_category.items())]
@@ -201,7 +203,7 @@ def run(args: argparse.Namespace) -> int:
     for index in evaluation_order(dataset.entries, args.procedural):
         record = dataset[index]
         source = record.source
-        group = "procedural" if source.startswith("procedural") else f"real/{record.category}"
+        group = "procedural" if is_procedural(source) else f"real/{record.category}"
         groups[group].append(evaluate_record(model, record, bf16=not args.fp32, grid_sample=args.grid_sample))
         print(f"{group} {source}: {groups[group][-1]}", file=sys.stderr, flush=True)
     report = {group: summarize(rows) for group, rows in sorted(groups.items())}

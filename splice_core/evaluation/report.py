@@ -36,6 +36,7 @@ from typing import Any
 import attrs
 import numpy as np
 
+from splice_core.data.sources import is_procedural
 from splice_core.evaluation.edits import (
     EVAL_OPS,
     TruthPart,
@@ -269,7 +270,7 @@ def select_records(dataset: Any, cfg: ReportConfig) -> dict[str, list[int]]:
     """Group name -> dataset indices: ``real/<category>`` and ``procedural/<category>``."""
     groups: dict[str, list[int]] = defaultdict(list)
     for index, entry in enumerate(dataset.entries):
-        kind = "procedural" if entry["source"] == "procedural" else "real"
+        kind = "procedural" if is_procedural(entry["source"]) else "real"
         group = f"{kind}/{entry['category']}"
         limit = cfg.procedural_per_category if kind == "procedural" else cfg.real_per_category
         if limit is None or len(groups[group]) < limit:
@@ -336,7 +337,7 @@ def qualitative_figure(backend: Any, dataset: Any, cfg: ReportConfig, path: Path
     from splice_core.render.picture import render_mesh, save_png
 
     registry = PluginRegistry()
-    real = [i for i, e in enumerate(dataset.entries) if e["source"] != "procedural"]
+    real = [i for i, e in enumerate(dataset.entries) if not is_procedural(e["source"])]
     chosen = real[: cfg.figure_shapes]
     tile = 192
     rows = []
