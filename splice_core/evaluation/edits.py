@@ -21,6 +21,8 @@ from splice_core.train.targets import part_occupancy
 
 #: The built-in ops the evaluation covers, in table order.
 EVAL_OPS = ("move", "rotate", "scale", "copy", "delete", "mix")
+#: Name under which ``mix`` finds the donor shape among the editor's references.
+DONOR = "donor"
 
 
 @attrs.frozen(eq=False)
@@ -75,7 +77,6 @@ class EvalEdit:
         truth: the edited ground truth, one :class:`TruthPart` per part.
         removed: the ground-truth parts the edit moved away or deleted, at their
             original place (for the ghost fraction; empty when nothing was vacated).
-        source: name of the reference shape (mix only).
     """
 
     op: str
@@ -83,7 +84,6 @@ class EvalEdit:
     edited: tuple[int, ...]
     truth: list[TruthPart]
     removed: list[TruthPart]
-    source: str | None = None
 
 
 def largest_part(record: Any) -> int:
@@ -129,8 +129,8 @@ def make_edit(op: str, shape: PartShape, record: Any, donor: tuple[PartShape, An
     if op == "mix":
         if donor is None:
             raise ValueError("mix needs a donor (shape, record)")
-        donor_shape, donor_record = donor
+        donor_record = donor[1]
         take = largest_part(donor_record)
-        params = {"source": "donor", "take": take, "fit": "none"}
-        return EvalEdit(op, params, (len(parts),), [*parts, truth_parts(donor_record)[take]], [], source="donor")
+        params = {"source": DONOR, "take": take, "fit": "none"}
+        return EvalEdit(op, params, (len(parts),), [*parts, truth_parts(donor_record)[take]], [])
     raise ValueError(f"unknown evaluation op {op!r}; expected one of {EVAL_OPS}")

@@ -26,6 +26,7 @@ Metrics (DESIGN.md §8):
 
 from __future__ import annotations
 
+import functools
 import json
 import time
 from collections import defaultdict
@@ -38,7 +39,9 @@ import numpy as np
 
 from splice_core.data.sources import is_procedural
 from splice_core.evaluation.edits import (
+    DONOR,
     EVAL_OPS,
+    EvalEdit,
     TruthPart,
     largest_part,
     make_edit,
@@ -127,9 +130,13 @@ def decode(backend: Any, shape: Any, resolution: int) -> Decoded:
     return Decoded(mesh=result.mesh, occupied=(result.grid.volume > 0).reshape(-1))
 
 
+@functools.lru_cache(maxsize=2)
 def corner_points(resolution: int) -> np.ndarray:
+    """((R+1)³, 3) the decoding grid's samples; computed once per resolution (read-only)."""
     spec = GridSpec(bounds=BOUNDS, resolution=resolution)
-    return spec.points(np.arange(spec.size))
+    points = spec.points(np.arange(spec.size))
+    points.flags.writeable = False
+    return points
 
 
 def mesh_samples(mesh: Any, n: int, seed: int) -> np.ndarray | None:
@@ -160,14 +167,24 @@ def split_samples(points: np.ndarray, n: int, rng: np.random.Generator) -> tuple
 
 
 def make_editor(shape: Any, donor: tuple[Any, Any] | None = None, registry: Any | None = None) -> Any:
-    """An editor on ``shape`` with the donor shape registered as reference ``"donor"``."""
+    """An editor on ``shape`` with the donor shape registered as the reference ``mix`` reads."""
     from splice_core.editor import Editor
     from splice_core.plugins import PluginRegistry
 
     editor = Editor(shape, registry=registry or PluginRegistry())
     if donor is not None:
-        editor.add_reference("donor", donor[0])
+        editor.add_reference(DONOR, donor[0])
     return editor
+
+
+def apply_edit(
+    op: str, shape: Any, record: Any, donor: tuple[Any, Any] | None, registry: Any | None = None
+) -> tuple[EvalEdit, Any]:
+    """The evaluation's ``op`` run through the product's editor: (its ground truth, the edited shape)."""
+    edit = make_edit(op, shape, record, donor)
+    editor = make_editor(shape, donor, registry)
+    editor.apply(edit.op, **edit.params)
+    return edit, editor.shape
 
 
 # --- per shape -----------------------------------------------------------------------
@@ -197,33 +214,32 @@ def reconstruction_row(record: Any, cfg: ReportConfig, decoded: Decoded) -> dict
 def edit_row(
     backend: Any, shape: Any, record: Any, op: str, cfg: ReportConfig, before: Decoded,
     donor: tuple[Any, Any] | None, registry: Any | None = None,
-) -> tuple[dict[str, float], Decoded]:
-    edit = make_edit(op, shape, record, donor)
-    editor = make_editor(shape, donor, registry)
-    editor.apply(edit.op, **edit.params)
-    after = decode(backend, editor.shape, cfg.resolution)
+) -> dict[str, float]:
+    """IoU, CD, leakage and ghost of one op on one record, against its exact ground truth."""
+    edit, edited_shape = apply_edit(op, shape, record, donor, registry)
+    after = decode(backend, edited_shape, cfg.resolution)
     points = corner_points(cfg.resolution)
     final = union_occupancy(edit.truth, points)
+    vacated = union_occupancy(edit.removed, points)
     edited = [edit.truth[i] for i in edit.edited]
     untouched = [p for i, p in enumerate(edit.truth) if i not in edit.edited]
     n = cfg.resolution + 1
     grid = (n, n, n)
     region = untouched_region(
         union_occupancy(untouched, points).reshape(grid),
-        union_occupancy(edit.removed, points).reshape(grid),
+        vacated.reshape(grid),
         union_occupancy(edited, points).reshape(grid),
     )
     row = {
         "iou": iou(after.occupied, final),
         "leakage": leakage(before.occupied.reshape(grid), after.occupied.reshape(grid), region),
-        "ghost": ghost_fraction(after.occupied, union_occupancy(edit.removed, points), final)
-        if edit.removed else float("nan"),
+        "ghost": ghost_fraction(after.occupied, vacated, final) if edit.removed else float("nan"),
     }
     truth_surface = union_surface(edit.truth)
     pred = mesh_samples(after.mesh, cfg.n_points, cfg.seed)
     idx = np.random.default_rng(cfg.seed).permutation(len(truth_surface))[: cfg.n_points]
     row["cd"] = float("nan") if pred is None else chamfer_distance_x1000(pred, truth_surface[idx])
-    return row, after
+    return row
 
 
 def sequence_run(
@@ -308,8 +324,7 @@ def evaluate_model(
             donor_index = indices[(k + 1) % len(indices)] if len(indices) > 1 else index
             donor = encoded.get(donor_index) or (encode_record(model, dataset[donor_index]), dataset[donor_index])
             for op in cfg.ops:
-                row, _ = edit_row(backend, shape, record, op, cfg, before, donor, registry)
-                edits[kind][op].append(row)
+                edits[kind][op].append(edit_row(backend, shape, record, op, cfg, before, donor, registry))
             if progress:
                 progress(f"{group} {record.source}: iou {recon[group][-1]['iou']:.3f}")
     sequences = []
@@ -346,12 +361,8 @@ def qualitative_figure(backend: Any, dataset: Any, cfg: ReportConfig, path: Path
         shape = encode_record(backend.model, record)
         donor_index = real[(k + 1) % len(real)]
         donor = (encode_record(backend.model, dataset[donor_index]), dataset[donor_index])
-        states = [("reconstruction", shape)]
-        for op in EVAL_OPS:
-            edit = make_edit(op, shape, record, donor)
-            editor = make_editor(shape, donor, registry)
-            editor.apply(edit.op, **edit.params)
-            states.append((op, editor.shape))
+        edited = [(op, apply_edit(op, shape, record, donor, registry)[1]) for op in EVAL_OPS]
+        states = [("reconstruction", shape), *edited]
         meshes = [(name, decode(backend, state, cfg.resolution).mesh) for name, state in states]
         shown = [m for _, m in meshes if m is not None and len(m.faces)]
         # one camera per row, framing every state, so moves and scales are visible
