@@ -48,6 +48,7 @@ from splice_core.diffusion import (
 from splice_core.diffusion.synthetic import random_box_chairs
 from splice_core.geometry import ENDPOINT_RADIUS
 from splice_core.metrics import chamfer_distance_x1000, normalize_points
+from splice_core.metrics.iou import iou
 from splice_core.shape import PartShape
 from splice_ops.scale import scale_gaussian_world
 
@@ -262,7 +263,7 @@ def real_quality(
         row = {}
         for name in ("edited", "refined"):
             mesh, occupied = results[name]
-            row[name] = mesh_fragments(mesh) | {"iou_to_unstretched": _iou(occupied, results["original"][1])}
+            row[name] = mesh_fragments(mesh) | {"iou_to_unstretched": iou(occupied, results["original"][1])}
         row["original"] = mesh_fragments(results["original"][0])
         rows.append(row)
     summary = {}
@@ -277,10 +278,6 @@ def decode_mesh_grid(backend: Any, shape: PartShape, resolution: int) -> tuple[A
 
     result = decode_mesh(shape, backend, resolution=resolution)
     return result.mesh, result.grid.volume > 0
-
-
-def _iou(a: np.ndarray, b: np.ndarray) -> float:
-    return float((a & b).sum() / max((a | b).sum(), 1))
 
 
 def main() -> None:

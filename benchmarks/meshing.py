@@ -29,6 +29,7 @@ import torch
 
 from splice_core.decoding import decode_mesh, load_model, make_backend
 from splice_core.meshing.mesh import sample_grid
+from splice_core.metrics.iou import iou
 
 
 def matmul_rate(dtype: torch.dtype, size: int = 4096, repeats: int = 3) -> float:
@@ -129,7 +130,7 @@ def incremental_updates(backend, shape, resolution: int = 64) -> list[dict]:
                 "max_abs_logit_error_outside_stale": round(
                     float(np.abs(update.grid.volume - full.grid.volume)[both].max(initial=0.0)), 4),
                 "sign_flips": int((a != b).sum()),
-                "iou_update_vs_full": round(float((a & b).sum() / (a | b).sum()), 5) if (a | b).any() else 1.0,
+                "iou_update_vs_full": round(iou(a, b), 5),
             })
     return rows
 
@@ -186,7 +187,7 @@ def main() -> None:
                 grids[method] = grid.volume > 0
             if "dense" in grids:
                 a, b = grids["dense"], grids["coarse_to_fine"]
-                row["iou_c2f_vs_dense"] = round(float((a & b).sum() / max((a | b).sum(), 1)), 5)
+                row["iou_c2f_vs_dense"] = round(iou(a, b), 5)
             start = time.perf_counter()
             decode_mesh(shape, backend, resolution=resolution)
             row["mesh_seconds_with_colours"] = round(time.perf_counter() - start, 3)
