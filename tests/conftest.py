@@ -19,3 +19,14 @@ def registry():
     from splice_core.plugins import PluginRegistry
 
     return PluginRegistry(autoload=False)
+
+
+@pytest.fixture
+def one_torch_thread():
+    """Tiny tensors: one thread avoids OpenMP oversubscription on a shared 2-core box."""
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
