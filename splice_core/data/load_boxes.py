@@ -11,7 +11,6 @@ JSON form (``*.boxes.json``; the mesh path is relative to the JSON file)::
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -19,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from .errors import ShapeDataError
+from .json_file import read_json
 from .load_trimesh import read_mesh
 from .segmented_mesh import SegmentedMesh
 
@@ -115,10 +115,7 @@ def load_boxes_json(path: str | Path) -> SegmentedMesh:
     path = Path(path)
     if not path.is_file():
         raise ShapeDataError(f"{path}: file not found")
-    try:
-        spec = json.loads(path.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise ShapeDataError(f"{path}: unreadable JSON ({exc})") from exc
+    spec = read_json(path)
     if not isinstance(spec, dict) or "mesh" not in spec or "parts" not in spec:
         raise ShapeDataError(f'{path}: expected an object with "mesh" and "parts" keys')
     if not isinstance(spec["parts"], list):

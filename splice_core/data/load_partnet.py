@@ -12,13 +12,13 @@ its ``objs`` list, and its label is the node's ``name`` (e.g. ``"leg"``).
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .errors import ShapeDataError
+from .json_file import read_json
 from .obj_io import read_obj
 from .segmented_mesh import SegmentedMesh
 
@@ -44,7 +44,7 @@ def load_partnet_dir(path: str | Path) -> SegmentedMesh:
         raise ShapeDataError(f"{root}: PartNet folder not found")
     if not hierarchy_path.is_file():
         raise ShapeDataError(f"{hierarchy_path}: file not found (not a PartNet folder?)")
-    nodes = _read_json(hierarchy_path)
+    nodes = read_json(hierarchy_path)
     if isinstance(nodes, dict):
         nodes = [nodes]
     if not isinstance(nodes, list) or not all(isinstance(n, dict) for n in nodes):
@@ -92,15 +92,6 @@ def load_partnet_dir(path: str | Path) -> SegmentedMesh:
     )
 
 
-def _read_json(path: Path) -> Any:
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise ShapeDataError(f"{path}: unreadable JSON ({exc})") from exc
-    except OSError as exc:
-        raise ShapeDataError(f"{path}: cannot read file ({exc})") from exc
-
-
 def _leaves(node: dict[str, Any], where: Path) -> list[dict[str, Any]]:
     """Leaf nodes below ``node`` in depth-first order (PartNet's own order)."""
     children = node.get("children") or []
@@ -114,7 +105,7 @@ def _leaves(node: dict[str, Any], where: Path) -> list[dict[str, Any]]:
 def _category(root: Path, nodes: list[dict[str, Any]]) -> str:
     meta_path = root / "meta.json"
     if meta_path.is_file():
-        meta = _read_json(meta_path)
+        meta = read_json(meta_path)
         if isinstance(meta, dict) and meta.get("model_cat"):
             return str(meta["model_cat"]).lower()
     return str(nodes[0].get("name", "unknown")).lower()

@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from .errors import ShapeDataError
+from .json_file import read_json
 from .record import build_record, save_record
 from .sources import ShapeItem
 
@@ -144,10 +145,7 @@ def _read_manifest(out: Path) -> dict[str, Any]:
     path = out / MANIFEST
     if not path.is_file():
         raise ShapeDataError(f"{path}: file not found (run `splice data prepare` first)")
-    try:
-        manifest = json.loads(path.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise ShapeDataError(f"{path}: unreadable JSON ({exc})") from exc
+    manifest = read_json(path)
     if manifest.get("format") != FORMAT_NAME or manifest.get("version") != FORMAT_VERSION:
         raise ShapeDataError(
             f"{path}: not a version-{FORMAT_VERSION} {FORMAT_NAME} manifest "
