@@ -38,18 +38,18 @@ from typing import Any
 import numpy as np
 import torch
 
-from splice_core.diffusion import (
+from splice_core.geometry import ENDPOINT_RADIUS
+from splice_core.shape import PartShape
+from splice_neural.diffusion import (
     DiffusionConfig,
     DiffusionModel,
     generate_shapes,
     load_diffusion,
     refine_shape,
 )
-from splice_core.diffusion.synthetic import random_box_chairs
-from splice_core.geometry import ENDPOINT_RADIUS
-from splice_core.metrics import chamfer_distance_x1000, normalize_points
-from splice_core.metrics.iou import iou
-from splice_core.shape import PartShape
+from splice_neural.diffusion.synthetic import random_box_chairs
+from splice_neural.metrics import chamfer_distance_x1000, normalize_points
+from splice_neural.metrics.iou import iou
 from splice_ops.scale import scale_gaussian_world
 
 #: Turns a shape into a point cloud (N, 3), e.g. decode + mesh + sample surface.
@@ -214,10 +214,10 @@ def real_quality(
     model: DiffusionModel, backend: Any, data: Path, n_generate: int, n_extreme: int, resolution: int, seed: int = 0
 ) -> dict[str, Any]:
     """Generation quality against the real test split, and the extreme edit on real test shapes."""
-    from splice_core.data.record_dataset import RecordDataset
-    from splice_core.data.sources import is_procedural
-    from splice_core.encoding import encode_record
-    from splice_core.metrics.sampling import sample_surface
+    from splice_neural.data.record_dataset import RecordDataset
+    from splice_neural.data.sources import is_procedural
+    from splice_neural.encoding import encode_record
+    from splice_neural.metrics.sampling import sample_surface
 
     n_points = 2048
     rng = np.random.default_rng(seed)
@@ -274,7 +274,7 @@ def real_quality(
 
 
 def decode_mesh_grid(backend: Any, shape: PartShape, resolution: int) -> tuple[Any, np.ndarray]:
-    from splice_core.decoding import decode_mesh
+    from splice_neural.decoding import decode_mesh
 
     result = decode_mesh(shape, backend, resolution=resolution)
     return result.mesh, result.grid.volume > 0
@@ -318,7 +318,7 @@ def main() -> None:
         report["extreme_edit"] = extreme_edit_experiment(model, shapes, ellipsoid_point_cloud)
         report["generation"] = generation_quality(model, shapes, ellipsoid_point_cloud)
     if args.real is not None:
-        from splice_core.decoding import load_model, make_backend
+        from splice_neural.decoding import load_model, make_backend
 
         backend = make_backend("eager", model=load_model(args.decoder), device="cpu", autocast_bf16=True)
         report["real"] = real_quality(model, backend, args.real, args.generate, args.extreme, args.resolution)

@@ -27,9 +27,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from splice_core.decoding import decode_mesh, load_model, make_backend
-from splice_core.meshing.mesh import sample_grid
-from splice_core.metrics.iou import iou
+from splice_neural.decoding import decode_mesh, load_model, make_backend
+from splice_neural.meshing.mesh import sample_grid
+from splice_neural.metrics.iou import iou
 
 
 def matmul_rate(dtype: torch.dtype, size: int = 4096, repeats: int = 3) -> float:
@@ -97,7 +97,7 @@ def colouring(backend, shape, resolution: int = 64) -> dict:
 def incremental_updates(backend, shape, resolution: int = 64) -> list[dict]:
     """Edit-to-mesh after move / rotate / scale: full re-decode vs incremental update."""
     from splice_core.editor import Editor
-    from splice_core.meshing.incremental import edit_stale_region
+    from splice_neural.meshing.incremental import edit_stale_region
 
     volumes = [float(np.prod(p.g.radii)) for p in shape.parts]
     picks = {"smallest": int(np.argmin(volumes)), "largest": int(np.argmax(volumes))}
@@ -144,7 +144,7 @@ def main() -> None:
     parser.add_argument("--dense-max", type=int, default=128, help="largest resolution meshed densely too")
     args = parser.parse_args()
 
-    from splice_core.encoding import encode_file
+    from splice_neural.encoding import encode_file
 
     model = load_model(args.checkpoint)
     files = sorted(Path(args.data).glob("chair/test/*.npz"))[: args.shapes]

@@ -19,10 +19,10 @@ import time
 import numpy as np
 from scipy import ndimage
 
-from splice_core.meshing.analytic import chair_field
-from splice_core.meshing.grid import DEFAULT_BOUNDS
-from splice_core.meshing.mesh import sample_grid
-from splice_core.meshing.surface import extract_surface
+from splice_neural.meshing.analytic import chair_field
+from splice_neural.meshing.corner_grid import DEFAULT_BOUNDS
+from splice_neural.meshing.mesh import sample_grid
+from splice_neural.meshing.surface import extract_surface
 
 
 def _run(field, resolution: int, method: str) -> tuple[dict, np.ndarray]:

@@ -20,10 +20,10 @@ import time
 import numpy as np
 import torch
 
-from splice_core.train.config import TrainConfig
-from splice_core.train.distributed import DistributedContext, available_cpus
-from splice_core.train.synthetic import make_box_chair, sample_box_points
-from splice_core.train.trainer import Trainer
+from splice_neural.train.config import TrainConfig
+from splice_neural.train.distributed import DistributedContext, available_cpus
+from splice_neural.train.synthetic import make_box_chair, sample_box_points
+from splice_neural.train.trainer import Trainer
 
 
 def matmul_rate(dtype: torch.dtype, size: int = 2048, repeats: int = 5) -> float:
@@ -39,7 +39,7 @@ def matmul_rate(dtype: torch.dtype, size: int = 2048, repeats: int = 5) -> float
 
 def load_records(args: argparse.Namespace, config: TrainConfig):
     if args.data:
-        from splice_core.data import RecordDataset
+        from splice_neural.data import RecordDataset
 
         return RecordDataset(args.data, split="train"), None
     rng = np.random.default_rng(0)

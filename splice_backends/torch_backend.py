@@ -9,7 +9,7 @@ import numpy as np
 import torch
 
 from splice_backends.device import choose_device
-from splice_backends.protocol import ShapeEmbedding
+from splice_core.backend import FieldFn, ShapeEmbedding, empty_field_values
 from splice_core.errors import InvalidValueError
 from splice_core.part import Part
 from splice_core.shape import PartShape
@@ -29,7 +29,8 @@ class TorchBackend:
     ablation) each ``h_i`` depends on every part, so the cache works per shape instead.
 
     Args:
-        model: a :class:`splice_core.model.SpliceModel`.
+        model: a :class:`splice_neural.model.SpliceModel` (anything with ``config``,
+            ``embed``, ``decode`` and, for ``torchscript``, ``embed_decode``).
         device: ``None``/``"auto"`` picks CUDA when present.
         batch_size: query points per decoder call.
         autocast_bf16: run the decoder under bf16 autocast (CPU AMX / GPU tensor cores).
@@ -48,7 +49,11 @@ class TorchBackend:
         self.model = model.to(self.device).eval()
         self.batch_size = int(batch_size)
         self.autocast_bf16 = bool(autocast_bf16)
-        self.per_part = getattr(model.config, "part_self_attention_layers", 0) == 0
+        config = model.config
+        self.per_part = getattr(config, "part_self_attention_layers", 0) == 0
+        # Gaussian-biased attention without cross-part mixing: an edit changes the field
+        # only near the parts it touched (the self-attention ablation mixes all parts).
+        self.attention_is_local = bool(getattr(config, "attention_gaussian_bias", False)) and self.per_part
         self._cache: OrderedDict[tuple[int, ...], tuple[tuple[Part, ...], torch.Tensor]] = OrderedDict()
         self.embedded_parts = 0  # parts actually run through the mixer (for tests/benchmarks)
 
@@ -95,8 +100,7 @@ class TorchBackend:
             raise InvalidValueError("points contain NaN or infinite values")
         n = len(points)
         if embedding.is_empty:  # nothing to decode: everything is outside
-            attention = np.zeros((n, embedding.n_parts), np.float32) if with_attention else None
-            return np.full(n, -20.0, np.float32), attention
+            return empty_field_values(n, embedding.n_parts, with_attention)
         valid = torch.ones(1, embedding.h.shape[1], dtype=torch.bool, device=self.device)
         logits = np.empty(n, np.float32)
         attention = np.zeros((n, embedding.n_parts), np.float32) if with_attention else None
@@ -109,8 +113,8 @@ class TorchBackend:
                     attention[start : start + len(chunk[0]), embedding.part_indices] = att[0].float().cpu().numpy()
         return logits, attention
 
-    def field(self, shape: PartShape, with_attention: bool = True):
-        """A ``FieldFn`` for :mod:`splice_core.meshing`: points (N, 3) -> (logits, attention)."""
+    def field(self, shape: PartShape, with_attention: bool = True) -> FieldFn:
+        """A :data:`~splice_core.backend.FieldFn`: points (N, 3) -> (logits, attention)."""
         embedding = self.embed(shape)
         return lambda points: self.occupancy(embedding, points, with_attention=with_attention)
 

@@ -50,6 +50,14 @@ class FileVersionError(ShapeFileError):
     """A shape or session file was written in a format version this code cannot read."""
 
 
+class ShapeDataError(SpliceError, ValueError):
+    """An input mesh, data file or array is missing, unreadable or inconsistent.
+
+    The message always names the offending file (when there is one) and what was wrong,
+    e.g. ``"chair_12.obj: face index 31 out of range (30 vertices)"``.
+    """
+
+
 class PluginError(SpliceError):
     """A plugin is broken: duplicate op name, unknown hook, failing import."""
 
@@ -60,3 +68,11 @@ class OpVetoedError(SpliceError):
 
 class HistoryError(SpliceError):
     """Undo with nothing to undo, redo with nothing to redo, or a replay mismatch."""
+
+
+class MissingServiceError(SpliceError):
+    """An op needs a service (such as the diffusion model) that the editor was not given."""
+
+
+class MissingDependencyError(SpliceError, ImportError):
+    """An optional feature needs a package that is not installed; the message says what to install."""

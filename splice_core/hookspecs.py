@@ -37,8 +37,10 @@ def splice_register_backends() -> list[tuple[str, Any]]:
     """Return the decoder backends this plugin provides.
 
     Returns:
-        A list of ``(name, factory)`` pairs. ``factory(model, device)`` builds an object
-        following :class:`splice_backends.protocol.DecoderBackend`. Names must be unique.
+        A list of ``(name, factory)`` pairs. ``factory(model, device=None, **options)``
+        builds an object following :class:`splice_core.backend.DecoderBackend` (``model``
+        is ``None`` for network-free backends). Names must be unique. Import heavy
+        dependencies (torch) inside the factory, so loading the plugin stays cheap.
     """
 
 

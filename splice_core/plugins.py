@@ -3,25 +3,27 @@
 Each :class:`PluginRegistry` owns its own ``pluggy.PluginManager``, so two registries
 (and the editors that use them) in one process never see each other's plugins.
 
-Load order: the built-in plugins (:data:`BUILTIN_PLUGINS`, imported by module name the
-way pytest loads its default plugins, so ``splice_core`` never depends on them by
-name), then every entry point in the ``splice.plugins`` group unless the environment
-variable :data:`DISABLE_AUTOLOAD_ENV` is set to a non-empty value, then the plugins
-passed in explicitly.
+Load order: the built-in plugins (:data:`BUILTIN_PLUGINS`, named the way pytest names
+its default plugins and loaded as entry points exactly like third-party ones, so the
+core never imports them by name and works from a source tree without installed
+metadata), then every entry point in the ``splice.plugins`` group unless the
+environment variable :data:`DISABLE_AUTOLOAD_ENV` is set to a non-empty value, then the
+plugins passed in explicitly. Loading a plugin imports no torch: the torch backends
+import it when one is built.
 """
 
 from __future__ import annotations
 
-import importlib
 import os
-from collections.abc import Iterable, Mapping
-from importlib.metadata import entry_points
+from collections.abc import Callable, Iterable, Mapping
+from importlib.metadata import EntryPoint, entry_points
 from types import MappingProxyType
 from typing import Any
 
 import pluggy
 
 from splice_core import hookspecs
+from splice_core.backend import DecoderBackend
 from splice_core.errors import PluginError, UnknownBackendError
 from splice_core.op import Operation, lookup_op
 
@@ -55,19 +57,12 @@ class PluginRegistry:
         self._manager.add_hookspecs(hookspecs)
         if builtins:
             for module_name in BUILTIN_PLUGINS:
-                self._register(_import_plugin(module_name, origin="built-in plugin"), module_name)
+                self._load(EntryPoint(name=module_name, value=module_name, group=ENTRY_POINT_GROUP), "built-in plugin")
         if autoload_enabled() if autoload is None else autoload:
             for entry in entry_points(group=ENTRY_POINT_GROUP):
                 if self._manager.has_plugin(entry.name) or entry.value in BUILTIN_PLUGINS:
                     continue
-                try:
-                    plugin = entry.load()
-                except Exception as error:
-                    raise PluginError(
-                        f"plugin {entry.name!r} ({entry.value}) from entry point group "
-                        f"{ENTRY_POINT_GROUP!r} failed to import: {error}"
-                    ) from error
-                self._register(plugin, entry.name)
+                self._load(entry, "plugin")
         for plugin in plugins:
             self._register(plugin, None)
         try:
@@ -76,6 +71,17 @@ class PluginRegistry:
             raise PluginError(f"plugin {error.plugin!r} implements an unknown hook: {error}") from error
         self._ops = MappingProxyType(self._collect_ops())
         self._backends = MappingProxyType(self._collect_backends())
+
+    def _load(self, entry: EntryPoint, origin: str) -> None:
+        """Import one plugin (built-in or third-party: the same path) and register it."""
+        try:
+            plugin = entry.load()
+        except Exception as error:
+            raise PluginError(
+                f"{origin} {entry.name!r} ({entry.value}) from entry point group {entry.group!r} "
+                f"failed to import: {error}"
+            ) from error
+        self._register(plugin, entry.name)
 
     def _register(self, plugin: Any, name: str | None) -> None:
         try:
@@ -101,7 +107,7 @@ class PluginRegistry:
         return ops
 
     def _collect_backends(self) -> dict[str, Any]:
-        backends: dict[str, Any] = {}
+        backends: dict[str, Callable[..., DecoderBackend]] = {}
         for impl in self._manager.hook.splice_register_backends.get_hookimpls():
             owner = self._manager.get_name(impl.plugin) or repr(impl.plugin)
             for name, factory in impl.function() or []:
@@ -126,7 +132,7 @@ class PluginRegistry:
         return self._op_owners
 
     @property
-    def backends(self) -> Mapping[str, Any]:
+    def backends(self) -> Mapping[str, Callable[..., DecoderBackend]]:
         """Read-only ``name -> backend factory``."""
         return self._backends
 
@@ -142,7 +148,15 @@ class PluginRegistry:
         """Build op ``name`` from plain parameters (validated by its constructor)."""
         return self.op_class(name).from_params(params or {})
 
-    def backend_factory(self, name: str) -> Any:
+    def create_backend(self, name: str, model: Any = None, device: Any = None, **options: Any) -> DecoderBackend:
+        """Build backend ``name`` around ``model`` (``None`` for network-free backends).
+
+        Raises:
+            UnknownBackendError: no backend of that name is registered.
+        """
+        return self.backend_factory(name)(model, device=device, **options)
+
+    def backend_factory(self, name: str) -> Callable[..., DecoderBackend]:
         try:
             return self._backends[name]
         except KeyError:
@@ -150,9 +164,3 @@ class PluginRegistry:
                 f"unknown backend {name!r}; registered backends: {', '.join(sorted(self._backends)) or 'none'}"
             ) from None
 
-
-def _import_plugin(module_name: str, origin: str) -> Any:
-    try:
-        return importlib.import_module(module_name)
-    except Exception as error:
-        raise PluginError(f"{origin} {module_name!r} failed to import: {error}") from error

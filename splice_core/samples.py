@@ -1,8 +1,12 @@
-"""Sample shapes the package ships or builds itself (no third-party data)."""
+"""Sample shapes the package ships (no third-party data); reading them needs no torch.
+
+The encoded samples are made by :mod:`splice_neural.samples`.
+"""
 
 from __future__ import annotations
 
 from importlib import resources
+from typing import Any
 
 import numpy as np
 
@@ -26,6 +30,11 @@ _CHAIR_BOXES = (
 BUNDLED = ("chair",)
 #: The procedural shape each bundled sample is encoded from: name -> (category, seed).
 SAMPLE_SOURCES = {"chair": ("chair", 10)}
+
+
+def bundled_sample_path(name: str) -> Any:
+    """Where bundled sample ``name`` lives inside the installed package (a Traversable)."""
+    return resources.files("splice_core").joinpath("assets", "samples", f"{name}.shape.npz")
 
 
 def box_gaussian(center: tuple[float, ...], size: tuple[float, ...]) -> Gaussian:
@@ -55,41 +64,8 @@ def sample_shape(name: str = "chair") -> PartShape:
     """
     if name not in BUNDLED:
         raise InvalidValueError(f"unknown sample {name!r}; bundled samples: {list(BUNDLED)}")
-    asset = resources.files("splice_core").joinpath("assets", "samples", f"{name}.shape.npz")
+    asset = bundled_sample_path(name)
     if asset.is_file():
         with resources.as_file(asset) as path:
             return load_shape(path)
     return geometric_chair()
-
-
-def encode_sample(model: object, name: str = "chair") -> PartShape:
-    """Generate the procedural shape behind bundled sample ``name`` and encode it with ``model``.
-
-    This is how ``splice_core/assets/samples/<name>.shape.npz`` is made
-    (``python -m splice_core.samples``), so the package ships only shapes it generates.
-    """
-    from splice_core.data.canonical import canonicalize
-    from splice_core.data.procedural import generate
-    from splice_core.encoding import encode_mesh
-
-    category, seed = SAMPLE_SOURCES[name]
-    shape = encode_mesh(model, canonicalize(generate(category, seed)))
-    return shape.with_metadata(name=f"sample-{name}", category=category, source=f"procedural:{category}:{seed}")
-
-
-def main() -> None:
-    """Re-encode every bundled sample with the bundled checkpoint."""
-    from splice_core.decoding import load_model
-    from splice_core.file_format import save_shape
-
-    model = load_model()
-    for name in BUNDLED:
-        path = resources.files("splice_core").joinpath("assets", "samples", f"{name}.shape.npz")
-        with resources.as_file(path) as target:
-            shape = encode_sample(model, name)
-            save_shape(shape, target)
-            print(f"{target}: {len(shape)} parts, labels {sorted(set(map(str, shape.labels)))}")
-
-
-if __name__ == "__main__":
-    main()

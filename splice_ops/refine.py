@@ -1,9 +1,10 @@
 """``refine``: let the diffusion model make an edited shape coherent again.
 
 Noises the shape's part tokens to step ``t`` and denoises them (paper: 100 + 100 steps).
-Needs a diffusion model in ``ctx.services["diffusion"]`` (a
-:class:`splice_core.diffusion.DiffusionModel`, e.g. ``load_diffusion(dir)``); the
-editor passes it through ``Editor(shape, services={"diffusion": model})``.
+Needs a diffusion model in ``ctx.services["diffusion"]``: anything following
+:class:`splice_core.diffusion_service.DiffusionService`, such as
+``splice_neural.diffusion.load_diffusion()``; the editor passes it through
+``Editor(shape, services={"diffusion": model})``.
 """
 
 from __future__ import annotations
@@ -12,28 +13,15 @@ from typing import Any
 
 import attrs
 
+from splice_core.diffusion_service import DIFFUSION_SERVICE, diffusion_service
 from splice_core.errors import InvalidValueError
 from splice_core.op import OpContext, Operation, finite_float
 from splice_core.selection import normalize_selector, select_parts
 from splice_core.shape import PartShape
 
-#: Service name under which ops find the diffusion model.
-DIFFUSION_SERVICE = "diffusion"
 KEEP_NONE = "none"
 KEEP_POSITIONS = "positions"
 _KEEPS = (KEEP_NONE, KEEP_POSITIONS)
-
-
-def diffusion_service(ctx: OpContext, op: str) -> Any:
-    """The diffusion model an op needs, or a clear error saying how to provide one."""
-    model = ctx.services.get(DIFFUSION_SERVICE)
-    if model is None:
-        raise InvalidValueError(
-            f"{op} needs a diffusion model, and none is available: pass "
-            "services={'diffusion': splice_core.diffusion.load_diffusion(DIR)} to the Editor "
-            "(train one with 'splice diffusion-train')"
-        )
-    return model
 
 
 def _keep(value: Any) -> str:
@@ -102,12 +90,9 @@ class RefineOp(Operation):
     eta: float = attrs.field(default=1.0, converter=_eta, metadata={"help": "sampling noise (1: DDPM, 0: DDIM)"})
 
     def apply(self, shape: PartShape, ctx: OpContext) -> PartShape:
-        model = diffusion_service(ctx, self.name)
-        from splice_core.diffusion.refine import refine_shape
-
+        model = diffusion_service(ctx.services, self.name)
         kept = select_parts(shape, self.keep_parts) if self.keep_parts is not None else ()
-        return refine_shape(
-            model,
+        return model.refine(
             shape,
             t=self.t,
             steps=self.steps,

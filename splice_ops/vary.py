@@ -11,10 +11,11 @@ from __future__ import annotations
 
 import attrs
 
+from splice_core.diffusion_service import DIFFUSION_SERVICE, diffusion_service
 from splice_core.op import OpContext, Operation, parts_field
 from splice_core.selection import select_parts
 from splice_core.shape import PartShape
-from splice_ops.refine import DIFFUSION_SERVICE, _int_at_least, diffusion_service
+from splice_ops.refine import _int_at_least
 
 
 @attrs.frozen
@@ -31,7 +32,5 @@ class VaryOp(Operation):
     )
 
     def apply(self, shape: PartShape, ctx: OpContext) -> PartShape:
-        model = diffusion_service(ctx, self.name)
-        from splice_core.diffusion.generate import vary_parts
-
-        return vary_parts(model, shape, select_parts(shape, self.parts), seed=ctx.seed, steps=self.steps)
+        model = diffusion_service(ctx.services, self.name)
+        return model.vary(shape, select_parts(shape, self.parts), seed=ctx.seed, steps=self.steps)

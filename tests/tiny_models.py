@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import torch
 
-from splice_core.model.config import ModelConfig
-from splice_core.model.network import SpliceModel
+from splice_neural.model.config import ModelConfig
+from splice_neural.model.network import SpliceModel
 
 #: ModelConfig fields of a network small enough to train a step in milliseconds.
 TINY_MODEL = dict(

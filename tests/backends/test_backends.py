@@ -4,9 +4,11 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from splice_backends import PARITY_ATOL, DecoderBackend, EagerBackend, TorchScriptBackend
 from splice_backends.device import choose_device
+from splice_backends.eager import EagerBackend
+from splice_backends.torchscript import TorchScriptBackend
 from splice_core import Editor, InvalidValueError, PluginRegistry
+from splice_core.backend import PARITY_ATOL, DecoderBackend
 from tests.strategies import DIM_Z, shapes
 from tests.tiny_models import tiny_model
 
@@ -39,7 +41,10 @@ def test_torchscript_matches_eager(backends, shape, seed):
 def test_backends_follow_the_protocol_and_are_registered(backends):
     assert all(isinstance(b, DecoderBackend) for b in backends)
     registry = PluginRegistry(autoload=False)
-    assert registry.backends["eager"] is EagerBackend and registry.backends["torchscript"] is TorchScriptBackend
+    assert set(registry.backends) >= {"eager", "torchscript", "proxy"}
+    assert isinstance(registry.create_backend("eager", backends[0].model), EagerBackend)
+    assert isinstance(registry.create_backend("torchscript", backends[0].model), TorchScriptBackend)
+    assert isinstance(registry.create_backend("proxy"), DecoderBackend)
 
 
 def test_batching_does_not_change_results(model):

@@ -10,10 +10,10 @@ import pytest
 import trimesh
 from PIL import Image
 
-from splice_core.cli.main import main
+from splice_apps.cli.main import main
 from splice_core.file_format import load_shape
-from splice_core.model.checkpoint import save_checkpoint
-from splice_core.train.config import TrainConfig
+from splice_neural.model.checkpoint import save_checkpoint
+from splice_neural.train.config import TrainConfig
 from tests.tiny_models import tiny_model
 
 REAL = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "chair" / "test"

@@ -2,8 +2,8 @@ import json
 
 import pytest
 
-from splice_core.cli.main import main
-from splice_core.cli.params import parse_params, parse_value
+from splice_apps.cli.main import main
+from splice_core.params import parse_params, parse_value
 from splice_core.plugins import DISABLE_AUTOLOAD_ENV
 
 

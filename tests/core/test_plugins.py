@@ -82,7 +82,7 @@ def run_cli(args, site, cwd, disable=False):
     if disable:
         env[DISABLE_AUTOLOAD_ENV] = "1"
     splice = Path(sys.executable).with_name("splice")
-    command = [str(splice)] if splice.exists() else [sys.executable, "-m", "splice_core.cli.main"]
+    command = [str(splice)] if splice.exists() else [sys.executable, "-m", "splice_apps.cli.main"]
     return subprocess.run(command + args, env=env, cwd=cwd, capture_output=True, text=True, timeout=120)
 
 

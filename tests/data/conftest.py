@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 from splice_data_testlib import boxes_mesh
 
-from splice_core.data.segmented_mesh import SegmentedMesh
+from splice_neural.data.segmented_mesh import SegmentedMesh
 
 
 @pytest.fixture

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from splice_core.data.segmented_mesh import SegmentedMesh
+from splice_neural.data.segmented_mesh import SegmentedMesh
 
 REAL_DATA = "/work/shared/data"
 

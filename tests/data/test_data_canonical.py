@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from splice_data_testlib import REAL_DATA, boxes_mesh
 
-from splice_core.data.canonical import canonical_matrix, canonicalize, load_canonical
-from splice_core.data.psb_orientation import PSB_ORIENTATION, axes_matrix, psb_rotation
+from splice_neural.data.canonical import canonical_matrix, canonicalize, load_canonical
+from splice_neural.data.psb_orientation import PSB_ORIENTATION, axes_matrix, psb_rotation
 
 
 def test_canonicalize_centres_and_scales():
@@ -53,7 +53,7 @@ def test_real_psb_chair_is_upright_and_faces_plus_z():
 
 
 def test_render_points_and_sheet():
-    from splice_core.data.render import contact_sheet, render_points
+    from splice_neural.data.render import contact_sheet, render_points
 
     pts = np.random.default_rng(0).uniform(-0.4, 0.4, (200, 3))
     tiles = [render_points(pts, np.arange(200) % 3, None, view, 40, title="t")

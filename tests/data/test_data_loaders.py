@@ -9,14 +9,14 @@ import numpy as np
 import pytest
 from splice_data_testlib import REAL_DATA, box, boxes_mesh, write_npz
 
-from splice_core.data.errors import ShapeDataError
-from splice_core.data.load_any import load_segmented
-from splice_core.data.load_boxes import load_boxes_json, load_mesh_with_boxes, segment_by_boxes
-from splice_core.data.load_npz import load_npz
-from splice_core.data.load_partnet import load_partnet_dir
-from splice_core.data.load_trimesh import load_trimesh_parts
-from splice_core.data.obj_io import read_obj
-from splice_core.data.segmented_mesh import SegmentedMesh
+from splice_neural.data.errors import ShapeDataError
+from splice_neural.data.load_any import load_segmented
+from splice_neural.data.load_boxes import load_boxes_json, load_mesh_with_boxes, segment_by_boxes
+from splice_neural.data.load_npz import load_npz
+from splice_neural.data.load_partnet import load_partnet_dir
+from splice_neural.data.load_trimesh import load_trimesh_parts
+from splice_neural.data.obj_io import read_obj
+from splice_neural.data.segmented_mesh import SegmentedMesh
 
 
 def _obj_text(v: np.ndarray, f: np.ndarray) -> str:

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 from splice_data_testlib import box, boxes_mesh
 
-from splice_core.data.grid import OCCUPANCY_BOUNDS, grid_centers
-from splice_core.data.occupancy import part_occupancy, shape_occupancy
-from splice_core.data.part_voxels import occupancy_centroid, part_voxel_grid
-from splice_core.data.segmented_mesh import SegmentedMesh
-from splice_core.data.voxelize import sample_triangles_dense
+from splice_neural.data.cell_grid import OCCUPANCY_BOUNDS, grid_centers
+from splice_neural.data.occupancy import part_occupancy, shape_occupancy
+from splice_neural.data.part_voxels import occupancy_centroid, part_voxel_grid
+from splice_neural.data.segmented_mesh import SegmentedMesh
+from splice_neural.data.voxelize import sample_triangles_dense
 
 
 def _split_box_patches() -> SegmentedMesh:

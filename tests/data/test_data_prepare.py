@@ -11,17 +11,17 @@ import numpy as np
 import pytest
 from splice_data_testlib import boxes_mesh, write_npz
 
-from splice_core.data import prepare as prepare_module
-from splice_core.data.errors import ShapeDataError
-from splice_core.data.prepare import prepare_dataset, read_manifest
-from splice_core.data.record import TrainingRecord
-from splice_core.data.sources import ShapeItem, procedural_items, real_items
+from splice_neural.data import prepare as prepare_module
+from splice_neural.data.errors import ShapeDataError
+from splice_neural.data.prepare import prepare_dataset, read_manifest
+from splice_neural.data.record import TrainingRecord
+from splice_neural.data.sources import ShapeItem, procedural_items, real_items
 
 SMALL = {"voxel_resolution": 8, "occupancy_resolution": 16, "n_surface": 256}
 
 
 def _stand_in_generator() -> types.ModuleType:
-    """What splice_core.data.procedural will expose: generate(category, seed), CATEGORIES."""
+    """What splice_neural.data.procedural will expose: generate(category, seed), CATEGORIES."""
     module = types.ModuleType("stand_in_procedural")
     module.CATEGORIES = ("chair", "table")
 
@@ -115,7 +115,7 @@ def test_prepare_manifest_resume_and_dataset(tmp_path, real_root, monkeypatch):
 
     from torch.utils.data import DataLoader, Dataset
 
-    from splice_core.data.record_dataset import RecordDataset
+    from splice_neural.data.record_dataset import RecordDataset
 
     train, test = RecordDataset(out, split="train"), RecordDataset(out, split="test")
     assert isinstance(train, Dataset)
@@ -140,9 +140,9 @@ def test_prepare_records_bad_shapes_as_failed(tmp_path):
 
 
 def test_cli_prepare(tmp_path, real_root, monkeypatch, capsys):
-    from splice_core.cli.cmd_data import register
+    from splice_apps.cli.cmd_data import register
 
-    monkeypatch.setitem(sys.modules, "splice_core.data.procedural", _stand_in_generator())
+    monkeypatch.setitem(sys.modules, "splice_neural.data.procedural", _stand_in_generator())
     parser = argparse.ArgumentParser(prog="splice")
     register(parser.add_subparsers(dest="command"))
     out = tmp_path / "cli"
@@ -185,10 +185,10 @@ def test_procedural_shapes_prepare_in_worker_processes(tmp_path):
 
 
 def test_cli_procedural_test_split_and_encode(tmp_path, capsys):
-    from splice_core.cli.cmd_data import PROCEDURAL_TEST_SEED, register
-    from splice_core.diffusion.shape_set import load_shape_set
-    from splice_core.model.checkpoint import save_checkpoint
-    from splice_core.train.config import TrainConfig
+    from splice_apps.cli.cmd_data import PROCEDURAL_TEST_SEED, register
+    from splice_neural.diffusion.shape_set import load_shape_set
+    from splice_neural.model.checkpoint import save_checkpoint
+    from splice_neural.train.config import TrainConfig
     from tests.tiny_models import tiny_model
 
     parser = argparse.ArgumentParser(prog="splice")

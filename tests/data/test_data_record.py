@@ -7,9 +7,9 @@ import json
 import numpy as np
 import pytest
 
-from splice_core.data.errors import ShapeDataError
-from splice_core.data.grid import grid_centers
-from splice_core.data.record import (
+from splice_neural.data.cell_grid import grid_centers
+from splice_neural.data.errors import ShapeDataError
+from splice_neural.data.record import (
     TrainingRecord,
     build_record,
     load_record,

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 from splice_data_testlib import box
 
-from splice_core.data.grid import grid_centers
-from splice_core.data.mesh_repair import drop_duplicate_faces, is_closed, orient_outward
-from splice_core.data.voxelize import flood_fill_occupancy
-from splice_core.data.winding import solid_angles, winding_numbers, winding_numbers_exact
+from splice_neural.data.cell_grid import grid_centers
+from splice_neural.data.mesh_repair import drop_duplicate_faces, is_closed, orient_outward
+from splice_neural.data.voxelize import flood_fill_occupancy
+from splice_neural.data.winding import solid_angles, winding_numbers, winding_numbers_exact
 
 
 def _two_boxes():
@@ -76,7 +76,7 @@ def test_repair_inverted_and_two_sided_components():
 def test_orient_consistently_fixes_random_flips_and_two_sided_soups():
     import trimesh
 
-    from splice_core.data.mesh_repair import orient_consistently
+    from splice_neural.data.mesh_repair import orient_consistently
 
     sphere = trimesh.creation.icosphere(2)
     v, f = np.asarray(sphere.vertices), np.asarray(sphere.faces)
@@ -100,7 +100,7 @@ def test_orient_consistently_fixes_random_flips_and_two_sided_soups():
 def test_agreement_script_on_a_real_psb_shape():
     from splice_data_testlib import REAL_DATA
 
-    from splice_core.data.occupancy_agreement import compare_methods
+    from splice_neural.data.occupancy_agreement import compare_methods
 
     r = compare_methods(__import__("pathlib").Path(f"{REAL_DATA}/chair/train/psb_101.npz"), 16)
     assert r["disagree_offshell"] == 0.0  # closed PSB surface: both methods agree

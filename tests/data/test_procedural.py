@@ -8,10 +8,10 @@ import trimesh
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from splice_core.data.procedural import CATEGORIES, generate, generate_many
-from splice_core.data.procedural import _mesh as m
-from splice_core.data.procedural._sampling import category_rng
-from splice_core.data.segmented_mesh import SegmentedMesh
+from splice_neural.data.procedural import CATEGORIES, generate, generate_many
+from splice_neural.data.procedural import _mesh as m
+from splice_neural.data.procedural._sampling import category_rng
+from splice_neural.data.segmented_mesh import SegmentedMesh
 
 SEEDS = range(6)
 
@@ -189,7 +189,7 @@ def test_any_seed_validates(category: str, seed: int) -> None:
 @pytest.mark.parametrize("category", CATEGORIES)
 def test_small_parts_are_thick_enough(category: str) -> None:
     """Every piece's thinnest oriented-bbox side is >= 0.02 (64^3 voxels are 0.0156)."""
-    from splice_core.data.procedural import _MODULES
+    from splice_neural.data.procedural import _MODULES
 
     sample, build = _MODULES[category]
     for seed in range(4):

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from splice_core.diffusion import DiffusionModel
-from splice_core.diffusion.synthetic import random_box_chairs
+from splice_neural.diffusion import DiffusionModel
+from splice_neural.diffusion.synthetic import random_box_chairs
 from tests.diffusion.diffusion_helpers import LATENT, random_tiny_model
 
 

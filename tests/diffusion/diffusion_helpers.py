@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import torch
 
-from splice_core.diffusion import DiffusionConfig, DiffusionModel
+from splice_neural.diffusion import DiffusionConfig, DiffusionModel
 
 LATENT = 8
 

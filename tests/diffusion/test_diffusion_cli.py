@@ -2,10 +2,10 @@ import argparse
 
 import pytest
 
-from splice_core.cli import cmd_generate
-from splice_core.diffusion import save_shape_set
+from splice_apps.cli import cmd_generate
 from splice_core.errors import InvalidValueError
 from splice_core.file_format import load_shape, save_shape
+from splice_neural.diffusion import save_shape_set
 
 
 def _run(argv):
@@ -47,7 +47,7 @@ def test_clear_errors(tmp_path):
 
 
 def test_refine_command_is_one_undoable_replayable_edit(tmp_path, chairs):
-    from splice_core.cli.main import main
+    from splice_apps.cli.main import main
     from splice_core.editor import Editor
 
     data = save_shape_set(chairs, tmp_path / "encoded.npz")

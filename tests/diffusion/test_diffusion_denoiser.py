@@ -3,8 +3,8 @@ import json
 import torch
 from safetensors.torch import load_file
 
-from splice_core.diffusion import DiffusionConfig, DiffusionModel, load_diffusion, save_diffusion
-from splice_core.diffusion.checkpoint import MAX_WEIGHTS_BYTES
+from splice_neural.diffusion import DiffusionConfig, DiffusionModel, load_diffusion, save_diffusion
+from splice_neural.diffusion.checkpoint import MAX_WEIGHTS_BYTES
 from tests.diffusion.diffusion_helpers import random_tiny_model
 
 

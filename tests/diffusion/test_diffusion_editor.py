@@ -1,6 +1,7 @@
 """``refine`` through the editor: recorded in history, and replayable from a saved session."""
 
 from splice_core.editor import Editor
+from splice_core.errors import MissingServiceError
 from splice_core.plugins import PluginRegistry, hookimpl
 from splice_ops.refine import RefineOp
 
@@ -50,10 +51,9 @@ def test_vary_regenerates_only_the_chosen_codes(tmp_path, model, chairs):
 def test_vary_without_a_model_or_with_a_deleted_part_fails_cleanly(model, chairs):
     import pytest
 
-    from splice_core.errors import InvalidValueError
 
     editor = Editor(chairs[0], registry=PluginRegistry(autoload=False))
-    with pytest.raises(InvalidValueError, match="diffusion model"):
+    with pytest.raises(MissingServiceError, match="diffusion model"):
         editor.apply("vary", parts=[0])
     editor = Editor(chairs[0], registry=PluginRegistry(autoload=False), services={"diffusion": model})
     editor.apply("delete", parts=[2])

@@ -1,10 +1,10 @@
 import numpy as np
 import pytest
 
-from splice_core.diffusion import complete_shapes, generate_shapes, generate_with_structure
 from splice_core.errors import InvalidValueError
 from splice_core.geometry import is_rotation_matrix
 from splice_core.shape import PartShape
+from splice_neural.diffusion import complete_shapes, generate_shapes, generate_with_structure
 
 
 def _assert_valid(shape, max_parts):

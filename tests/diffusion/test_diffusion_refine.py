@@ -2,7 +2,7 @@ import attrs
 import numpy as np
 import pytest
 
-from splice_core.errors import InvalidValueError, PartIndexError
+from splice_core.errors import InvalidValueError, MissingServiceError, PartIndexError
 from splice_core.geometry import is_rotation_matrix
 from splice_core.op import OpContext
 from splice_ops.refine import RefineOp
@@ -65,7 +65,7 @@ def test_t0_is_the_identity(model, chairs):
 
 
 def test_missing_service_is_a_clear_error(chairs):
-    with pytest.raises(InvalidValueError, match="refine needs a diffusion model"):
+    with pytest.raises(MissingServiceError, match="refine needs a diffusion model"):
         RefineOp().apply(chairs[0], OpContext(seed=0))
 
 

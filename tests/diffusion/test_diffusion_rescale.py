@@ -1,8 +1,8 @@
 import numpy as np
 import torch
 
-from splice_core.diffusion import DiffusionConfig, TokenScaling, random_shape_scale, token_layout
 from splice_core.geometry import PACKED_LAYOUT, PACKED_SIZE
+from splice_neural.diffusion import DiffusionConfig, TokenScaling, random_shape_scale, token_layout
 from tests.diffusion.diffusion_helpers import LATENT, tiny_config
 
 

@@ -1,6 +1,6 @@
 import torch
 
-from splice_core.diffusion import Known, ddim_sample, noise_tokens
+from splice_neural.diffusion import Known, ddim_sample, noise_tokens
 
 
 def test_ddim_from_t0_returns_the_input(model):

@@ -1,7 +1,7 @@
 import pytest
 import torch
 
-from splice_core.diffusion import DiffusionConfig, NoiseSchedule
+from splice_neural.diffusion import DiffusionConfig, NoiseSchedule
 
 
 def test_standard_linear_schedule():

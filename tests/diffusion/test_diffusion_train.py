@@ -4,8 +4,14 @@ import numpy as np
 import torch
 from safetensors.torch import load_file
 
-from splice_core.diffusion import DiffusionTrainConfig, load_diffusion, load_shape_set, save_shape_set, train_diffusion
-from splice_core.diffusion.synthetic import random_box_chairs
+from splice_neural.diffusion import (
+    DiffusionTrainConfig,
+    load_diffusion,
+    load_shape_set,
+    save_shape_set,
+    train_diffusion,
+)
+from splice_neural.diffusion.synthetic import random_box_chairs
 from tests.diffusion.diffusion_helpers import LATENT, tiny_config
 
 # One thread: on a busy shared 2-core machine two OpenMP threads can be 10x slower.

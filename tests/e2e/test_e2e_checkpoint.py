@@ -5,9 +5,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from splice_apps.cli.main import main
 from splice_core import Editor, sample_shape
-from splice_core.cli.main import main
-from splice_core.decoding import decode_mesh, default_checkpoint_dir, load_model, make_backend
+from splice_neural.decoding import decode_mesh, default_checkpoint_dir, load_model, make_backend
 
 REAL_CHAIR = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "chair" / "test" / "psb_105.npz"
 
@@ -25,7 +25,7 @@ def test_bundled_sample_is_encoded_with_the_checkpoint(model):
 
 
 def test_real_shape_encodes_and_decodes_after_edits(model, tmp_path):
-    from splice_core.encoding import encode_file
+    from splice_neural.encoding import encode_file
 
     shape = encode_file(model, REAL_CHAIR)
     assert len(shape) >= 3 and shape.dim_z == model.config.latent_dim

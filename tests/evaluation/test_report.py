@@ -8,12 +8,12 @@ import attrs
 import numpy as np
 import pytest
 
-from splice_core.data.prepare import prepare_dataset
-from splice_core.data.record_dataset import RecordDataset
-from splice_core.data.sources import procedural_items
-from splice_core.encoding import encode_record
-from splice_core.evaluation.edits import EVAL_OPS, largest_part, make_edit, truth_parts, union_occupancy
-from splice_core.evaluation.report import corner_points, quick_config, write_report
+from splice_apps.evaluation.edits import EVAL_OPS, largest_part, make_edit, truth_parts, union_occupancy
+from splice_apps.evaluation.report import corner_points, quick_config, write_report
+from splice_neural.data.prepare import prepare_dataset
+from splice_neural.data.record_dataset import RecordDataset
+from splice_neural.data.sources import procedural_items
+from splice_neural.encoding import encode_record
 from tests.tiny_models import tiny_model
 
 
@@ -78,7 +78,7 @@ def test_quick_report_on_a_tiny_model(tiny_dataset, tmp_path) -> None:
 
 
 def test_eval_spreads_procedural_shapes_over_categories() -> None:
-    from splice_core.evaluation.fidelity import evaluation_order
+    from splice_apps.evaluation.fidelity import evaluation_order
 
     entries = [{"source": "psb", "category": "chair"}] + [
         {"source": "procedural", "category": c} for c in ("chair",) * 5 + ("lamp",) * 5 + ("table",) * 5

@@ -8,14 +8,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import ndimage
 
-from splice_core.meshing.analytic import Box, Cylinder, Sphere, union_of
-from splice_core.meshing.coarse_to_fine import (
+from splice_neural.meshing.analytic import Box, Cylinder, Sphere, union_of
+from splice_neural.meshing.coarse_to_fine import (
     active_cells,
     cell_samples,
     coarse_to_fine_logits,
     upsample_trilinear,
 )
-from splice_core.meshing.grid import dense_logits
+from splice_neural.meshing.corner_grid import dense_logits
 
 LO = -0.55
 #: A fine voxel at 128 cells over [-0.55, 0.55].

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 import trimesh
 
-from splice_core.meshing.analytic import Sphere, union_of
-from splice_core.meshing.export import export_mesh
-from splice_core.meshing.mesh import mesh_field
+from splice_neural.meshing.analytic import Sphere, union_of
+from splice_neural.meshing.export import export_mesh
+from splice_neural.meshing.mesh import mesh_field
 
 
 @pytest.fixture(scope="module")

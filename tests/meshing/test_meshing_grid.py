@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from splice_core.meshing.field import evaluate_field
-from splice_core.meshing.grid import GridSpec, as_bounds, dense_logits
+from splice_neural.meshing.corner_grid import GridSpec, as_bounds, dense_logits
+from splice_neural.meshing.field import evaluate_field
 
 
 def linear_field(points: np.ndarray) -> tuple[np.ndarray, None]:

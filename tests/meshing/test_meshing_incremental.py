@@ -5,15 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from splice_core.decoding import decode_mesh
 from splice_core.errors import InvalidValueError
-from splice_core.meshing.analytic import Sphere, union_of
-from splice_core.meshing.grid import GridSpec
-from splice_core.meshing.grid_field import GridField
-from splice_core.meshing.incremental import edit_stale_region, ellipsoid_mask, replaced_parts
-from splice_core.meshing.mesh import mesh_field
 from splice_core.samples import geometric_chair
 from splice_core.shape import PartShape
+from splice_neural.decoding import decode_mesh
+from splice_neural.meshing.analytic import Sphere, union_of
+from splice_neural.meshing.corner_grid import GridSpec
+from splice_neural.meshing.grid_field import GridField
+from splice_neural.meshing.incremental import edit_stale_region, ellipsoid_mask, replaced_parts
+from splice_neural.meshing.mesh import mesh_field
 
 H64 = 1.1 / 64
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from splice_core.meshing.analytic import Box, Sphere, union_of
-from splice_core.meshing.mesh import mesh_field
-from splice_core.meshing.palette import NEUTRAL_COLOR, PART_PALETTE, part_colors
+from splice_neural.meshing.analytic import Box, Sphere, union_of
+from splice_neural.meshing.mesh import mesh_field
+from splice_neural.meshing.palette import NEUTRAL_COLOR, PART_PALETTE, part_colors
 
 H64 = 1.1 / 64
 

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from splice_core.metrics import accuracy, accuracy_x1000
+from splice_neural.metrics import accuracy, accuracy_x1000
 
 
 def test_percentile_of_known_distances():

@@ -4,7 +4,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from splice_core.metrics import chamfer_distance, chamfer_distance_x1000, nearest_distances
+from splice_neural.metrics import chamfer_distance, chamfer_distance_x1000, nearest_distances
 
 
 def test_two_single_points():

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from splice_core.metrics import emd, emd_x1000, subsample
+from splice_neural.metrics import emd, emd_x1000, subsample
 
 
 def _cloud(n, seed=0):

@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from splice_core.metrics import (
+from splice_neural.metrics import (
     ghost_fraction,
     grid_points,
     iou,

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from splice_core.metrics import (
+from splice_neural.metrics import (
     apply_transform,
     icp,
     kabsch,

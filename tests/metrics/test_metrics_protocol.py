@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from splice_core.metrics import compare_meshes, self_sampling_floor, voxel_floor, voxel_remesh
+from splice_neural.metrics import compare_meshes, self_sampling_floor, voxel_floor, voxel_remesh
 
 SMALL = {"n_points": 2000, "n_emd": 200}
 

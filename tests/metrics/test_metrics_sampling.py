@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from splice_core.metrics import face_areas, sample_surface, sample_surface_with_faces
+from splice_neural.metrics import face_areas, sample_surface, sample_surface_with_faces
 
 # two triangles in z=0 with areas 0.5 and 1.5
 VERTS = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [5, 0, 0], [8, 0, 0], [5, 1, 0.0]])

@@ -1,7 +1,7 @@
 import pytest
 import torch
 
-from splice_core.model.config import ModelConfig
+from splice_neural.model.config import ModelConfig
 from tests.tiny_models import TINY_MODEL
 
 TINY = TINY_MODEL

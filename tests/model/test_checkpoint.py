@@ -3,15 +3,15 @@ import json
 import pytest
 import torch
 
-from splice_core.model.checkpoint import (
+from splice_neural.model.checkpoint import (
     CONFIG_FILE,
     WEIGHTS_FILE,
     load_checkpoint,
     read_checkpoint_config,
     save_checkpoint,
 )
-from splice_core.model.config import ModelConfig
-from splice_core.model.network import SpliceModel
+from splice_neural.model.config import ModelConfig
+from splice_neural.model.network import SpliceModel
 
 
 def test_roundtrip(tmp_path, tiny_config, tiny_inputs):
@@ -34,7 +34,7 @@ def test_roundtrip(tmp_path, tiny_config, tiny_inputs):
 
 
 def test_training_config_is_stored(tmp_path, tiny_config):
-    from splice_core.train.config import TrainConfig
+    from splice_neural.train.config import TrainConfig
 
     config = TrainConfig(model=tiny_config, seed=5)
     save_checkpoint(SpliceModel(tiny_config), config, tmp_path)

@@ -3,8 +3,8 @@ import pytest
 import torch
 
 from splice_core.geometry import PACKED_SIZE
-from splice_core.model.config import ModelConfig
-from splice_core.model.network import SpliceModel
+from splice_neural.model.config import ModelConfig
+from splice_neural.model.network import SpliceModel
 
 
 @pytest.fixture
@@ -146,7 +146,7 @@ def test_config_roundtrip_and_validation(tiny_config):
 
 def test_mahalanobis_distance(model):
     from splice_core.geometry import pack_gaussian_arrays
-    from splice_core.model.rotation import quaternion_to_matrix
+    from splice_neural.model.rotation import quaternion_to_matrix
 
     rotation = quaternion_to_matrix(torch.tensor([[0.9, 0.2, -0.3, 0.1]]))
     g = pack_gaussian_arrays(torch.tensor([[0.1, 0.0, -0.1]]), torch.tensor([[0.2, 0.05, 0.1]]), rotation)[None]

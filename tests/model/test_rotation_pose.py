@@ -4,8 +4,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from splice_core import geometry
-from splice_core.model.pose import PackedGaussian, gaussian_from_pose_head, transform_gaussians
-from splice_core.model.rotation import axis_angle_to_matrix, quaternion_to_matrix
+from splice_neural.model.pose import PackedGaussian, gaussian_from_pose_head, transform_gaussians
+from splice_neural.model.rotation import axis_angle_to_matrix, quaternion_to_matrix
 
 quats = st.lists(st.floats(-1, 1), min_size=4, max_size=4).filter(lambda q: np.linalg.norm(q) > 0.1)
 

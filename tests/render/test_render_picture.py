@@ -9,7 +9,7 @@ import pytest
 import trimesh
 from PIL import Image
 
-from splice_core.render.picture import render_mesh, render_mesh_png, render_pair, render_pair_png
+from splice_neural.render.picture import render_mesh, render_mesh_png, render_pair, render_pair_png
 
 ORANGE = np.array([242, 142, 43])
 BLUE = np.array([78, 121, 167])

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from splice_core.render.rasterize import rasterize
+from splice_neural.render.rasterize import rasterize
 
 
 def test_triangle_covers_its_area() -> None:

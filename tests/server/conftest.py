@@ -2,9 +2,10 @@
 
 import pytest
 
+from splice_apps.server import EditorState
+from splice_backends.proxy import GaussianBoxBackend
 from splice_core import Editor, PluginRegistry
 from splice_core.samples import geometric_chair
-from splice_core.server import EditorState, GaussianBoxBackend
 
 #: Coarse enough to decode in well under a second, fine enough for a leg to have faces.
 TEST_RESOLUTION = 32

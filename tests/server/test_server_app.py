@@ -6,8 +6,8 @@ import re
 import numpy as np
 import pytest
 
-from splice_core.server import EditorApp, EditorServer
-from splice_core.server.server import is_loopback
+from splice_apps.server import EditorApp, EditorServer
+from splice_apps.server.server import is_loopback
 
 
 def post(app, path, body=None):

@@ -10,15 +10,16 @@ import time
 
 import pytest
 
+from splice_apps.cli import cmd_serve
+from splice_apps.server import build_backend
+from splice_backends.proxy import GaussianBoxBackend
 from splice_core import InvalidValueError, save_shape
-from splice_core.cli import cmd_serve
 from splice_core.samples import geometric_chair
-from splice_core.server import GaussianBoxBackend, build_backend
 
 #: Runs ``splice serve`` through cmd_serve's own parser (the same function ``splice`` calls).
 SERVE = (
     "import argparse, sys\n"
-    "from splice_core.cli import cmd_serve\n"
+    "from splice_apps.cli import cmd_serve\n"
     "parser = argparse.ArgumentParser(prog='splice')\n"
     "cmd_serve.register(parser.add_subparsers())\n"
     "args = parser.parse_args(sys.argv[1:])\n"

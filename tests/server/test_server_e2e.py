@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from splice_core.server import EditorApp, EditorServer
+from splice_apps.server import EditorApp, EditorServer
 
 E2E_DIR = Path(__file__).parent / "e2e"
 SCRIPT = E2E_DIR / "editor.e2e.mjs"

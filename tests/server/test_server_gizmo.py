@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
+from splice_apps.server.gizmo import SCALE_LIMITS, gizmo_edit
 from splice_core import InvalidValueError
-from splice_core.server.gizmo import SCALE_LIMITS, gizmo_edit
 
 
 def test_translate_is_one_move():

@@ -4,11 +4,12 @@ import numpy as np
 import pytest
 import trimesh
 
-from splice_backends import EagerBackend
+from splice_backends.eager import EagerBackend
 from splice_core import Editor, InvalidValueError, PartIndexError, UnknownOpError, save_shape
-from splice_core.model.config import ModelConfig
-from splice_core.model.network import SpliceModel
+from splice_core.errors import MissingServiceError
 from splice_core.samples import geometric_chair
+from splice_neural.model.config import ModelConfig
+from splice_neural.model.network import SpliceModel
 
 
 def face_of(state, part):
@@ -165,7 +166,7 @@ def test_decoding_does_not_block_editing(make_state):
         name = "slow"
 
         def __init__(self):
-            from splice_core.server import GaussianBoxBackend
+            from splice_backends.proxy import GaussianBoxBackend
 
             self.inner = GaussianBoxBackend()
 
@@ -244,7 +245,7 @@ def test_refine_from_the_editor_uses_the_diffusion_service(make_state):
 
     state = make_state(shape=geometric_chair(dim_z=8), backend=_tiny_backend(), resolution=16)
     assert state.snapshot()["refine"] is False
-    with pytest.raises(InvalidValueError, match="diffusion"):
+    with pytest.raises(MissingServiceError, match="diffusion"):
         state.apply("refine", {"t": 50})
     assert len(state.editor.history.entries) == 0
     state.editor.services["diffusion"] = random_tiny_model()

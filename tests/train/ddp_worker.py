@@ -15,8 +15,8 @@ from safetensors.torch import save_file
 sys.path.insert(0, str(Path(__file__).parent))
 from conftest import tiny_train_config  # noqa: E402
 
-from splice_core.train.synthetic import make_box_chair, sample_box_points  # noqa: E402
-from splice_core.train.trainer import Trainer  # noqa: E402
+from splice_neural.train.synthetic import make_box_chair, sample_box_points  # noqa: E402
+from splice_neural.train.trainer import Trainer  # noqa: E402
 
 
 def main() -> None:

@@ -3,10 +3,11 @@ import json
 
 import pytest
 
-from splice_core.cli import cmd_train
+from splice_apps.cli import cmd_train
 from splice_core.errors import InvalidValueError
-from splice_core.model.checkpoint import save_checkpoint
-from splice_core.model.network import SpliceModel
+from splice_neural.model.checkpoint import save_checkpoint
+from splice_neural.model.network import SpliceModel
+from splice_neural.train import command
 
 
 def _parse(argv):
@@ -25,12 +26,12 @@ def test_config_overrides_inline_and_file(tmp_path):
     args = _parse(
         ["train", "--data", "d", "--out", str(tmp_path), "--config", '{"batch_shapes": 3, "model": {"width": 64}}']
     )
-    config = cmd_train.build_config(args)
+    config = command.build_config(args)
     assert config.batch_shapes == 3 and config.model.width == 64 and config.model.heads == 8
     path = tmp_path / "c.json"
     path.write_text(json.dumps({"bf16": True}))
     args = _parse(["train", "--data", "d", "--out", str(tmp_path), "--config", str(path), "--minutes", "2"])
-    config = cmd_train.build_config(args)
+    config = command.build_config(args)
     assert config.bf16 and config.minutes == 2.0
 
 
@@ -38,12 +39,12 @@ def test_bad_config_is_a_user_error(tmp_path):
     for value in ('{"no_such_field": 1}', "missing.json", "[1]"):
         args = _parse(["train", "--data", "d", "--out", str(tmp_path), "--config", value])
         with pytest.raises(InvalidValueError):
-            cmd_train.build_config(args)
+            command.build_config(args)
 
 
 def test_resume_reads_the_stored_config(tmp_path, tiny_train):
     stored = tiny_train(seed=11)
     save_checkpoint(SpliceModel(stored.model), stored, tmp_path / "checkpoint")
     args = _parse(["train", "--data", "d", "--out", str(tmp_path), "--resume", "--minutes", "3"])
-    config = cmd_train.build_config(args)
+    config = command.build_config(args)
     assert config.seed == 11 and config.model == stored.model and config.minutes == 3.0

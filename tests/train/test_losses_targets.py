@@ -3,16 +3,16 @@ import torch
 from scipy.stats import multivariate_normal
 
 from splice_core.geometry import pack_gaussian_arrays
-from splice_core.model.rotation import quaternion_to_matrix
-from splice_core.train.losses import (
+from splice_neural.model.rotation import quaternion_to_matrix
+from splice_neural.train.losses import (
     attention_guiding_loss,
     gaussian_nll,
     kl_divergence,
     occupancy_loss,
 )
-from splice_core.train.objective import ellipsoid_union_target
-from splice_core.train.synthetic import record_from_boxes
-from splice_core.train.targets import part_occupancy, voxel_moments
+from splice_neural.train.objective import ellipsoid_union_target
+from splice_neural.train.synthetic import record_from_boxes
+from splice_neural.train.targets import part_occupancy, voxel_moments
 
 
 def test_nll_from_moments_equals_mean_over_voxels():

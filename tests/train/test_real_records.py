@@ -5,14 +5,14 @@ import json
 import numpy as np
 import pytest
 
-pytest.importorskip("splice_core.data.record")
+pytest.importorskip("splice_neural.data.record")
 
-from splice_core.data import build_record, canonicalize, sample_training_points  # noqa: E402
-from splice_core.data.procedural import generate  # noqa: E402
-from splice_core.train.augment import select_parts  # noqa: E402
-from splice_core.train.batch import build_batch  # noqa: E402
-from splice_core.train.trainer import Trainer  # noqa: E402
-from splice_core.train.validate import evaluate_record  # noqa: E402
+from splice_neural.data import build_record, canonicalize, sample_training_points  # noqa: E402
+from splice_neural.data.procedural import generate  # noqa: E402
+from splice_neural.train.augment import select_parts  # noqa: E402
+from splice_neural.train.batch import build_batch  # noqa: E402
+from splice_neural.train.trainer import Trainer  # noqa: E402
+from splice_neural.train.validate import evaluate_record  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -55,7 +55,7 @@ def test_trainer_runs_on_real_records(tiny_train, real_records, tmp_path):
 
 
 def test_evaluate_record_keys(tiny_train, real_records):
-    from splice_core.model.network import SpliceModel
+    from splice_neural.model.network import SpliceModel
 
     model = SpliceModel(tiny_train().model)
     metrics = evaluate_record(model, real_records[0], resolution=8)

@@ -5,10 +5,10 @@ import pytest
 import torch
 from safetensors.torch import load_file
 
-from splice_core.model.checkpoint import load_checkpoint, read_checkpoint_config
-from splice_core.train.config import TrainConfig
-from splice_core.train.synthetic import sample_box_points
-from splice_core.train.trainer import Trainer, learning_rate
+from splice_neural.model.checkpoint import load_checkpoint, read_checkpoint_config
+from splice_neural.train.config import TrainConfig
+from splice_neural.train.synthetic import sample_box_points
+from splice_neural.train.trainer import Trainer, learning_rate
 
 
 def _train(config, records, out, resume=False):

@@ -1,0 +1,115 @@
+"""Commands that go through the network: ``import``/``encode``, ``decode``/``export``, ``render``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+from splice_core.editor import Editor
+
+
+def _add_model_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--checkpoint", type=Path, default=None, help="checkpoint folder (default: bundled)")
+    parser.add_argument("--backend", default="eager", help="decoder backend: eager | torchscript | a plugin's")
+    parser.add_argument("--device", default=None, help="cpu | cuda (default: CUDA when available)")
+
+
+def _add_mesh_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--resolution", type=int, default=128, help="grid cells per axis (64, 128, 256)")
+    parser.add_argument("--method", choices=("coarse_to_fine", "dense"), default="coarse_to_fine")
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    for name in ("import", "encode"):
+        command = subparsers.add_parser(
+            name,
+            help="encode a segmented mesh (real-set .npz, PartNet folder, GLB/OBJ with parts) into a shape file",
+        )
+        command.add_argument("mesh", type=Path, help="segmented mesh file or PartNet folder")
+        command.add_argument("--out", type=Path, required=True, help="shape file to write (.shape.npz)")
+        _add_model_options(command)
+        command.set_defaults(func=run_encode)
+
+    for name in ("decode", "export"):
+        command = subparsers.add_parser(name, help="decode a shape or session into a mesh (.glb, .obj, .ply)")
+        command.add_argument("file", type=Path, help="shape or session file")
+        command.add_argument("--out", type=Path, required=True, help="mesh file; the suffix picks the format")
+        command.add_argument("--parts", action="store_true", help="also write one mesh per part beside it")
+        _add_model_options(command)
+        _add_mesh_options(command)
+        command.set_defaults(func=run_decode)
+
+    render = subparsers.add_parser("render", help="render a shape or session (or a before/after pair) to PNG")
+    render.add_argument("file", type=Path, help="shape or session file")
+    render.add_argument("--before", type=Path, default=None, help="render this shape on the left as 'before'")
+    render.add_argument("--out", type=Path, required=True, help="PNG file")
+    render.add_argument("--size", type=int, default=512, help="picture height and width per view (pixels)")
+    _add_model_options(render)
+    _add_mesh_options(render)
+    render.set_defaults(func=run_render)
+
+
+def _backend(args: argparse.Namespace):
+    from splice_neural.decoding import make_backend
+
+    return make_backend(args.backend, checkpoint=args.checkpoint, device=args.device)
+
+
+def run_encode(args: argparse.Namespace) -> int:
+    from splice_core.errors import ShapeFileError
+    from splice_core.file_format import save_shape
+    from splice_neural.data import ShapeDataError
+    from splice_neural.decoding import load_model
+    from splice_neural.encoding import encode_file
+
+    model = load_model(args.checkpoint, device=args.device)
+    try:
+        shape = encode_file(model, args.mesh)
+    except ShapeDataError as error:
+        raise ShapeFileError(str(error)) from error
+    save_shape(shape, args.out)
+    print(f"encoded {len(shape)} parts ({', '.join(sorted({str(label) for label in shape.labels}))}) -> {args.out}")
+    return 0
+
+
+def run_decode(args: argparse.Namespace) -> int:
+    from splice_neural.decoding import decode_mesh
+    from splice_neural.meshing import export_mesh
+
+    shape = Editor.open(args.file).shape
+    start = time.perf_counter()
+    result = decode_mesh(
+        shape, _backend(args), resolution=args.resolution, method=args.method, split_parts=args.parts, progress=True
+    )
+    export_mesh(result.mesh, args.out)
+    written = [str(args.out)]
+    if args.parts and result.parts:
+        for index, part_mesh in result.parts.items():
+            path = args.out.with_name(f"{args.out.stem}.part{index}{args.out.suffix}")
+            export_mesh(part_mesh, path)
+            written.append(str(path))
+    print(json.dumps({"faces": len(result.mesh.faces), "queries": result.queries,
+                      "seconds": round(time.perf_counter() - start, 3), "written": written}))
+    return 0
+
+
+def run_render(args: argparse.Namespace) -> int:
+    from splice_neural.decoding import decode_mesh
+    from splice_neural.render import render_mesh_png, render_pair_png
+
+    backend = _backend(args)
+    after = decode_mesh(
+        Editor.open(args.file).shape, backend, resolution=args.resolution, method=args.method, progress=True
+    ).mesh
+    size = (args.size, args.size)
+    if args.before is None:
+        render_mesh_png(after, args.out, size=size)
+    else:
+        before = decode_mesh(
+            Editor.open(args.before).shape, backend, resolution=args.resolution, method=args.method, progress=True
+        )
+        render_pair_png(before.mesh, after, args.out, size=size)
+    print(f"wrote {args.out}")
+    return 0

@@ -1,0 +1,168 @@
+"""``splice serve``: the interactive browser editor.
+
+Opens a session file, a shape file or a bundled sample, decodes it and serves the
+editor page on http://127.0.0.1:8080/ (loopback only unless ``--host`` says otherwise).
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import threading
+import time
+from pathlib import Path
+
+from splice_core.editor import Editor
+from splice_core.errors import InvalidValueError
+from splice_core.file_format import peek_format
+from splice_core.samples import BUNDLED, sample_shape
+from splice_core.session_file import SESSION_FORMAT
+
+DEFAULT_TARGET = "chair"
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "serve",
+        help="edit a shape in the browser (select, move, rotate, scale, copy, delete, mix, undo)",
+        description="Serve the browser editor for a session file, a shape file or a bundled sample.",
+    )
+    parser.add_argument(
+        "target",
+        nargs="?",
+        default=DEFAULT_TARGET,
+        metavar="SESSION_OR_SHAPE",
+        help=f"a session or shape file, or a bundled sample ({', '.join(BUNDLED)}; default: {DEFAULT_TARGET})",
+    )
+    parser.add_argument("--host", default="127.0.0.1", help="address to bind (default: 127.0.0.1, this machine only)")
+    parser.add_argument("--port", type=int, default=8080, help="port (default: 8080; 0 picks a free one)")
+    parser.add_argument("--resolution", type=int, default=64, help="meshing grid resolution (default: 64)")
+    parser.add_argument(
+        "--method", choices=("coarse_to_fine", "dense"), default="coarse_to_fine", help="meshing method"
+    )
+    parser.add_argument(
+        "--backend",
+        default="eager",
+        help="decoder backend: eager (default), torchscript, a plugin's, or 'proxy' (part boxes, no network)",
+    )
+    parser.add_argument("--checkpoint", type=Path, default=None, help="model checkpoint folder (default: bundled)")
+    parser.add_argument("--device", default=None, help="cpu, cuda, ... (default: automatic)")
+    parser.add_argument(
+        "--reference",
+        action="append",
+        default=[],
+        metavar="[NAME=]FILE",
+        help="a shape to mix parts from: a shape/session file or sample:NAME (repeatable)",
+    )
+    parser.add_argument("--session", type=Path, default=None, help="where Save writes the session")
+    parser.add_argument(
+        "--diffusion", type=Path, default=None,
+        help="diffusion checkpoint for the refine op (default: the bundled one, when present)",
+    )
+    parser.add_argument("--no-diffusion", action="store_true", help="do not load a diffusion model (faster start)")
+    parser.set_defaults(func=run)
+
+
+def load_diffusion_service(directory: Path | None) -> tuple[object | None, str]:
+    """The diffusion model for ``refine`` and a line saying what was loaded.
+
+    An explicit ``directory`` must hold a checkpoint; the bundled default is optional
+    (without it the editor works, and ``refine`` says what is missing).
+    """
+    from splice_neural.diffusion.checkpoint import DEFAULT_DIFFUSION_DIR, load_diffusion
+
+    folder = directory or DEFAULT_DIFFUSION_DIR
+    if not (Path(folder) / "config.json").is_file():
+        if directory is not None:
+            raise InvalidValueError(f"--diffusion {directory}: no diffusion checkpoint there (no config.json)")
+        return None, "refine unavailable: no bundled diffusion checkpoint"
+    return load_diffusion(folder), f"refine uses the diffusion model in {folder}"
+
+
+def _stop_on_interrupt() -> None:
+    """Make Ctrl-C (SIGINT) and SIGTERM stop the server even when this process inherited
+    SIGINT as ignored (Python then installs no handler of its own: launchers, ``nohup``,
+    some test runners)."""
+    if threading.current_thread() is not threading.main_thread():
+        return
+
+    def interrupt(signum: int, frame: object) -> None:
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, interrupt)
+
+
+def open_target(target: str) -> tuple[Editor, Path]:
+    """The editor for ``target`` and where its session is saved by default."""
+    path = Path(target)
+    if path.exists():
+        editor = Editor.open(path)
+        if peek_format(path) == SESSION_FORMAT:
+            return editor, path
+        stem = path.name.removesuffix(".npz").removesuffix(".shape")
+        return editor, path.with_name(f"{stem}.session.npz")
+    if target in BUNDLED:
+        return Editor(sample_shape(target)), Path(f"{target}.session.npz")
+    raise InvalidValueError(f"{target!r}: no such file, and not a bundled sample ({', '.join(BUNDLED)})")
+
+
+def run(args: argparse.Namespace) -> int:
+    from splice_apps.server import EditorApp, EditorServer, EditorState, build_backend
+    from splice_apps.server.server import is_loopback
+
+    editor, session_path = open_target(args.target)
+    session_path = args.session or session_path
+    shape = editor.shape
+    diffusion, diffusion_line = (
+        (None, "refine off (--no-diffusion)") if args.no_diffusion else load_diffusion_service(args.diffusion)
+    )
+    if diffusion is not None:
+        editor.services["diffusion"] = diffusion
+    print(diffusion_line, flush=True)
+    editor.add_reference("original", editor.history.original)
+    editor.add_reference("sample-chair", sample_shape("chair"))
+
+    choice = build_backend(args.backend, latent_dim=shape.dim_z or 128, checkpoint=args.checkpoint, device=args.device)
+    if choice.warning:
+        bar = "!" * 78
+        print(f"{bar}\nsplice serve: WARNING: {choice.warning}\n{bar}", file=sys.stderr, flush=True)
+    state = EditorState(
+        editor,
+        choice.backend,
+        resolution=args.resolution,
+        method=args.method,
+        session_path=session_path,
+        export_path=session_path.with_name(session_path.name.removesuffix(".npz").removesuffix(".session") + ".glb"),
+        backend_label=choice.label,
+    )
+    for spec in args.reference:
+        name, sep, file = spec.partition("=")
+        if sep:
+            state.add_source(file, name)
+        else:
+            state.add_source(spec)
+
+    start = time.perf_counter()
+    decoded = state.mesh()
+    print(
+        f"decoded {args.target}: {len(shape)} parts, {decoded.n_faces} faces at {args.resolution}^3 "
+        f"in {time.perf_counter() - start:.2f} s ({choice.label})",
+        flush=True,
+    )
+    server = EditorServer(EditorApp(state), host=args.host, port=args.port)
+    if not is_loopback(args.host):
+        print(
+            f"splice serve: WARNING: listening on {args.host}: anyone who can reach it can read and write "
+            "files as this user (save, export, mix sources)",
+            file=sys.stderr,
+            flush=True,
+        )
+    print(f"SPLICE editor on {server.url}  (Ctrl-C stops it)", flush=True)
+    _stop_on_interrupt()
+    try:
+        server.serve_forever()
+    except KeyboardInterrupt:
+        print("\nstopped", flush=True)
+    return 0

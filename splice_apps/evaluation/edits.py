@@ -1,0 +1,136 @@
+"""The evaluation's edits, each with its exact ground truth.
+
+An :class:`EvalEdit` is an edit the product applies (an op name and parameters for
+:class:`~splice_core.editor.Editor`) together with what it does to the ground truth:
+a list of :class:`TruthPart` — one per part of the edited shape — each a per-part
+occupancy grid (and its surface samples) with a similarity transform. So the edited
+ground truth is ``OR_i occ_i(T_i^-1 x)`` (DESIGN.md §7), evaluated without re-voxelizing.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import attrs
+import numpy as np
+
+from splice_core.shape import PartShape
+from splice_neural.train.augment import similarity_matrix
+from splice_neural.train.targets import part_occupancy
+
+#: The built-in ops the evaluation covers, in table order.
+EVAL_OPS = ("move", "rotate", "scale", "copy", "delete", "mix")
+#: Name under which ``mix`` finds the donor shape among the editor's references.
+DONOR = "donor"
+
+
+@attrs.frozen(eq=False)
+class TruthPart:
+    """One ground-truth part: grid (G, G, G) bool over ``bounds`` (2, 3), surface samples
+    (M, 3), and the (4, 4) similarity placing it in the edited shape."""
+
+    grid: np.ndarray
+    bounds: np.ndarray
+    surface: np.ndarray
+    transform: np.ndarray = attrs.field(factory=lambda: np.eye(4))
+
+    def occupancy(self, points: np.ndarray) -> np.ndarray:
+        """(N,) bool occupancy at (N, 3) points after the transform."""
+        return part_occupancy(self.grid[None], self.bounds, points, self.transform[None])[0]
+
+    def placed_surface(self) -> np.ndarray:
+        """(M, 3) surface samples after the transform."""
+        return self.surface @ self.transform[:3, :3].T + self.transform[:3, 3]
+
+
+def truth_parts(record: Any) -> list[TruthPart]:
+    """Every part of a training record, untransformed."""
+    grids = np.asarray(record.occupancy_grids)
+    surface = np.asarray(record.surface_points, dtype=np.float64)
+    owner = np.asarray(record.surface_part)
+    bounds = np.asarray(record.occupancy_bounds, dtype=np.float64)
+    return [TruthPart(grids[i], bounds, surface[owner == i]) for i in range(len(grids))]
+
+
+def union_occupancy(parts: Sequence[TruthPart], points: np.ndarray) -> np.ndarray:
+    """(N,) bool: inside any of ``parts``."""
+    out = np.zeros(len(points), dtype=bool)
+    for part in parts:
+        out |= part.occupancy(points)
+    return out
+
+
+def union_surface(parts: Sequence[TruthPart]) -> np.ndarray:
+    """(M, 3) all parts' placed surface samples."""
+    return np.concatenate([p.placed_surface() for p in parts]) if parts else np.zeros((0, 3))
+
+
+@attrs.frozen(eq=False)
+class EvalEdit:
+    """An op as the product runs it, and its ground truth.
+
+    Attributes:
+        op, params: for ``Editor.apply(op, **params)``.
+        edited: indices into the edited ground truth of the parts the edit touched
+            (their region is excluded from leakage).
+        truth: the edited ground truth, one :class:`TruthPart` per part.
+        removed: the ground-truth parts the edit moved away or deleted, at their
+            original place (for the ghost fraction; empty when nothing was vacated).
+    """
+
+    op: str
+    params: dict[str, Any]
+    edited: tuple[int, ...]
+    truth: list[TruthPart]
+    removed: list[TruthPart]
+
+
+def largest_part(record: Any) -> int:
+    """Index of the part with the most encoder voxels (the one every edit acts on)."""
+    sizes = np.asarray(record.part_voxels).reshape(len(record.part_centroids), -1).sum(axis=1)
+    return int(np.argmax(sizes))
+
+
+def make_edit(op: str, shape: PartShape, record: Any, donor: tuple[PartShape, Any] | None = None) -> EvalEdit:
+    """The evaluation's ``op`` on the record's largest part, with its ground truth.
+
+    Amounts: move 0.15 along x towards the centre line; rotate 30° about y; scale ×1.3
+    (uniform, about the part's Gaussian centre, the op's default pivot); copy at +0.25 x
+    (towards the centre); delete; mix appends the donor's largest part where it sits.
+    """
+    parts = truth_parts(record)
+    index = largest_part(record)
+    centre = np.asarray(shape.parts[index].g.center, dtype=np.float64)
+    direction = -1.0 if centre[0] > 0 else 1.0
+    identity = np.eye(3)
+    if op in ("move", "rotate", "scale"):
+        if op == "move":
+            offset = (direction * 0.15, 0.0, 0.0)
+            params: dict[str, Any] = {"offset": offset}
+            matrix = similarity_matrix(1.0, identity, np.asarray(offset))
+        elif op == "rotate":
+            angle = np.deg2rad(30.0)
+            rot = np.array([[np.cos(angle), 0, np.sin(angle)], [0, 1, 0], [-np.sin(angle), 0, np.cos(angle)]])
+            params = {"axis": (0.0, 1.0, 0.0), "degrees": 30.0}
+            matrix = similarity_matrix(1.0, rot, np.zeros(3), pivot=centre)
+        else:
+            params = {"factors": 1.3}
+            matrix = similarity_matrix(1.3, identity, np.zeros(3), pivot=centre)
+        truth = list(parts)
+        truth[index] = attrs.evolve(parts[index], transform=matrix)
+        return EvalEdit(op, {"parts": index, **params}, (index,), truth, [parts[index]])
+    if op == "copy":
+        offset = (direction * 0.25, 0.0, 0.0)
+        copy = attrs.evolve(parts[index], transform=similarity_matrix(1.0, identity, np.asarray(offset)))
+        return EvalEdit(op, {"parts": index, "offset": offset}, (index, len(parts)), [*parts, copy], [])
+    if op == "delete":
+        return EvalEdit(op, {"parts": index}, (), [p for i, p in enumerate(parts) if i != index], [parts[index]])
+    if op == "mix":
+        if donor is None:
+            raise ValueError("mix needs a donor (shape, record)")
+        donor_record = donor[1]
+        take = largest_part(donor_record)
+        params = {"source": DONOR, "take": take, "fit": "none"}
+        return EvalEdit(op, params, (len(parts),), [*parts, truth_parts(donor_record)[take]], [])
+    raise ValueError(f"unknown evaluation op {op!r}; expected one of {EVAL_OPS}")

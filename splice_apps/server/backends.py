@@ -1,0 +1,93 @@
+"""Which decoder the editor draws with: the trained checkpoint, a random stand-in, or boxes.
+
+``splice serve`` asks :func:`build_backend`; tests build their own backend and hand it
+to :class:`~splice_apps.server.state.EditorState` directly.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import attrs
+
+from splice_core.errors import InvalidValueError
+from splice_core.plugins import PluginRegistry
+from splice_neural.decoding import default_checkpoint_dir, load_model, make_backend
+
+#: ``--backend`` value for the network-free ``proxy`` backend (:mod:`splice_backends.proxy`).
+PROXY = "proxy"
+
+#: A small decoder used, randomly initialised, when no checkpoint exists yet.
+RANDOM_MODEL_SIZE: dict[str, Any] = {
+    "voxel_resolution": 8,
+    "encoder_feature_dim": 32,
+    "pose_feature_dim": 32,
+    "mixer_hidden_dim": 64,
+    "embed_dim": 64,
+    "width": 32,
+    "heads": 4,
+    "cross_attention_layers": 2,
+    "point_frequencies": 6,
+    "pose_frequencies": 4,
+}
+
+
+@attrs.frozen
+class BackendChoice:
+    """A built backend and what to tell the user about it.
+
+    Attributes:
+        backend: the backend object.
+        label: a short description shown in the page (``eager · checkpoint``).
+        warning: a warning to print loudly, or None.
+    """
+
+    backend: Any
+    label: str
+    warning: str | None = None
+
+
+def random_model(latent_dim: int, seed: int = 0) -> Any:
+    """A small randomly initialised :class:`SpliceModel` whose codes have ``latent_dim`` numbers."""
+    import torch
+
+    from splice_neural.model.config import ModelConfig
+    from splice_neural.model.network import SpliceModel
+
+    torch.manual_seed(seed)
+    return SpliceModel(ModelConfig(latent_dim=int(latent_dim), **RANDOM_MODEL_SIZE)).eval()
+
+
+def build_backend(
+    name: str,
+    latent_dim: int,
+    checkpoint: str | os.PathLike[str] | None = None,
+    device: str | None = None,
+) -> BackendChoice:
+    """Backend ``name`` (a registered backend, or ``proxy``) around the checkpoint.
+
+    When no checkpoint exists (``load_model`` raises :class:`InvalidValueError`), falls
+    back to :func:`random_model` and says so in :attr:`BackendChoice.warning`.
+
+    Args:
+        name: ``eager``, ``torchscript``, another registered backend, or ``proxy``.
+        latent_dim: the shape's code size (the random stand-in is built to match it).
+        checkpoint: checkpoint folder (default: the bundled one).
+        device: ``cpu``, ``cuda``, ... (default: automatic).
+    """
+    if name == PROXY:
+        return BackendChoice(PluginRegistry().create_backend(PROXY), "proxy · part boxes, no network")
+    try:
+        model = load_model(checkpoint, device=device)
+    except InvalidValueError as error:
+        where = checkpoint if checkpoint is not None else default_checkpoint_dir()
+        warning = (
+            f"NO TRAINED CHECKPOINT ({error}).\n"
+            "Decoding with a RANDOMLY INITIALISED model: the mesh will be noise, not the shape. "
+            f"Put a checkpoint in {where} (or pass --checkpoint DIR), or use --backend {PROXY} "
+            "to draw each part as its Gaussian box."
+        )
+        backend = make_backend(name, model=random_model(latent_dim), device=device)
+        return BackendChoice(backend, f"{name} · RANDOM model (no checkpoint)", warning)
+    return BackendChoice(make_backend(name, model=model, device=device), f"{name} · checkpoint")

@@ -1,0 +1,43 @@
+"""Plumbing shared by refinement and generation: seeds, slot tensors, masks, decoding.
+
+Everything here converts between :mod:`splice_neural.diffusion.tokens` slot arrays and the
+(1, P, D) float32 token tensors of :mod:`splice_neural.diffusion.sampler`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+import numpy as np
+import torch
+
+from splice_core.gaussian import Gaussian
+from splice_neural.diffusion.model import DiffusionModel
+from splice_neural.diffusion.rescale import token_layout
+from splice_neural.diffusion.tokens import parts_from_slots
+
+
+def generator_for(seed: int) -> torch.Generator:
+    """A CPU ``torch.Generator`` seeded from any Python int (reduced mod 2**63)."""
+    return torch.Generator(device="cpu").manual_seed(int(seed) % (2**63))
+
+
+def slot_tensor(model: DiffusionModel, z: np.ndarray, g: np.ndarray, valid: np.ndarray) -> torch.Tensor:
+    """Slot arrays z (..., P, Z), g (..., P, 15), valid (..., P) -> rescaled tokens float32 (..., P, D)."""
+    return torch.from_numpy(model.scaling.to_tokens(z, g, valid)).to(torch.float32)
+
+
+def column_mask(model: DiffusionModel, names: Iterable[str]) -> torch.Tensor:
+    """(D,) bool, True on the token columns of the named layout slices (``valid``,
+    ``gaussian``, ``center``, ``radii``, ``rotation``, ``z``)."""
+    layout = token_layout(model.config.latent_dim)
+    mask = torch.zeros(model.config.token_dim, dtype=torch.bool)
+    for name in names:
+        mask[layout[name]] = True
+    return mask
+
+
+def decode_tokens(model: DiffusionModel, tokens: torch.Tensor) -> list[tuple[np.ndarray, Gaussian, bool]]:
+    """Clean tokens (P, D) -> per slot ``(z float32 (Z,), Gaussian, valid)``, all rescaling reverted."""
+    z, g, valid = model.scaling.from_tokens(tokens.detach().to(torch.float64).numpy())
+    return parts_from_slots(z, g, valid, model.config.min_radius)

@@ -1,0 +1,159 @@
+"""Hyper-parameters of the part-set diffusion model: one frozen, documented, JSON config.
+
+:class:`DiffusionConfig` fixes the architecture, the noise schedule and the token
+rescaling (everything a checkpoint needs to be rebuilt); :class:`DiffusionTrainConfig`
+holds the optimisation settings, which only training reads. The defaults are scaled for
+a 2-core CPU (4 layers, width 256, 8 heads; the paper uses 8 layers, width 512, 16 heads).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import attrs
+from attrs import validators as v
+
+
+def _positive(instance: Any, attribute: attrs.Attribute, value: float) -> None:
+    if not value > 0:
+        raise ValueError(f"{attribute.name} must be > 0, got {value}")
+
+
+def _optional_positive(instance: Any, attribute: attrs.Attribute, value: float | None) -> None:
+    if value is not None:
+        _positive(instance, attribute, value)
+
+
+def _scale_range(instance: Any, attribute: attrs.Attribute, value: tuple[float, float]) -> None:
+    low, high = value
+    if not 0 < low <= high:
+        raise ValueError(f"{attribute.name} must satisfy 0 < low <= high, got {value}")
+
+
+def _pair(value: Any) -> tuple[float, float]:
+    low, high = value
+    return float(low), float(high)
+
+
+def _from_dict(cls: type, data: dict[str, Any]) -> Any:
+    known = {f.name for f in attrs.fields(cls)}
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise ValueError(f"unknown {cls.__name__} fields: {unknown}")
+    return cls(**data)
+
+
+@attrs.frozen(kw_only=True)
+class DiffusionConfig:
+    """Architecture, schedule and token rescaling of :class:`~splice_neural.diffusion.DiffusionModel`.
+
+    Serialise with :meth:`to_dict` / :meth:`from_dict` (plain JSON types only).
+    """
+
+    # --- the part set ----------------------------------------------------------------
+    latent_dim: int = attrs.field(default=128, validator=v.ge(1))
+    """Size of each part's shape code ``z`` (must match the autoencoder's ``latent_dim``)."""
+    max_parts: int = attrs.field(default=24, validator=v.ge(1))
+    """Tokens per set; shapes are padded with invalid tokens up to this many."""
+
+    # --- denoiser --------------------------------------------------------------------
+    width: int = attrs.field(default=256, validator=v.ge(1))
+    """Transformer width (each token is projected to this size by an MLP)."""
+    layers: int = attrs.field(default=4, validator=v.ge(1))
+    """Self-attention blocks across the part tokens (no positional encoding)."""
+    heads: int = attrs.field(default=8, validator=v.ge(1))
+    """Attention heads; must divide ``width``."""
+    ffn_multiplier: int = attrs.field(default=4, validator=v.ge(1))
+    """Hidden width of each block's feed-forward layer, as a multiple of ``width``."""
+    time_frequencies: int = attrs.field(default=64, validator=v.ge(1))
+    """Sinusoidal frequencies of the timestep embedding (its size is twice this)."""
+    dropout: float = attrs.field(default=0.0, validator=[v.ge(0.0), v.lt(1.0)])
+    """Dropout in attention and feed-forward layers during training."""
+
+    # --- DDPM schedule ---------------------------------------------------------------
+    train_steps: int = attrs.field(default=1000, validator=v.ge(1))
+    """Number of diffusion steps ``T`` of the forward process."""
+    beta_start: float = attrs.field(default=1e-4, validator=_positive)
+    """``beta_1`` of the linear schedule."""
+    beta_end: float = attrs.field(default=0.02, validator=_positive)
+    """``beta_T`` of the linear schedule."""
+
+    # --- token rescaling (paper, supplementary "Diffusion model") ------------------
+    validity_scale: float = attrs.field(default=0.01, validator=_positive)
+    """A valid part's flag is ``+validity_scale``, an invalid one's ``-validity_scale``,
+    so validity is decided only in the last denoising steps."""
+    position_scale: float = attrs.field(default=5.0, validator=_positive)
+    """Multiplier of the Gaussian centres."""
+    radii_scale: float = attrs.field(default=5.0, validator=_positive)
+    """Multiplier of the Gaussian radii (standard deviations)."""
+    rotation_scale: float = attrs.field(default=1.0, validator=_positive)
+    """Multiplier of the rotation matrix entries (the paper keeps them unchanged)."""
+    z_scale: float = attrs.field(default=0.1, validator=_positive)
+    """Multiplier of the normalised shape code ``z / z_std``; small so that ``z`` stays
+    blurred while poses are denoised."""
+    z_std: float | None = attrs.field(default=None, validator=_optional_positive)
+    """Global standard deviation of the training codes; ``z`` is divided by it before
+    ``z_scale``. None until training measures it (treated as 1.0 before that)."""
+    min_radius: float = attrs.field(default=1e-3, validator=_positive)
+    """Denoised radii are clamped to at least this (shape units) before building a Gaussian."""
+
+    def __attrs_post_init__(self) -> None:
+        if self.width % self.heads:
+            raise ValueError(f"heads ({self.heads}) must divide width ({self.width})")
+        if not self.beta_start < self.beta_end < 1:
+            raise ValueError(f"need beta_start < beta_end < 1, got {self.beta_start}, {self.beta_end}")
+
+    @property
+    def token_dim(self) -> int:
+        """Width of one token: validity flag (1) + packed Gaussian (15) + ``z``."""
+        from splice_core.geometry import PACKED_SIZE
+
+        return 1 + PACKED_SIZE + self.latent_dim
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-JSON dictionary of all fields."""
+        return attrs.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> DiffusionConfig:
+        """Inverse of :meth:`to_dict`; unknown keys are an error (names them)."""
+        return _from_dict(cls, data)
+
+
+@attrs.frozen(kw_only=True)
+class DiffusionTrainConfig:
+    """Optimisation settings of :func:`~splice_neural.diffusion.train_diffusion`."""
+
+    batch_size: int = attrs.field(default=64, validator=v.ge(1))
+    """Shapes per optimisation step."""
+    learning_rate: float = attrs.field(default=2e-4, validator=_positive)
+    """Peak AdamW learning rate."""
+    weight_decay: float = attrs.field(default=0.0, validator=v.ge(0.0))
+    """AdamW weight decay."""
+    warmup_steps: int = attrs.field(default=200, validator=v.ge(0))
+    """Linear learning-rate warm-up from 0."""
+    grad_clip: float = attrs.field(default=1.0, validator=_positive)
+    """Gradient-norm clipping threshold."""
+    ema_decay: float = attrs.field(default=0.999, validator=[v.ge(0.0), v.lt(1.0)])
+    """Decay of the exponential moving average of the weights (the EMA weights are the
+    ones saved for inference); 0 disables averaging."""
+    scale_range: tuple[float, float] = attrs.field(default=(0.8, 1.2), converter=_pair, validator=_scale_range)
+    """Each training shape is scaled about the origin by a factor drawn uniformly from
+    this range (centres and radii; the paper's robustness augmentation)."""
+    log_every: int = attrs.field(default=25, validator=v.ge(1))
+    """Steps between JSONL log lines."""
+    checkpoint_every: int = attrs.field(default=500, validator=v.ge(1))
+    """Steps between checkpoints (one is always written at the end)."""
+    threads: int | None = attrs.field(default=None)
+    """``torch.set_num_threads`` for the training run (None leaves it alone)."""
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-JSON dictionary of all fields."""
+        data = attrs.asdict(self)
+        data["scale_range"] = list(self.scale_range)
+        return data
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> DiffusionTrainConfig:
+        """Inverse of :meth:`to_dict`; unknown keys are an error (names them)."""
+        return _from_dict(cls, data)

@@ -1,0 +1,194 @@
+"""Generation with the part-set diffusion model; every result is an ordinary ``PartShape``.
+
+* :func:`generate_shapes` — random whole shapes; the number of parts is whatever the
+  validity flags say at the end.
+* :func:`complete_shapes` — part completion: the given parts are held (RePaint
+  replacement of their tokens at every step) and the other slots are inpainted.
+* :func:`generate_with_structure` — structure-preserving generation: every pose ``g`` and
+  validity flag is held, new codes ``z`` are generated.
+* :func:`vary_parts` — the same for chosen parts only: their codes are regenerated,
+  every pose and every other part's code is held (the ``vary`` op).
+
+All functions are pure given ``seed``; ``n`` results are sampled as one batch.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import attrs
+import torch
+
+from splice_core.errors import InvalidValueError
+from splice_core.part import Part
+from splice_core.shape import PartShape
+from splice_neural.diffusion.conditioning import column_mask, decode_tokens, generator_for, slot_tensor
+from splice_neural.diffusion.model import DiffusionModel
+from splice_neural.diffusion.rescale import token_layout
+from splice_neural.diffusion.sampler import Known, ddim_sample
+from splice_neural.diffusion.tokens import pack_slots, shape_slots
+
+#: Metadata key recording how a shape was made.
+GENERATOR_KEY = "generator"
+
+
+def _check_n(n: int) -> int:
+    if isinstance(n, bool) or int(n) != n or n < 1:
+        raise InvalidValueError(f"n must be a positive integer, got {n!r}")
+    return int(n)
+
+
+def _check_dim(model: DiffusionModel, shape: PartShape) -> None:
+    if shape.dim_z is not None and shape.dim_z != model.config.latent_dim:
+        raise InvalidValueError(
+            f"the shape's latent size {shape.dim_z} does not match the diffusion model's {model.config.latent_dim}"
+        )
+
+
+def _sample(
+    model: DiffusionModel, n: int, seed: int, steps: int, eta: float, known: Known | None, resample: int = 1
+) -> torch.Tensor:
+    """Denoise ``n`` sets from pure noise at ``t = T`` -> clean tokens (n, P, D)."""
+    generator = generator_for(seed)
+    config = model.config
+    x_T = torch.randn((n, config.max_parts, config.token_dim), generator=generator, dtype=torch.float32)
+    return ddim_sample(model, x_T, model.schedule.steps, steps, generator, eta=eta, known=known, resample=resample)
+
+
+def _new_parts(slots: list, start: int = 0) -> list[Part]:
+    return [Part(z=z, g=g) for z, g, valid in slots[start:] if valid]
+
+
+def generate_shapes(
+    model: DiffusionModel, n: int = 1, seed: int = 0, steps: int = 100, eta: float = 1.0
+) -> list[PartShape]:
+    """Sample ``n`` random shapes.
+
+    Args:
+        model: the diffusion model.
+        n: number of shapes.
+        seed: seeds all randomness.
+        steps: DDIM steps from ``T`` (the paper uses all 1000 DDPM steps).
+        eta: DDIM stochasticity (1 by default: on a briefly trained model it gave far fewer
+            broken parts than deterministic DDIM, see the diffusion issue note).
+    Returns:
+        ``n`` shapes with unlabelled parts. A set whose flags all come out invalid keeps
+        its most confident slot, so every shape has at least one part.
+    """
+    n = _check_n(n)
+    flag = token_layout(model.config.latent_dim)["valid"]
+    x = _sample(model, n, seed, steps, eta, known=None)
+    shapes = []
+    for index in range(n):
+        slots = decode_tokens(model, x[index])
+        parts = _new_parts(slots)
+        if not parts:
+            z, g, _ = slots[int(x[index, :, flag].argmax())]
+            parts = [Part(z=z, g=g)]
+        shapes.append(PartShape(parts=parts, metadata={GENERATOR_KEY: "random", "seed": seed, "index": index}))
+    return shapes
+
+
+def complete_shapes(
+    model: DiffusionModel,
+    shape: PartShape,
+    keep: Sequence[int] | None = None,
+    n: int = 1,
+    seed: int = 0,
+    steps: int = 100,
+    eta: float = 1.0,
+    resample: int = 1,
+) -> list[PartShape]:
+    """Hold some parts of ``shape`` and inpaint the rest of the set.
+
+    Args:
+        model: the diffusion model.
+        shape: the shape to complete.
+        keep: indices of valid parts to hold (default: all valid parts).
+        n: number of completions.
+        seed: seeds all randomness.
+        steps: DDIM steps from ``T``.
+        eta: DDIM stochasticity (stochastic sampling harmonises inpainting better).
+        resample: RePaint resampling jumps per step (1 = none).
+    Returns:
+        ``n`` shapes: the held parts first (the same ``Part`` objects, so labels and
+        values are untouched), then the generated parts (unlabelled).
+    """
+    n = _check_n(n)
+    _check_dim(model, shape)
+    keep = shape.valid_indices if keep is None else tuple(sorted(set(keep)))
+    bad = sorted(set(keep) - set(shape.valid_indices))
+    if bad:
+        raise InvalidValueError(f"complete: parts {bad} are not valid parts of the shape")
+    held = [shape.parts[i] for i in keep]
+    config = model.config
+    z, g, valid = pack_slots(held, config.max_parts, config.latent_dim)
+    values = slot_tensor(model, z, g, valid)[None].expand(n, -1, -1)
+    mask = torch.zeros(n, config.max_parts, config.token_dim, dtype=torch.bool)
+    mask[:, : len(held)] = True
+    results = []
+    x = _sample(model, n, seed, steps, eta, Known(values, mask), resample)
+    for index in range(n):
+        slots = decode_tokens(model, x[index])
+        metadata = {**shape.metadata, GENERATOR_KEY: "completion", "seed": seed, "index": index}
+        results.append(PartShape(parts=held + _new_parts(slots, start=len(held)), metadata=metadata))
+    return results
+
+
+def generate_with_structure(
+    model: DiffusionModel, shape: PartShape, n: int = 1, seed: int = 0, steps: int = 100, eta: float = 1.0
+) -> list[PartShape]:
+    """New shape codes ``z`` for a fixed structure: every pose and validity flag is held.
+
+    Args:
+        model: the diffusion model.
+        shape: gives the structure (its valid parts' poses).
+        n, seed, steps, eta: as in :func:`generate_shapes`.
+    Returns:
+        ``n`` shapes with the same parts (indices, poses, labels, deleted parts) and new ``z``.
+    """
+    n = _check_n(n)
+    _check_dim(model, shape)
+    config = model.config
+    indices = shape.valid_indices
+    if not indices:
+        raise InvalidValueError("generate_with_structure: the shape has no valid parts")
+    z, g, valid = shape_slots(shape, config.max_parts, config.latent_dim)
+    values = slot_tensor(model, z, g, valid)[None].expand(n, -1, -1)
+    mask = column_mask(model, ["valid", "gaussian"]).expand(n, config.max_parts, -1).clone()
+    mask[:, len(indices) :] = True
+    results = []
+    x = _sample(model, n, seed, steps, eta, Known(values, mask))
+    for index in range(n):
+        slots = decode_tokens(model, x[index])
+        replacements = {i: attrs.evolve(shape.parts[i], z=slots[slot][0]) for slot, i in enumerate(indices)}
+        metadata = {**shape.metadata, GENERATOR_KEY: "structure", "seed": seed, "index": index}
+        results.append(shape.replace_parts(replacements).with_metadata(**metadata))
+    return results
+
+
+def vary_parts(
+    model: DiffusionModel, shape: PartShape, parts: Sequence[int], seed: int = 0, steps: int = 50, eta: float = 1.0
+) -> PartShape:
+    """New codes ``z`` for ``parts`` (valid part indices); every pose and every other code is held.
+
+    Returns:
+        the shape with only those parts' ``z`` replaced (labels, poses, indices kept).
+    """
+    _check_dim(model, shape)
+    config = model.config
+    indices = shape.valid_indices
+    chosen = set(int(i) for i in parts)
+    if not chosen or not chosen <= set(indices):
+        raise InvalidValueError(f"vary_parts: parts {sorted(chosen)} must be valid parts of the shape ({indices})")
+    z, g, valid = shape_slots(shape, config.max_parts, config.latent_dim)
+    values = slot_tensor(model, z, g, valid)[None]
+    mask = column_mask(model, ["valid", "gaussian"]).expand(1, config.max_parts, -1).clone()
+    mask[:, len(indices) :] = True
+    z_columns = token_layout(config.latent_dim)["z"]
+    for slot, index in enumerate(indices):
+        if index not in chosen:
+            mask[0, slot, z_columns] = True
+    slots = decode_tokens(model, _sample(model, 1, seed, steps, eta, Known(values, mask))[0])
+    replacements = {i: attrs.evolve(shape.parts[i], z=slots[slot][0]) for slot, i in enumerate(indices) if i in chosen}
+    return shape.replace_parts(replacements)

@@ -1,0 +1,73 @@
+"""``DiffusionModel``: the denoiser with its config, noise schedule and token rescaling.
+
+This is the object ops and the generation API take (``ctx.services["diffusion"]``); it
+follows the core's :class:`splice_core.diffusion_service.DiffusionService` protocol.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import torch
+from torch import nn
+
+from splice_core.shape import PartShape
+from splice_neural.diffusion.config import DiffusionConfig
+from splice_neural.diffusion.denoiser import PartSetDenoiser
+from splice_neural.diffusion.rescale import TokenScaling
+from splice_neural.diffusion.schedule import NoiseSchedule
+
+
+class DiffusionModel(nn.Module):
+    """Latent diffusion over part sets.
+
+    Attributes:
+        config: the :class:`DiffusionConfig` it was built from.
+        denoiser: :class:`PartSetDenoiser`.
+        schedule: :class:`NoiseSchedule` (not a parameter; rebuilt from the config).
+        scaling: :class:`TokenScaling` (from the config).
+    """
+
+    def __init__(self, config: DiffusionConfig) -> None:
+        super().__init__()
+        self.config = config
+        self.denoiser = PartSetDenoiser(config)
+        self.schedule = NoiseSchedule.from_config(config)
+        self.scaling = TokenScaling.from_config(config)
+
+    @property
+    def device(self) -> torch.device:
+        return next(self.parameters()).device
+
+    def forward(self, x_t: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+        """Predicted noise: x_t (B, P, D) float32, t (B,) int64 -> (B, P, D)."""
+        return self.denoiser(x_t, t)
+
+    # --- the core's DiffusionService protocol (what the refine and vary ops call) ----------
+
+    def refine(
+        self,
+        shape: PartShape,
+        t: int,
+        steps: int | None = None,
+        keep_positions: bool = False,
+        keep_parts: Sequence[int] = (),
+        seed: int = 0,
+        eta: float = 1.0,
+    ) -> PartShape:
+        """:func:`splice_neural.diffusion.refine.refine_shape` with this model."""
+        from splice_neural.diffusion.refine import refine_shape
+
+        return refine_shape(
+            self, shape, t=t, steps=steps, keep_positions=keep_positions, keep_parts=keep_parts, seed=seed, eta=eta
+        )
+
+    def vary(self, shape: PartShape, parts: Sequence[int], seed: int = 0, steps: int = 50) -> PartShape:
+        """:func:`splice_neural.diffusion.generate.vary_parts` with this model."""
+        from splice_neural.diffusion.generate import vary_parts
+
+        return vary_parts(self, shape, parts, seed=seed, steps=steps)
+
+    def parameter_bytes(self) -> int:
+        """Size of the float32 weights in bytes (the safetensors payload, roughly)."""
+        return sum(p.numel() for p in self.parameters()) * 4

@@ -1,0 +1,74 @@
+"""The DDPM noise schedule (linear betas) and the forward process ``q(x_t | x_0)``.
+
+Timesteps are indexed ``0..T``: ``t = 0`` is clean data (``alpha_bar[0] = 1``) and step
+``t >= 1`` has ``alpha_bar[t] = prod_{s<=t} (1 - beta_s)`` with ``beta`` linear from
+``beta_start`` (t = 1) to ``beta_end`` (t = T). The denoiser is only asked about
+``t >= 1``.
+"""
+
+from __future__ import annotations
+
+import attrs
+import torch
+
+from splice_neural.diffusion.config import DiffusionConfig
+
+
+@attrs.frozen(eq=False)
+class NoiseSchedule:
+    """Linear-beta DDPM schedule.
+
+    Attributes:
+        betas: (T + 1,) float64, ``betas[0] = 0``.
+        alpha_bar: (T + 1,) float64 cumulative products, ``alpha_bar[0] = 1``.
+    """
+
+    betas: torch.Tensor
+    alpha_bar: torch.Tensor
+
+    @classmethod
+    def linear(cls, steps: int = 1000, beta_start: float = 1e-4, beta_end: float = 0.02) -> NoiseSchedule:
+        """The standard schedule of Ho et al. (1000 steps, 1e-4 .. 0.02)."""
+        ramp = torch.linspace(beta_start, beta_end, steps, dtype=torch.float64)
+        betas = torch.cat([torch.zeros(1, dtype=torch.float64), ramp])
+        return cls(betas=betas, alpha_bar=torch.cumprod(1.0 - betas, dim=0))
+
+    @classmethod
+    def from_config(cls, config: DiffusionConfig) -> NoiseSchedule:
+        return cls.linear(config.train_steps, config.beta_start, config.beta_end)
+
+    @property
+    def steps(self) -> int:
+        """``T``, the number of noising steps."""
+        return len(self.betas) - 1
+
+    def check_step(self, t: int, name: str = "t") -> int:
+        """``t`` as an int in ``0..T``, or ``ValueError`` naming ``name``."""
+        if isinstance(t, bool) or int(t) != t or not 0 <= int(t) <= self.steps:
+            raise ValueError(f"{name} must be an integer in 0..{self.steps}, got {t!r}")
+        return int(t)
+
+    def q_sample(self, x0: torch.Tensor, t: torch.Tensor, noise: torch.Tensor) -> torch.Tensor:
+        """Noise clean tokens to step ``t``: ``sqrt(ab_t) x0 + sqrt(1 - ab_t) noise``.
+
+        Args:
+            x0: (B, P, D) clean tokens.
+            t: (B,) int64 steps in ``0..T``.
+            noise: (B, P, D) standard normal noise.
+        Returns:
+            (B, P, D) in ``x0``'s dtype.
+        """
+        ab = self.alpha_bar.to(x0.device)[t].to(x0.dtype)[:, None, None]
+        return ab.sqrt() * x0 + (1.0 - ab).sqrt() * noise
+
+    def ddim_timesteps(self, t_start: int, steps: int) -> list[int]:
+        """Descending steps ``t_start = τ_1 > ... > τ_k >= 1`` (about evenly spaced) a DDIM
+        sampler visits, ``k = min(steps, t_start)``; empty when ``t_start == 0``."""
+        t_start = self.check_step(t_start, "t_start")
+        if t_start == 0:
+            return []
+        if steps < 1:
+            raise ValueError(f"steps must be >= 1, got {steps}")
+        count = min(int(steps), t_start)
+        grid = torch.linspace(t_start, 1, count, dtype=torch.float64).round().long().tolist()
+        return sorted(set(grid), reverse=True)

@@ -1,0 +1,251 @@
+"""Training the part-set denoiser (epsilon prediction, uniform t in 1..T, MSE).
+
+``train_diffusion`` takes the encoded training set (a list of ``PartShape``), writes an
+inference checkpoint (EMA weights, see :mod:`splice_neural.diffusion.checkpoint`), a
+resumable training state (:mod:`splice_neural.diffusion.train_state`) and a JSONL log
+``train_log.jsonl`` into one directory, and resumes from that directory when it already
+holds a training state.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+import attrs
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from splice_core.errors import InvalidValueError
+from splice_core.shape import PartShape
+from splice_neural.diffusion.checkpoint import read_diffusion_config, save_diffusion
+from splice_neural.diffusion.conditioning import generator_for
+from splice_neural.diffusion.config import DiffusionConfig, DiffusionTrainConfig
+from splice_neural.diffusion.model import DiffusionModel
+from splice_neural.diffusion.rescale import random_shape_scale
+from splice_neural.diffusion.tokens import shape_slots
+from splice_neural.diffusion.train_state import TrainState, has_train_state, load_train_state, save_train_state
+
+LOG_FILE = "train_log.jsonl"
+
+
+@attrs.frozen
+class TrainResult:
+    """Summary of one :func:`train_diffusion` call.
+
+    Attributes:
+        directory: the output directory (checkpoint, state, log).
+        step: total optimisation steps (all runs).
+        loss: mean loss over the last logging window (None when no step ran).
+        elapsed_s: total training seconds (all runs).
+        resumed: whether this call continued an earlier run.
+        shapes_used: training shapes used; shapes_skipped: those with too many parts.
+    """
+
+    directory: Path
+    step: int
+    loss: float | None
+    elapsed_s: float
+    resumed: bool
+    shapes_used: int
+    shapes_skipped: int
+
+
+def usable_shapes(shapes: Sequence[PartShape], max_parts: int) -> tuple[list[PartShape], int]:
+    """Shapes with 1..max_parts valid parts, and how many others were skipped."""
+    kept = [s for s in shapes if 0 < s.n_valid <= max_parts]
+    return kept, len(shapes) - len(kept)
+
+
+def fit_z_std(shapes: Sequence[PartShape]) -> float:
+    """Global standard deviation of all valid parts' codes (1.0 when degenerate)."""
+    codes = np.concatenate([np.stack([p.z for p in s.parts if p.valid]) for s in shapes])
+    std = float(codes.astype(np.float64).std())
+    return std if math.isfinite(std) and std > 1e-8 else 1.0
+
+
+def training_tokens(model: DiffusionModel, shapes: Sequence[PartShape]) -> tuple[torch.Tensor, torch.Tensor]:
+    """Rescaled clean tokens (N, P, D) float32 and validity (N, P) bool of the training set."""
+    config = model.config
+    slots = [shape_slots(shape, config.max_parts, config.latent_dim) for shape in shapes]
+    z, g, valid = (np.stack(arrays) for arrays in zip(*slots, strict=True))
+    tokens = torch.from_numpy(model.scaling.to_tokens(z, g, valid)).to(torch.float32)
+    return tokens, torch.from_numpy(valid)
+
+
+def diffusion_loss(
+    model: DiffusionModel,
+    x0: torch.Tensor,
+    valid: torch.Tensor,
+    generator: torch.Generator,
+    scale_range: tuple[float, float] = (1.0, 1.0),
+) -> torch.Tensor:
+    """One batch's epsilon-prediction MSE.
+
+    Args:
+        model: the model (in train mode).
+        x0: (B, P, D) clean rescaled tokens. valid: (B, P) bool.
+        generator: source of t, noise and the random shape scale.
+        scale_range: each shape's valid parts are scaled by ``U(low, high)`` first.
+    Returns:
+        scalar loss.
+    """
+    batch = x0.shape[0]
+    low, high = scale_range
+    factors = low + (high - low) * torch.rand(batch, generator=generator)
+    x0 = random_shape_scale(x0, torch.where(valid, factors[:, None], 1.0), model.config.latent_dim)
+    t = torch.randint(1, model.schedule.steps + 1, (batch,), generator=generator)
+    noise = torch.randn(x0.shape, generator=generator)
+    x_t = model.schedule.q_sample(x0, t, noise)
+    return torch.mean((model(x_t, t) - noise) ** 2)
+
+
+def _float_state(model: torch.nn.Module) -> dict[str, torch.Tensor]:
+    return {k: v.detach().clone() for k, v in model.state_dict().items()}
+
+
+def _config_mismatch(given: DiffusionConfig, saved: DiffusionConfig) -> list[str]:
+    names = [f.name for f in attrs.fields(DiffusionConfig)]
+    return [n for n in names if getattr(given, n) != getattr(saved, n) and not (n == "z_std" and given.z_std is None)]
+
+
+def _append_log(path: Path, row: dict) -> None:
+    with path.open("a", encoding="utf-8") as file:
+        file.write(json.dumps(row, sort_keys=True) + "\n")
+
+
+def train_diffusion(
+    shapes: Sequence[PartShape],
+    config: DiffusionConfig,
+    out_dir: str | os.PathLike[str],
+    minutes: float | None = None,
+    seed: int = 0,
+    train_config: DiffusionTrainConfig | None = None,
+    max_steps: int | None = None,
+    progress: bool = True,
+) -> TrainResult:
+    """Train (or continue training) the denoiser on encoded shapes.
+
+    Args:
+        shapes: the encoded training set; shapes with more than ``config.max_parts``
+            valid parts are skipped (counted in the log and the result).
+        config: the architecture; ``z_std=None`` is filled in from the data.
+        out_dir: checkpoint directory; an existing training state there is resumed
+            (its config must match ``config``).
+        minutes: wall-clock budget of this call.
+        seed: seeds weight initialisation, batches, timesteps and noise.
+        train_config: optimisation settings (defaults: :class:`DiffusionTrainConfig`).
+        max_steps: stop once the total step count reaches this.
+        progress: show a tqdm bar.
+    Returns:
+        :class:`TrainResult`. The EMA weights are in ``out_dir`` (``load_diffusion(out_dir)``).
+    Raises:
+        InvalidValueError: no usable shapes, neither ``minutes`` nor ``max_steps``, or a
+            config that does not match the checkpoint being resumed.
+    """
+    if minutes is None and max_steps is None:
+        raise InvalidValueError("train_diffusion: give minutes and/or max_steps")
+    train_config = train_config or DiffusionTrainConfig()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    data, skipped = usable_shapes(shapes, config.max_parts)
+    if not data:
+        raise InvalidValueError(f"train_diffusion: no shape has 1..{config.max_parts} valid parts")
+    dims = {s.dim_z for s in data}
+    if dims != {config.latent_dim}:
+        raise InvalidValueError(f"train_diffusion: shapes have latent sizes {sorted(dims)}, config {config.latent_dim}")
+
+    resumed = has_train_state(out)
+    state: TrainState | None = None
+    if resumed:
+        saved, _ = read_diffusion_config(out)
+        mismatch = _config_mismatch(config, saved)
+        if mismatch:
+            raise InvalidValueError(f"train_diffusion: {out} holds a run with a different config ({mismatch})")
+        config = saved
+        state = load_train_state(out)
+    elif config.z_std is None:
+        config = attrs.evolve(config, z_std=fit_z_std(data))
+
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(int(seed) % (2**63))
+        model = DiffusionModel(config)
+    optimizer = torch.optim.AdamW(
+        model.parameters(), lr=train_config.learning_rate, weight_decay=train_config.weight_decay
+    )
+    generator = generator_for(seed)
+    step, elapsed_before = 0, 0.0
+    if state is not None:
+        model.load_state_dict(state.weights)
+        optimizer.load_state_dict(state.optimizer)
+        generator.set_state(state.generator)
+        step, elapsed_before = state.step, state.elapsed_s
+    ema = state.ema if state is not None else _float_state(model)
+    model.train()
+
+    tokens, valid = training_tokens(model, data)
+    log_path = out / LOG_FILE
+    info = {"train": train_config.to_dict(), "shapes_used": len(data), "shapes_skipped": skipped, "seed": seed}
+    _append_log(log_path, {"event": "resume" if resumed else "start", "step": step, **info})
+
+    old_threads = torch.get_num_threads()
+    if train_config.threads:
+        torch.set_num_threads(train_config.threads)
+    started = time.monotonic()
+    deadline = None if minutes is None else started + 60.0 * minutes
+    window: list[float] = []
+    last_loss: float | None = None
+
+    def elapsed() -> float:
+        return elapsed_before + time.monotonic() - started
+
+    def checkpoint() -> None:
+        metadata = {"step": step, "loss": last_loss, "elapsed_s": elapsed()}
+        save_diffusion(model, out, metadata=metadata, state=ema)
+        save_train_state(
+            TrainState(step, elapsed(), _float_state(model), ema, optimizer.state_dict(), generator.get_state(), info),
+            out,
+        )
+
+    bar = tqdm(total=max_steps, initial=step, disable=not progress, desc="diffusion", unit="step")
+    try:
+        while (max_steps is None or step < max_steps) and (deadline is None or time.monotonic() < deadline):
+            lr = train_config.learning_rate * min(1.0, (step + 1) / max(train_config.warmup_steps, 1))
+            for group in optimizer.param_groups:
+                group["lr"] = lr
+            index = torch.randint(len(tokens), (min(train_config.batch_size, len(tokens)),), generator=generator)
+            loss = diffusion_loss(model, tokens[index], valid[index], generator, train_config.scale_range)
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(model.parameters(), train_config.grad_clip)
+            optimizer.step()
+            decay = min(train_config.ema_decay, (1.0 + step) / (10.0 + step))
+            with torch.no_grad():
+                for name, value in model.state_dict().items():
+                    if value.is_floating_point():
+                        ema[name].lerp_(value, 1.0 - decay)
+                    else:
+                        ema[name].copy_(value)
+            step += 1
+            window.append(loss.item())
+            bar.update(1)
+            if step % train_config.log_every == 0:
+                last_loss = float(np.mean(window))
+                window.clear()
+                bar.set_postfix(loss=f"{last_loss:.4f}")
+                _append_log(log_path, {"step": step, "loss": last_loss, "lr": lr, "elapsed_s": round(elapsed(), 3)})
+            if step % train_config.checkpoint_every == 0:
+                checkpoint()
+        if window:
+            last_loss = float(np.mean(window))
+            _append_log(log_path, {"step": step, "loss": last_loss, "lr": lr, "elapsed_s": round(elapsed(), 3)})
+        checkpoint()
+    finally:
+        bar.close()
+        torch.set_num_threads(old_threads)
+    return TrainResult(out, step, last_loss, elapsed(), resumed, len(data), skipped)

@@ -1,0 +1,56 @@
+"""From a segmented mesh (or a prepared training record) to an editable ``PartShape``."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from splice_core.errors import InvalidValueError
+from splice_core.shape import PartShape
+
+
+def encode_record(model: Any, record: Any, name: str = "") -> PartShape:
+    """Encode a :class:`splice_neural.data.TrainingRecord` with ``model``'s part encoder.
+
+    Every part gets its mean code ``z`` (dim_z,) and its predicted Gaussian ``g``; labels
+    come from the record.
+    """
+    resolution = model.config.voxel_resolution
+    if record.part_voxels.shape[-1] != resolution:
+        raise InvalidValueError(
+            f"record voxels are {record.part_voxels.shape[-1]}³ but the model expects {resolution}³"
+        )
+    device = next(model.parameters()).device
+    voxels = torch.from_numpy(np.ascontiguousarray(record.part_voxels)).float()[None].to(device)
+    centroids = torch.from_numpy(np.asarray(record.part_centroids, np.float32))[None].to(device)
+    valid = torch.ones(1, voxels.shape[1], dtype=torch.bool, device=device)
+    with torch.inference_mode():
+        z, g = model.encode(voxels, centroids, valid)
+    metadata = {"name": name or Path(str(record.source)).stem, "category": record.category, "source": record.source}
+    return PartShape.from_arrays(
+        z[0].float().cpu().numpy(),
+        g[0].double().cpu().numpy(),
+        labels=list(record.part_labels),
+        metadata=metadata,
+    )
+
+
+def encode_mesh(model: Any, mesh: Any, seed: int = 0) -> PartShape:
+    """Voxelize a canonical-frame :class:`~splice_neural.data.SegmentedMesh` and encode it."""
+    from splice_neural.data import build_record
+
+    record = build_record(mesh, voxel_resolution=model.config.voxel_resolution, rng=np.random.default_rng(seed))
+    return encode_record(model, record)
+
+
+def encode_file(model: Any, path: str | os.PathLike[str]) -> PartShape:
+    """Load any supported segmented mesh (``.npz`` of the real set, a PartNet folder,
+    GLB/GLTF scene, OBJ with groups), bring it to the canonical frame, encode it."""
+    from splice_neural.data import load_canonical
+
+    shape = encode_mesh(model, load_canonical(path))
+    return shape.with_metadata(name=Path(path).stem, source=str(path))

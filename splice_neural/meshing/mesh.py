@@ -1,0 +1,264 @@
+"""From a field to a part-coloured triangle mesh: sample, extract, colour, split."""
+
+from __future__ import annotations
+
+import time
+from typing import Literal
+
+import attrs
+import numpy as np
+import trimesh
+
+from splice_core.errors import InvalidValueError
+from splice_neural.meshing.coarse_to_fine import (
+    DEFAULT_BAND,
+    DEFAULT_COARSE_RESOLUTION,
+    coarse_to_fine_logits,
+)
+from splice_neural.meshing.corner_grid import DEFAULT_BOUNDS, BoundsLike, GridLogits, GridSpec, dense_logits
+from splice_neural.meshing.field import DEFAULT_BATCH_SIZE, FieldFn, evaluate_field
+from splice_neural.meshing.grid_field import GridField, face_labels_from_grid
+from splice_neural.meshing.palette import NEUTRAL_COLOR, part_colors
+from splice_neural.meshing.surface import extract_surface
+
+MeshingMethod = Literal["coarse_to_fine", "dense"]
+ColorAt = Literal["faces", "vertices", "grid"]
+
+
+@attrs.frozen(eq=False)
+class MeshResult:
+    """A meshed field.
+
+    Attributes:
+        mesh: vertices (V, 3) float64 in world units, faces (F, 3) int64, face colours
+            (F, 4) uint8 RGBA from :data:`~splice_neural.meshing.palette.PART_PALETTE`
+            (neutral grey when the field gives no part weights).
+        face_part: (F,) int64 part index of each face (argmax of the part weights), or
+            None when the field gives no part weights.
+        parts: part index -> sub-mesh of that part's faces (only parts owning faces),
+            when requested with ``split_parts=True``; else None.
+        grid_queries: field queries spent sampling the grid.
+        color_queries: field queries spent colouring faces.
+        timings: seconds per stage: ``grid``, ``surface``, ``color``, ``split``, ``total``.
+        grid: the sampled grid (logits, which samples were queried, part labels when
+            coloured from the grid); what :mod:`.incremental` updates after an edit.
+    """
+
+    mesh: trimesh.Trimesh
+    face_part: np.ndarray | None
+    parts: dict[int, trimesh.Trimesh] | None
+    grid_queries: int
+    color_queries: int
+    timings: dict[str, float]
+    grid: GridLogits | None = None
+
+    @property
+    def queries(self) -> int:
+        """All field queries, grid and colour."""
+        return self.grid_queries + self.color_queries
+
+
+def sample_grid(
+    field_fn: FieldFn,
+    resolution: int,
+    *,
+    method: MeshingMethod = "coarse_to_fine",
+    bounds: BoundsLike = DEFAULT_BOUNDS,
+    level: float = 0.0,
+    batch_size: int = DEFAULT_BATCH_SIZE,
+    coarse_resolution: int = DEFAULT_COARSE_RESOLUTION,
+    band: float = DEFAULT_BAND,
+    record_labels: bool = False,
+    previous: GridLogits | None = None,
+    stale: np.ndarray | None = None,
+) -> GridLogits:
+    """Sample ``field_fn`` on the ``resolution`` grid with the chosen method.
+
+    ``coarse_to_fine`` falls back to a dense evaluation when ``resolution`` is not
+    greater than ``coarse_resolution``. See
+    :func:`~splice_neural.meshing.coarse_to_fine.coarse_to_fine_logits` for the rest.
+
+    Args:
+        record_labels: also keep the argmax part per queried sample (``labels``).
+        previous, stale: answer from ``previous`` wherever it queried a sample and
+            ``stale`` (a bool volume of the grid's shape) is False; see
+            :class:`~splice_neural.meshing.grid_field.GridField`. ``queries`` then counts
+            only the points really sent to the field.
+    """
+    if method not in ("coarse_to_fine", "dense"):
+        raise InvalidValueError(f"method must be 'coarse_to_fine' or 'dense', got {method!r}")
+    wrapper = None
+    if record_labels or previous is not None:
+        wrapper = GridField(
+            field_fn, GridSpec(bounds=bounds, resolution=resolution),
+            record_labels=record_labels, previous=previous, stale=stale,
+        )
+        field_fn = wrapper
+    if method == "dense" or resolution <= coarse_resolution:
+        grid = dense_logits(field_fn, resolution, bounds=bounds, batch_size=batch_size)
+    else:
+        grid = coarse_to_fine_logits(
+            field_fn,
+            resolution,
+            bounds=bounds,
+            level=level,
+            coarse_resolution=coarse_resolution,
+            band=band,
+            batch_size=batch_size,
+        )
+    if wrapper is None:
+        return grid
+    return attrs.evolve(grid, queries=wrapper.queried, labels=wrapper.labels)
+
+
+def face_parts(
+    field_fn: FieldFn,
+    mesh: trimesh.Trimesh,
+    *,
+    color_at: ColorAt = "faces",
+    batch_size: int = DEFAULT_BATCH_SIZE,
+) -> tuple[np.ndarray | None, int]:
+    """Part index of every face: argmax of the field's part weights.
+
+    Args:
+        field_fn: the field the mesh came from.
+        mesh: (F,) faces to label.
+        color_at: ``"faces"`` queries the weights at face centroids (F queries);
+            ``"vertices"`` queries at vertices (V ≈ F / 2 queries) and takes the argmax
+            of the mean of each face's three vertex weights.
+        batch_size: points per field call.
+    Returns:
+        ((F,) int64 part indices or None when the field gives no weights, query count).
+    """
+    if len(mesh.faces) == 0:
+        return None, 0
+    if color_at == "faces":
+        points = mesh.triangles_center
+    elif color_at == "vertices":
+        points = mesh.vertices
+    else:
+        raise InvalidValueError(f"color_at must be 'faces' or 'vertices', got {color_at!r}")
+    weights = evaluate_field(
+        field_fn, points, batch_size=batch_size, want_weights=True
+    ).part_weights
+    if weights is None:
+        return None, len(points)
+    if color_at == "vertices":
+        weights = weights[mesh.faces].mean(axis=1)
+    return np.argmax(weights, axis=1).astype(np.int64), len(points)
+
+
+def split_by_part(mesh: trimesh.Trimesh, face_part: np.ndarray) -> dict[int, trimesh.Trimesh]:
+    """Sub-meshes of the faces of each part (colours kept; vertices re-indexed).
+
+    Args:
+        mesh: (F,) faces.
+        face_part: (F,) int64 part index per face.
+    Returns:
+        part index -> trimesh.Trimesh, for each part owning at least one face.
+    """
+    out: dict[int, trimesh.Trimesh] = {}
+    for part in np.unique(face_part):
+        faces = np.flatnonzero(face_part == part)
+        out[int(part)] = mesh.submesh([faces], append=True, repair=False)
+    return out
+
+
+def mesh_field(
+    field_fn: FieldFn,
+    resolution: int = 128,
+    method: MeshingMethod = "coarse_to_fine",
+    *,
+    bounds: BoundsLike = DEFAULT_BOUNDS,
+    level: float = 0.0,
+    batch_size: int = DEFAULT_BATCH_SIZE,
+    coarse_resolution: int = DEFAULT_COARSE_RESOLUTION,
+    band: float = DEFAULT_BAND,
+    color_by_part: bool = True,
+    color_at: ColorAt = "faces",
+    split_parts: bool = False,
+    previous: GridLogits | None = None,
+    stale: np.ndarray | None = None,
+) -> MeshResult:
+    """Mesh the ``level`` iso-surface of a field and colour its faces by part.
+
+    Args:
+        field_fn: see :data:`~splice_neural.meshing.field.FieldFn`.
+        resolution: cells per axis of the sampling grid (64, 128, 256, ...).
+        method: ``"coarse_to_fine"`` (queries near the surface only) or ``"dense"``.
+        bounds: box to mesh, ``(lo, hi)`` or (2, 3); default [-0.55, 0.55]³.
+        level: iso-level in logits (0 = probability 0.5).
+        batch_size: points per field call.
+        coarse_resolution: first grid of the coarse-to-fine method.
+        band: coarse-to-fine logit safety band (see
+            :mod:`~splice_neural.meshing.coarse_to_fine`).
+        color_by_part: query the part weights to colour faces; False paints every face
+            neutral grey and leaves ``face_part`` None.
+        color_at: where to query the part weights, see :func:`face_parts`; ``"grid"``
+            takes each face's part from the grid samples at its vertices (labels kept
+            while sampling: no extra queries).
+        split_parts: also return one sub-mesh per part.
+        previous, stale: reuse an earlier grid outside ``stale``, see :func:`sample_grid`
+            and :mod:`~splice_neural.meshing.incremental`.
+    Returns:
+        :class:`MeshResult`.
+    """
+    start = time.perf_counter()
+    grid = sample_grid(
+        field_fn,
+        resolution,
+        method=method,
+        bounds=bounds,
+        level=level,
+        batch_size=batch_size,
+        coarse_resolution=coarse_resolution,
+        band=band,
+        record_labels=color_by_part and color_at == "grid",
+        previous=previous,
+        stale=stale,
+    )
+    t_grid = time.perf_counter()
+    mesh = extract_surface(grid, level=level)
+    t_surface = time.perf_counter()
+
+    face_part, color_queries = (None, 0)
+    if color_by_part and color_at == "grid":
+        face_part = face_labels_from_grid(grid.labels, grid.spec, mesh.vertices, mesh.faces)
+        unknown = np.flatnonzero(face_part < 0)
+        if unknown.size:  # e.g. caps on the grid boundary: ask the field there
+            weights = evaluate_field(
+                field_fn, mesh.triangles_center[unknown], batch_size=batch_size, want_weights=True
+            ).part_weights
+            color_queries = int(unknown.size)
+            if weights is None:
+                face_part = None
+            else:
+                face_part[unknown] = np.argmax(weights, axis=1)
+    elif color_by_part:
+        face_part, color_queries = face_parts(
+            field_fn, mesh, color_at=color_at, batch_size=batch_size
+        )
+    colors = np.tile(NEUTRAL_COLOR, (len(mesh.faces), 1)) if face_part is None else part_colors(face_part)
+    mesh.visual = trimesh.visual.ColorVisuals(mesh=mesh, face_colors=colors)
+    t_color = time.perf_counter()
+
+    parts = None
+    if split_parts:
+        ids = face_part if face_part is not None else np.zeros(len(mesh.faces), dtype=np.int64)
+        parts = split_by_part(mesh, ids)
+    end = time.perf_counter()
+    return MeshResult(
+        mesh=mesh,
+        face_part=face_part,
+        parts=parts,
+        grid_queries=grid.queries,
+        color_queries=color_queries,
+        grid=grid,
+        timings={
+            "grid": t_grid - start,
+            "surface": t_surface - t_grid,
+            "color": t_color - t_surface,
+            "split": end - t_color,
+            "total": end - start,
+        },
+    )

@@ -1,0 +1,46 @@
+"""Iso-surface extraction from a sampled logit volume (marching cubes)."""
+
+from __future__ import annotations
+
+import numpy as np
+import trimesh
+from skimage import measure
+
+from splice_neural.meshing.corner_grid import GridLogits
+
+#: How far below the level the padding shell lies: surfaces that reach the grid's
+#: boundary are closed within ~1/1000 of a cell of it.
+_PAD_DEPTH = 1000.0
+
+
+def extract_surface(grid: GridLogits, level: float = 0.0) -> trimesh.Trimesh:
+    """Triangle mesh of ``{x : logit(x) = level}``, inside = logits above ``level``.
+
+    The volume is padded by one sample of "far outside", so a shape touching the
+    bounds still yields a closed (watertight) surface, capped on the boundary.
+    Uses scikit-image's Lewiner marching cubes without degenerate triangles.
+
+    Args:
+        grid: sampled logits.
+        level: iso-level in logits.
+    Returns:
+        trimesh.Trimesh with vertices (V, 3) float64 in world units and faces (F, 3)
+        int64 wound so normals point out of the inside region; empty when the volume
+        never reaches ``level``.
+    """
+    volume = grid.volume
+    if volume.size == 0 or float(volume.max()) < level:
+        return trimesh.Trimesh(
+            vertices=np.zeros((0, 3)), faces=np.zeros((0, 3), dtype=np.int64), process=False
+        )
+    padded = np.pad(volume, 1, mode="constant", constant_values=np.float32(level - _PAD_DEPTH))
+    spacing = grid.spec.spacing
+    verts, faces, _normals, _values = measure.marching_cubes(
+        padded,
+        level=level,
+        spacing=tuple(float(s) for s in spacing),
+        gradient_direction="ascent",
+        allow_degenerate=False,
+    )
+    vertices = verts.astype(np.float64) - spacing + grid.spec.bounds[0]
+    return trimesh.Trimesh(vertices=vertices, faces=faces.astype(np.int64), process=False)

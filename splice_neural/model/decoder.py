@@ -1,0 +1,120 @@
+"""Attention-based occupancy decoder ``f_dec`` (TorchScript-compatible).
+
+A query point is encoded by ``φ``, passes through cross-attention blocks over the part
+embeddings ``{h_i}`` (no self-attention among points, so points stay independent and
+can be decoded in any chunking), and an MLP on ``[φ(x); h_x]`` gives the logit.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from splice_neural.model.attention import CrossAttentionBlock
+from splice_neural.model.config import ModelConfig
+from splice_neural.model.coordinate_encoding import CoordinateEncoding, FourierFeatures
+from splice_neural.model.pose import PackedGaussian
+
+#: Cap on the squared Mahalanobis distance fed to the attention bias.
+MAX_DISTANCE = 1.0e4
+#: Part-frame coordinates are clamped to ±this many standard deviations before encoding.
+LOCAL_CLAMP = 8.0
+
+
+class OccupancyDecoder(nn.Module):
+    """``decode``: h (B, P, H), valid (B, P), points (B, N, 3) -> logits (B, N), attention (B, N, P).
+
+    With ``attention_gaussian_bias`` the last 15 numbers of ``h`` are the part's packed
+    Gaussian (see :class:`~splice_neural.model.mixer.PoseMixer`), used for the distance
+    bias of every attention head.
+
+    ``attention`` is float32, sums to 1 over valid parts, and is the mean over heads of
+    all layers (``attention_readout="mean"``) or of the last layer (``"last"``).
+    """
+
+    def __init__(self, config: ModelConfig) -> None:
+        super().__init__()
+        self.mean_readout = config.attention_readout == "mean"
+        self.point_encoding = CoordinateEncoding(
+            3,
+            config.width,
+            kind=config.encoding,
+            num_frequencies=config.point_frequencies,
+            siren_omega=config.siren_omega,
+        )
+        self.distance_bias = config.attention_gaussian_bias
+        self.max_distance = MAX_DISTANCE
+        self.embed_dim = config.embed_dim
+        self.gaussian = PackedGaussian(config.endpoint_radius)
+        self.use_local = config.attention_local_features
+        self.local_clamp = LOCAL_CLAMP
+        self.local_features = FourierFeatures(3, config.local_frequencies)
+        local_dim = self.local_features.out_dim if self.use_local else 0
+        self.blocks = nn.ModuleList(
+            [
+                CrossAttentionBlock(
+                    config.width,
+                    config.embed_dim,
+                    config.heads,
+                    config.ffn_multiplier,
+                    self.distance_bias,
+                    local_dim if index == 0 else 0,
+                )
+                for index in range(config.cross_attention_layers)
+            ]
+        )
+        self.norm_out = nn.LayerNorm(config.width)
+        layers: list[nn.Module] = [nn.Linear(2 * config.width, config.width), nn.ReLU()]
+        for _ in range(config.occupancy_mlp_layers - 2):
+            layers += [nn.Linear(config.width, config.width), nn.ReLU()]
+        layers.append(nn.Linear(config.width, 1))
+        self.occupancy_mlp = nn.Sequential(*layers)
+
+    def part_frame(self, g_packed: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
+        """Coordinates of every point in every part's Gaussian frame, ``diag(1/r) Rᵀ (x - c)``.
+
+        Element-wise float32 maths (no matmul, so bf16 autocast does not touch it).
+
+        Args:
+            g_packed: (B, P, 15); points: (B, N, 3).
+        Returns:
+            (B, P, N, 3) float32, in standard deviations along each principal axis.
+        """
+        center, radii, rotation = self.gaussian.unpack(g_packed.float())
+        # Row k of `to_local` is axis k over its radius: local_k = a_k·(x - c) / r_k.
+        to_local = rotation.transpose(-1, -2) / radii.clamp_min(1e-4).unsqueeze(-1)  # (B, P, 3, 3)
+        offset = points.float().unsqueeze(1) - center.unsqueeze(2)  # (B, P, N, 3)
+        return torch.stack([(offset * to_local[:, :, k].unsqueeze(2)).sum(-1) for k in range(3)], dim=-1)
+
+    def mahalanobis(self, g_packed: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
+        """Squared Mahalanobis distance of every point to every part's Gaussian.
+
+        Args:
+            g_packed: (B, P, 15); points: (B, N, 3).
+        Returns:
+            (B, P, N) float32, clamped to [0, MAX_DISTANCE].
+        """
+        return self.part_frame(g_packed, points).pow(2).sum(-1).clamp_max(self.max_distance)
+
+    def forward(self, h: torch.Tensor, valid: torch.Tensor, points: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """See class docstring."""
+        distance: torch.Tensor | None = None
+        local: torch.Tensor | None = None
+        if self.distance_bias:
+            frame = self.part_frame(h[..., self.embed_dim :], points)
+            distance = frame.pow(2).sum(-1).clamp_max(self.max_distance)
+            if self.use_local:
+                # u = ℓ/4: octave k has a period of 8/2^k standard deviations.
+                local = self.local_features(frame.clamp(-self.local_clamp, self.local_clamp) * 0.25)
+            h = h[..., : self.embed_dim]
+        phi = self.point_encoding(points)
+        x = phi
+        total = torch.zeros(points.shape[0], points.shape[1], h.shape[1], device=points.device)
+        weights = total
+        for index, block in enumerate(self.blocks):
+            x, weights = block(x, h, valid, distance, local if index == 0 else None)
+            if self.mean_readout:
+                total = total + weights
+        attention = total / float(len(self.blocks)) if self.mean_readout else weights
+        logits = self.occupancy_mlp(torch.cat([phi, self.norm_out(x).to(phi.dtype)], dim=-1))
+        return logits.squeeze(-1).float(), attention

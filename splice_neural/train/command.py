@@ -1,0 +1,101 @@
+"""The command line of the trainer: ``splice train`` and ``python -m splice_neural.train``.
+
+Single process::
+
+    splice train --data cache/ --out runs/default --minutes 90
+
+Data-parallel (one process per core group, gloo on CPU / nccl on GPU)::
+
+    python -m torch.distributed.run --standalone --nproc_per_node 2 \\
+        -m splice_neural.train --data cache/ --out runs/ddp
+
+The options live here, beside the trainer, so the module form (what torchrun launches)
+needs no application code; the ``splice`` CLI registers the same options. Training
+code is imported only when the command runs, so ``splice --help`` stays light.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+from splice_core.errors import InvalidValueError
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of ``train`` (shared with ``python -m splice_neural.train``)."""
+    parser.add_argument("--data", required=True, help="prepared data cache (holds manifest.json)")
+    parser.add_argument("--out", required=True, help="output directory (metrics, checkpoint)")
+    parser.add_argument("--minutes", type=float, default=None, help="wall-clock budget (overrides the config)")
+    parser.add_argument(
+        "--config",
+        default=None,
+        metavar="JSON",
+        help="TrainConfig overrides: a JSON file or an inline JSON object (partial is fine)",
+    )
+    parser.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint if it exists")
+
+
+def _read_overrides(value: str | None) -> dict[str, Any]:
+    if value is None:
+        return {}
+    text = value if value.lstrip().startswith("{") else None
+    if text is None:
+        path = Path(value)
+        if not path.is_file():
+            raise InvalidValueError(f"--config: {value} is neither a JSON object nor a file")
+        text = path.read_text(encoding="utf-8")
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as error:
+        raise InvalidValueError(f"--config: invalid JSON ({error})") from error
+    if not isinstance(data, dict):
+        raise InvalidValueError("--config must be a JSON object")
+    return data
+
+
+def build_config(args: argparse.Namespace) -> Any:
+    """The TrainConfig for ``args``: stored config when resuming, then overrides."""
+    from splice_neural.model.checkpoint import CONFIG_FILE, read_checkpoint_config
+    from splice_neural.train.config import TrainConfig
+    from splice_neural.train.trainer import CHECKPOINT_DIR
+
+    config = TrainConfig()
+    stored = Path(args.out) / CHECKPOINT_DIR
+    if args.resume and (stored / CONFIG_FILE).is_file():
+        train_dict = read_checkpoint_config(stored).get("train")
+        if train_dict:
+            config = TrainConfig.from_dict(train_dict)
+    overrides = _read_overrides(args.config)
+    if args.minutes is not None:
+        overrides["minutes"] = args.minutes
+    try:
+        return config.merged(overrides) if overrides else config
+    except (TypeError, ValueError) as error:
+        raise InvalidValueError(f"--config: {error}") from error
+
+
+def run(args: argparse.Namespace) -> int:
+    """Load the data cache, train, print a JSON summary (main process)."""
+    from splice_neural.data import RecordDataset
+    from splice_neural.train.trainer import Trainer
+
+    config = build_config(args)
+    data = Path(args.data)
+    if not data.is_dir():
+        raise InvalidValueError(f"--data: {data} is not a directory")
+    # Records are small (P x (32³ + 64³) bools); keep them in memory after first use.
+    train_records = RecordDataset(data, split="train", cache=True)
+    if len(train_records) == 0:
+        raise InvalidValueError(f"--data: {data} has no training records")
+    val_records = RecordDataset(data, split="test")
+    trainer = Trainer(config, train_records, val_records, args.out, resume=args.resume)
+    try:
+        summary = trainer.run()
+    finally:
+        trainer.context.close()
+    if trainer.context.is_main:
+        print(json.dumps(summary, indent=2))
+    return 0

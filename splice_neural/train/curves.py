@@ -1,0 +1,52 @@
+"""Plot a run's ``metrics.jsonl`` (training losses, validation IoU and ghost) to a PNG.
+
+``python -m splice_neural.train.curves runs/default/metrics.jsonl docs/training/curves.png``
+(needs matplotlib, part of the ``dev`` extra).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+
+def read_metrics(path: str | Path) -> tuple[list[dict], list[dict]]:
+    """(train rows, validation rows) of a metrics log."""
+    rows = [json.loads(line) for line in Path(path).read_text().splitlines() if line.strip()]
+    return [r for r in rows if r.get("kind") == "train"], [r for r in rows if r.get("kind") == "val"]
+
+
+def plot_curves(metrics: str | Path, out: str | Path) -> Path:
+    """Write a two-panel figure: losses against minutes, validation metrics against minutes."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    train, val = read_metrics(metrics)
+    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4))
+    minutes = [r["elapsed_s"] / 60 for r in train]
+    for key in ("occupancy", "attention", "total"):
+        left.plot(minutes, [r[key] for r in train], label=key)
+    left.set_yscale("log")
+    left.set_xlabel("minutes")
+    left.set_title("training losses")
+    left.legend()
+    vmin = [r["elapsed_s"] / 60 for r in val]
+    for key in ("iou", "edit_iou", "ghost"):
+        right.plot(vmin, [r[key] for r in val], marker="o", label=key)
+    right.set_ylim(0, 1)
+    right.set_xlabel("minutes")
+    right.set_title("validation (held-out shapes, 64³)")
+    right.legend()
+    fig.tight_layout()
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+if __name__ == "__main__":
+    print(plot_curves(sys.argv[1], sys.argv[2]))
