@@ -9,8 +9,9 @@ Conventions (used everywhere in SPLICE):
   row-major)``. :data:`PACKED_LAYOUT` names the slices; nothing else should index a
   packed vector by number.
 
-Functions here accept NumPy arrays; the packing and endpoint helpers also accept
-torch tensors (they only slice, reshape and broadcast), so the networks share them.
+Functions here take NumPy arrays (the core imports no torch); :func:`unpack_gaussian_arrays`
+only slices and reshapes, so it also serves torch tensors. The networks' scriptable
+versions live in :mod:`splice_neural.model.pose` and are tested against these.
 """
 
 from __future__ import annotations
@@ -43,12 +44,8 @@ def pack_gaussian_arrays(center: Any, radii: Any, rotation: Any) -> Any:
     Returns:
         (..., 15) array or tensor, same library as the inputs.
     """
-    flat_rotation = rotation.reshape(*rotation.shape[:-2], 9)
-    if isinstance(center, np.ndarray):
-        return np.concatenate([center, radii, flat_rotation], axis=-1)
-    import torch
-
-    return torch.cat([center, radii, flat_rotation], dim=-1)
+    flat_rotation = np.asarray(rotation).reshape(*np.shape(rotation)[:-2], 9)
+    return np.concatenate([center, radii, flat_rotation], axis=-1)
 
 
 def unpack_gaussian_arrays(packed: Any) -> tuple[Any, Any, Any]:
@@ -82,13 +79,7 @@ def ellipsoid_endpoints(center: Any, radii: Any, rotation: Any, radius: float = 
     axes = (rotation * radii[..., None, :]).swapaxes(-1, -2) * radius
     plus = center[..., None, :] + axes
     minus = center[..., None, :] - axes
-    if isinstance(center, np.ndarray):
-        stacked = np.stack([plus, minus], axis=-2)
-    else:
-        import torch
-
-        stacked = torch.stack([plus, minus], dim=-2)
-    return stacked.reshape(*center.shape[:-1], 6, 3)
+    return np.stack([plus, minus], axis=-2).reshape(*center.shape[:-1], 6, 3)
 
 
 def is_rotation_matrix(matrix: np.ndarray, atol: float = ORTHONORMAL_ATOL) -> bool:

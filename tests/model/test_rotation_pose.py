@@ -34,7 +34,7 @@ def _random_packed(gen, n):
     center = torch.rand(n, 3, generator=gen, dtype=torch.float64) - 0.5
     radii = torch.rand(n, 3, generator=gen, dtype=torch.float64) * 0.2 + 0.01
     rotation = quaternion_to_matrix(torch.randn(n, 4, generator=gen, dtype=torch.float64))
-    return geometry.pack_gaussian_arrays(center, radii, rotation)
+    return torch.cat([center, radii, rotation.reshape(n, 9)], dim=-1)
 
 
 def test_packed_gaussian_matches_geometry():
