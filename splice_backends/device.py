@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import torch
 
+from splice_core.errors import InvalidValueError
+
 
 def choose_device(device: str | torch.device | None = None) -> torch.device:
     """``device`` when given (``"cpu"``, ``"cuda"``, ``"cuda:1"``), else CUDA when available, else CPU.
@@ -15,5 +17,5 @@ def choose_device(device: str | torch.device | None = None) -> torch.device:
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
     chosen = torch.device(device)
     if chosen.type == "cuda" and not torch.cuda.is_available():
-        raise ValueError(f"device {str(device)!r} requested but CUDA is not available on this machine")
+        raise InvalidValueError(f"device {str(device)!r} requested but CUDA is not available on this machine")
     return chosen

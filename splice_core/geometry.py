@@ -20,6 +20,8 @@ from typing import Any
 
 import numpy as np
 
+from splice_core.errors import InvalidValueError
+
 #: Width of a packed Gaussian vector.
 PACKED_SIZE = 15
 #: Named slices of the packed layout.
@@ -57,7 +59,7 @@ def unpack_gaussian_arrays(packed: Any) -> tuple[Any, Any, Any]:
         center (..., 3), radii (..., 3), rotation (..., 3, 3).
     """
     if packed.shape[-1] != PACKED_SIZE:
-        raise ValueError(f"packed Gaussian must have last dimension {PACKED_SIZE}, got {packed.shape}")
+        raise InvalidValueError(f"packed Gaussian must have last dimension {PACKED_SIZE}, got {packed.shape}")
     center = packed[..., PACKED_LAYOUT["center"]]
     radii = packed[..., PACKED_LAYOUT["radii"]]
     rotation = packed[..., PACKED_LAYOUT["rotation"]].reshape(*packed.shape[:-1], 3, 3)
@@ -104,10 +106,10 @@ def quaternion_to_matrix(quaternion: np.ndarray) -> np.ndarray:
     """Unit quaternion ``(w, x, y, z)`` (any non-zero norm) -> rotation matrix (3, 3)."""
     q = np.asarray(quaternion, dtype=np.float64)
     if q.shape != (4,) or not np.all(np.isfinite(q)):
-        raise ValueError(f"quaternion must be 4 finite numbers (w, x, y, z), got {quaternion!r}")
+        raise InvalidValueError(f"quaternion must be 4 finite numbers (w, x, y, z), got {quaternion!r}")
     norm = np.linalg.norm(q)
     if norm < 1e-12:
-        raise ValueError("quaternion has zero norm")
+        raise InvalidValueError("quaternion has zero norm")
     w, x, y, z = q / norm
     return np.array(
         [
@@ -146,6 +148,6 @@ def axis_angle_to_matrix(axis: np.ndarray, angle: float) -> np.ndarray:
     axis = np.asarray(axis, dtype=np.float64)
     norm = np.linalg.norm(axis)
     if axis.shape != (3,) or not np.all(np.isfinite(axis)) or norm < 1e-12:
-        raise ValueError(f"rotation axis must be 3 finite numbers, not all zero, got {axis.tolist()!r}")
+        raise InvalidValueError(f"rotation axis must be 3 finite numbers, not all zero, got {axis.tolist()!r}")
     half = 0.5 * float(angle)
     return quaternion_to_matrix(np.concatenate([[np.cos(half)], np.sin(half) * axis / norm]))

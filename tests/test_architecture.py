@@ -37,7 +37,9 @@ def _lint(tree: Path) -> subprocess.CompletedProcess:
 def _scratch_tree(tmp_path: Path) -> Path:
     tree = tmp_path / "tree"
     for package in PACKAGES:
-        shutil.copytree(ROOT / package, tree / package, ignore=shutil.ignore_patterns("assets", "static", "__pycache__"))
+        shutil.copytree(
+            ROOT / package, tree / package, ignore=shutil.ignore_patterns("assets", "static", "__pycache__")
+        )
     shutil.copy(ROOT / "pyproject.toml", tree / "pyproject.toml")
     return tree
 

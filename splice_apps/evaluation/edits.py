@@ -15,6 +15,7 @@ from typing import Any
 import attrs
 import numpy as np
 
+from splice_core.errors import InvalidValueError
 from splice_core.shape import PartShape
 from splice_neural.train.augment import similarity_matrix
 from splice_neural.train.targets import part_occupancy
@@ -128,9 +129,9 @@ def make_edit(op: str, shape: PartShape, record: Any, donor: tuple[PartShape, An
         return EvalEdit(op, {"parts": index}, (), [p for i, p in enumerate(parts) if i != index], [parts[index]])
     if op == "mix":
         if donor is None:
-            raise ValueError("mix needs a donor (shape, record)")
+            raise InvalidValueError("mix needs a donor (shape, record)")
         donor_record = donor[1]
         take = largest_part(donor_record)
         params = {"source": DONOR, "take": take, "fit": "none"}
         return EvalEdit(op, params, (len(parts),), [*parts, truth_parts(donor_record)[take]], [])
-    raise ValueError(f"unknown evaluation op {op!r}; expected one of {EVAL_OPS}")
+    raise InvalidValueError(f"unknown evaluation op {op!r}; expected one of {EVAL_OPS}")

@@ -383,12 +383,10 @@ def qualitative_figure(backend: Any, dataset: Any, cfg: ReportConfig, path: Path
 
 
 def sequence_figure(runs: dict[str, list[list[float]]], path: Path) -> Path:
-    import matplotlib
+    from splice_neural.figures import new_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6, 3.5))
+    fig = new_figure("the evaluation report's edit-sequence figure (splice eval --report)", figsize=(6, 3.5))
+    ax = fig.subplots()
     for name, sequences in runs.items():
         if not sequences:
             continue
@@ -402,7 +400,6 @@ def sequence_figure(runs: dict[str, list[list[float]]], path: Path) -> Path:
     ax.legend()
     fig.tight_layout()
     fig.savefig(path, dpi=120)
-    plt.close(fig)
     return path
 
 

@@ -50,13 +50,12 @@ class BackendChoice:
 
 def random_model(latent_dim: int, seed: int = 0) -> Any:
     """A small randomly initialised :class:`SpliceModel` whose codes have ``latent_dim`` numbers."""
-    import torch
-
     from splice_neural.model.config import ModelConfig
     from splice_neural.model.network import SpliceModel
+    from splice_neural.torch_state import torch_run_state
 
-    torch.manual_seed(seed)
-    return SpliceModel(ModelConfig(latent_dim=int(latent_dim), **RANDOM_MODEL_SIZE)).eval()
+    with torch_run_state(seed=seed):
+        return SpliceModel(ModelConfig(latent_dim=int(latent_dim), **RANDOM_MODEL_SIZE)).eval()
 
 
 def build_backend(

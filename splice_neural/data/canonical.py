@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from splice_core.errors import InvalidValueError
 from splice_neural.data.errors import ShapeDataError
 from splice_neural.data.segmented_mesh import SegmentedMesh
 
@@ -24,7 +25,7 @@ def canonical_matrix(mesh: SegmentedMesh, rotation: np.ndarray | None = None) ->
     """
     rot = np.eye(3) if rotation is None else np.asarray(rotation, dtype=np.float64)
     if rot.shape != (3, 3) or not np.allclose(rot @ rot.T, np.eye(3), atol=1e-6):
-        raise ValueError(f"rotation must be an orthonormal (3, 3) matrix, got {rot}")
+        raise InvalidValueError(f"rotation must be an orthonormal (3, 3) matrix, got {rot}")
     used = mesh.vertices[np.unique(mesh.faces)] @ rot.T
     lo, hi = used.min(axis=0), used.max(axis=0)
     side = float(np.max(hi - lo))

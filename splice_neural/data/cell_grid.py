@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from splice_core.backend import DECODING_BOX
+from splice_core.errors import InvalidValueError
 
 #: The box every occupancy grid of a training record covers: the decoding box.
 OCCUPANCY_BOUNDS = np.array([[DECODING_BOX[0]] * 3, [DECODING_BOX[1]] * 3])
@@ -19,7 +20,7 @@ def as_bounds(bounds: object) -> np.ndarray:
     """(2, 3) float64 ``[min, max]`` corners; raises ValueError if malformed."""
     b = np.asarray(bounds, dtype=np.float64)
     if b.shape != (2, 3) or not np.all(b[1] > b[0]):
-        raise ValueError(f"bounds must be [[min x,y,z], [max x,y,z]] with max > min, got {b}")
+        raise InvalidValueError(f"bounds must be [[min x,y,z], [max x,y,z]] with max > min, got {b}")
     return b
 
 

@@ -23,6 +23,7 @@ from typing import Literal
 import numpy as np
 from scipy.spatial import cKDTree
 
+from splice_core.errors import InvalidValueError
 from splice_neural.data.cell_grid import as_bounds, grid_centers, point_to_index, voxel_size
 from splice_neural.data.mesh_repair import drop_duplicate_faces, is_closed, orient_consistently
 from splice_neural.data.segmented_mesh import SegmentedMesh
@@ -141,7 +142,7 @@ def shape_occupancy(
             mesh.vertices, mesh.faces, bounds, resolution, shell=shell
         )
     else:
-        raise ValueError(f"unknown occupancy method {method!r}")
+        raise InvalidValueError(f"unknown occupancy method {method!r}")
     if include_surface:
         occupancy = occupancy | shell
     return occupancy, shell
@@ -216,7 +217,7 @@ def part_occupancy(
             grids[k], _ = shape_occupancy(sub, bounds, resolution, method, True, oversample)
         return grids
     if part_rule != "nearest":
-        raise ValueError(f"unknown part rule {part_rule!r}")
+        raise InvalidValueError(f"unknown part rule {part_rule!r}")
     occupancy, _ = shape_occupancy(mesh, bounds, resolution, method, True, oversample)
     points, part = labelled_surface_points(mesh, spacing)
     grids = assign_nearest_part(occupancy, bounds, points, part, mesh.n_parts)

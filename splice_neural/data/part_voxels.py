@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage
 
+from splice_core.errors import InvalidValueError
 from splice_neural.data.cell_grid import as_bounds, voxel_size
 
 _SLAB_POINTS = 1 << 21  # voxel centres interpolated per block
@@ -24,7 +25,7 @@ def occupancy_centroid(occupancy: np.ndarray, bounds: object) -> np.ndarray:
     """(3,) float64 mean of the occupied voxel centres of a (G, G, G) bool grid."""
     idx = np.argwhere(occupancy)
     if len(idx) == 0:
-        raise ValueError("empty occupancy grid has no centroid")
+        raise InvalidValueError("empty occupancy grid has no centroid")
     b = as_bounds(bounds)
     return b[0] + (idx.mean(axis=0) + 0.5) * voxel_size(b, occupancy.shape[0])
 

@@ -24,6 +24,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from splice_core.errors import InvalidValueError
+
 #: PSB id -> (axes, yaw_deg, tilt_deg)
 PSB_ORIENTATION: dict[int, tuple[str, float, float]] = {
     # airplanes 61-80: most are z-up with the nose at -x
@@ -96,15 +98,15 @@ def axes_matrix(axes: str) -> np.ndarray:
     """(3, 3) float64 signed permutation for an ``axes`` string such as ``"z y -x"``."""
     tokens = axes.split()
     if len(tokens) != 3:
-        raise ValueError(f"axes must name 3 signed axes, got {axes!r}")
+        raise InvalidValueError(f"axes must name 3 signed axes, got {axes!r}")
     matrix = np.zeros((3, 3))
     for row, token in enumerate(tokens):
         axis = token.lstrip("+-")
         if axis not in ("x", "y", "z"):
-            raise ValueError(f"bad axis {token!r} in {axes!r}")
+            raise InvalidValueError(f"bad axis {token!r} in {axes!r}")
         matrix[row, "xyz".index(axis)] = -1.0 if token.startswith("-") else 1.0
     if abs(np.linalg.det(matrix) - 1.0) > 1e-9:
-        raise ValueError(f"axes {axes!r} are not a proper rotation (det != +1)")
+        raise InvalidValueError(f"axes {axes!r} are not a proper rotation (det != +1)")
     return matrix
 
 

@@ -12,6 +12,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 from scipy.spatial import cKDTree
 
+from splice_core.errors import InvalidValueError
+
 if TYPE_CHECKING:
     from splice_neural.data.record import TrainingRecord
 
@@ -26,9 +28,9 @@ def _check_transforms(
         return None
     t = np.asarray(part_transforms, dtype=np.float64)
     if t.shape != (record.n_parts, 4, 4):
-        raise ValueError(f"part_transforms must be ({record.n_parts}, 4, 4), got {t.shape}")
+        raise InvalidValueError(f"part_transforms must be ({record.n_parts}, 4, 4), got {t.shape}")
     if not np.all(np.isfinite(t)):
-        raise ValueError("part_transforms contain non-finite values")
+        raise InvalidValueError("part_transforms contain non-finite values")
     return t
 
 

@@ -11,6 +11,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from splice_core.errors import InvalidValueError
+
 #: 12 well-separated RGB colours; parts cycle through them.
 PALETTE = np.array(
     [
@@ -89,7 +91,7 @@ def contact_sheet(images: Sequence, columns: int, background: int = 255):
     from PIL import Image
 
     if not images:
-        raise ValueError("no images to tile")
+        raise InvalidValueError("no images to tile")
     w, h = images[0].size
     rows = (len(images) + columns - 1) // columns
     sheet = Image.new("RGB", (columns * w, rows * h), (background,) * 3)

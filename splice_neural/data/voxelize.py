@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage
 
+from splice_core.errors import InvalidValueError
 from splice_neural.data.cell_grid import as_bounds, point_to_index, voxel_size
 
 
@@ -26,7 +27,7 @@ def sample_triangles_dense(
         points: (M, 3) float64; face: (M,) int64 index of the triangle of each point.
     """
     if spacing <= 0:
-        raise ValueError(f"spacing must be > 0, got {spacing}")
+        raise InvalidValueError(f"spacing must be > 0, got {spacing}")
     tri = np.asarray(vertices, np.float64)[np.asarray(faces)]
     edges = np.stack([tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 1], tri[:, 0] - tri[:, 2]], 1)
     longest = np.linalg.norm(edges, axis=2).max(axis=1)

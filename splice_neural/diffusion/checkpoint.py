@@ -16,6 +16,7 @@ import torch
 from safetensors.torch import load_file, save
 
 from splice_core.atomic import write_atomic, write_text_atomic
+from splice_core.errors import InvalidValueError
 from splice_neural.diffusion.config import DiffusionConfig
 from splice_neural.diffusion.model import DiffusionModel
 
@@ -73,9 +74,9 @@ def read_diffusion_config(directory: str | os.PathLike[str]) -> tuple[DiffusionC
         raise FileNotFoundError(f"no {CONFIG_FILE} in diffusion checkpoint directory {directory}")
     document = json.loads(path.read_text(encoding="utf-8"))
     if document.get("format") != FORMAT_NAME:
-        raise ValueError(f"{path}: not a SPLICE diffusion checkpoint (format={document.get('format')!r})")
+        raise InvalidValueError(f"{path}: not a SPLICE diffusion checkpoint (format={document.get('format')!r})")
     if document.get("version") != FORMAT_VERSION:
-        raise ValueError(f"{path}: unsupported diffusion checkpoint version {document.get('version')!r}")
+        raise InvalidValueError(f"{path}: unsupported diffusion checkpoint version {document.get('version')!r}")
     return DiffusionConfig.from_dict(document["config"]), dict(document.get("metadata") or {})
 
 

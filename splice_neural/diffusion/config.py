@@ -13,10 +13,12 @@ from typing import Any
 import attrs
 from attrs import validators as v
 
+from splice_core.errors import InvalidValueError
+
 
 def _positive(instance: Any, attribute: attrs.Attribute, value: float) -> None:
     if not value > 0:
-        raise ValueError(f"{attribute.name} must be > 0, got {value}")
+        raise InvalidValueError(f"{attribute.name} must be > 0, got {value}")
 
 
 def _optional_positive(instance: Any, attribute: attrs.Attribute, value: float | None) -> None:
@@ -27,7 +29,7 @@ def _optional_positive(instance: Any, attribute: attrs.Attribute, value: float |
 def _scale_range(instance: Any, attribute: attrs.Attribute, value: tuple[float, float]) -> None:
     low, high = value
     if not 0 < low <= high:
-        raise ValueError(f"{attribute.name} must satisfy 0 < low <= high, got {value}")
+        raise InvalidValueError(f"{attribute.name} must satisfy 0 < low <= high, got {value}")
 
 
 def _pair(value: Any) -> tuple[float, float]:
@@ -39,7 +41,7 @@ def _from_dict(cls: type, data: dict[str, Any]) -> Any:
     known = {f.name for f in attrs.fields(cls)}
     unknown = sorted(set(data) - known)
     if unknown:
-        raise ValueError(f"unknown {cls.__name__} fields: {unknown}")
+        raise InvalidValueError(f"unknown {cls.__name__} fields: {unknown}")
     return cls(**data)
 
 
@@ -99,9 +101,9 @@ class DiffusionConfig:
 
     def __attrs_post_init__(self) -> None:
         if self.width % self.heads:
-            raise ValueError(f"heads ({self.heads}) must divide width ({self.width})")
+            raise InvalidValueError(f"heads ({self.heads}) must divide width ({self.width})")
         if not self.beta_start < self.beta_end < 1:
-            raise ValueError(f"need beta_start < beta_end < 1, got {self.beta_start}, {self.beta_end}")
+            raise InvalidValueError(f"need beta_start < beta_end < 1, got {self.beta_start}, {self.beta_end}")
 
     @property
     def token_dim(self) -> int:

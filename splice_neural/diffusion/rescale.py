@@ -20,6 +20,7 @@ from typing import Any
 import attrs
 import numpy as np
 
+from splice_core.errors import InvalidValueError
 from splice_core.geometry import PACKED_LAYOUT, PACKED_SIZE
 from splice_neural.diffusion.config import DiffusionConfig
 
@@ -82,7 +83,7 @@ class TokenScaling:
         g = np.asarray(g, dtype=np.float64)
         valid = np.asarray(valid, dtype=bool)
         if z.shape[-1] != self.latent_dim or g.shape[-1] != PACKED_SIZE or z.shape[:-1] != valid.shape:
-            raise ValueError(
+            raise InvalidValueError(
                 f"to_tokens: expected z (..., P, {self.latent_dim}), g (..., P, {PACKED_SIZE}), valid (..., P); "
                 f"got {z.shape}, {g.shape}, {valid.shape}"
             )
@@ -100,7 +101,7 @@ class TokenScaling:
         """
         tokens = np.asarray(tokens, dtype=np.float64)
         if tokens.shape[-1] != len(self.column_scale):
-            raise ValueError(f"from_tokens: expected tokens (..., {len(self.column_scale)}), got {tokens.shape}")
+            raise InvalidValueError(f"from_tokens: expected tokens (..., {len(self.column_scale)}), got {tokens.shape}")
         raw = tokens / self.column_scale
         layout = self.layout
         valid = raw[..., layout[FLAG]][..., 0] > 0

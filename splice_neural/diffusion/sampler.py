@@ -15,6 +15,7 @@ from __future__ import annotations
 import attrs
 import torch
 
+from splice_core.errors import InvalidValueError
 from splice_neural.diffusion.model import DiffusionModel
 
 
@@ -32,7 +33,9 @@ class Known:
 
     def __attrs_post_init__(self) -> None:
         if self.values.shape != self.mask.shape or self.mask.dtype != torch.bool:
-            raise ValueError(f"Known: values {tuple(self.values.shape)} and bool mask {tuple(self.mask.shape)} differ")
+            raise InvalidValueError(
+                f"Known: values {tuple(self.values.shape)} and bool mask {tuple(self.mask.shape)} differ"
+            )
 
     def impose(self, x: torch.Tensor, t: int, model: DiffusionModel, generator: torch.Generator) -> torch.Tensor:
         """Replace the known entries of ``x`` (at step ``t``) by the known values noised to ``t``."""
@@ -87,9 +90,9 @@ def ddim_sample(
         (B, P, D) float32 clean tokens.
     """
     if resample < 1:
-        raise ValueError(f"resample must be >= 1, got {resample}")
+        raise InvalidValueError(f"resample must be >= 1, got {resample}")
     if eta < 0:
-        raise ValueError(f"eta must be >= 0, got {eta}")
+        raise InvalidValueError(f"eta must be >= 0, got {eta}")
     schedule = model.schedule
     was_training = model.training
     model.eval()

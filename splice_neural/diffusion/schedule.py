@@ -11,6 +11,7 @@ from __future__ import annotations
 import attrs
 import torch
 
+from splice_core.errors import InvalidValueError
 from splice_neural.diffusion.config import DiffusionConfig
 
 
@@ -45,7 +46,7 @@ class NoiseSchedule:
     def check_step(self, t: int, name: str = "t") -> int:
         """``t`` as an int in ``0..T``, or ``ValueError`` naming ``name``."""
         if isinstance(t, bool) or int(t) != t or not 0 <= int(t) <= self.steps:
-            raise ValueError(f"{name} must be an integer in 0..{self.steps}, got {t!r}")
+            raise InvalidValueError(f"{name} must be an integer in 0..{self.steps}, got {t!r}")
         return int(t)
 
     def q_sample(self, x0: torch.Tensor, t: torch.Tensor, noise: torch.Tensor) -> torch.Tensor:
@@ -68,7 +69,7 @@ class NoiseSchedule:
         if t_start == 0:
             return []
         if steps < 1:
-            raise ValueError(f"steps must be >= 1, got {steps}")
+            raise InvalidValueError(f"steps must be >= 1, got {steps}")
         count = min(int(steps), t_start)
         grid = torch.linspace(t_start, 1, count, dtype=torch.float64).round().long().tolist()
         return sorted(set(grid), reverse=True)

@@ -30,6 +30,7 @@ from splice_neural.diffusion.model import DiffusionModel
 from splice_neural.diffusion.rescale import random_shape_scale
 from splice_neural.diffusion.tokens import shape_slots
 from splice_neural.diffusion.train_state import TrainState, has_train_state, load_train_state, save_train_state
+from splice_neural.torch_state import torch_run_state
 
 LOG_FILE = "train_log.jsonl"
 
@@ -172,8 +173,7 @@ def train_diffusion(
     elif config.z_std is None:
         config = attrs.evolve(config, z_std=fit_z_std(data))
 
-    with torch.random.fork_rng(devices=[]):
-        torch.manual_seed(int(seed) % (2**63))
+    with torch_run_state(seed=seed):
         model = DiffusionModel(config)
     optimizer = torch.optim.AdamW(
         model.parameters(), lr=train_config.learning_rate, weight_decay=train_config.weight_decay

@@ -17,6 +17,7 @@ import torch
 from safetensors.torch import load_file
 
 from splice_core.atomic import write_atomic, write_text_atomic
+from splice_core.errors import InvalidValueError
 from splice_neural.diffusion.checkpoint import state_blob
 
 STATE_TENSORS = "train_state.safetensors"
@@ -84,7 +85,7 @@ def load_train_state(directory: str | os.PathLike[str]) -> TrainState:
     directory = Path(directory)
     document = json.loads((directory / STATE_JSON).read_text(encoding="utf-8"))
     if document.get("format") != STATE_FORMAT:
-        raise ValueError(f"{directory / STATE_JSON}: not a diffusion training state")
+        raise InvalidValueError(f"{directory / STATE_JSON}: not a diffusion training state")
     tensors = load_file(str(directory / STATE_TENSORS), device="cpu")
     weights = {k.removeprefix("weights."): v for k, v in tensors.items() if k.startswith("weights.")}
     ema = {k.removeprefix("ema."): v for k, v in tensors.items() if k.startswith("ema.")}

@@ -12,6 +12,8 @@ from typing import Any, TypeAlias
 import numpy as np
 import trimesh
 
+from splice_core.errors import InvalidValueError
+
 #: A triangle mesh: a :class:`trimesh.Trimesh` or ``(vertices (V, 3), faces (F, 3))``.
 MeshLike: TypeAlias = trimesh.Trimesh | tuple[Any, Any]
 
@@ -23,11 +25,11 @@ def as_points(points: Any, name: str = "points") -> np.ndarray:
     """Validate a point set and return it as a C-contiguous (N, 3) float64 array, N >= 1."""
     arr = np.ascontiguousarray(points, dtype=np.float64)
     if arr.ndim != 2 or arr.shape[1] != 3:
-        raise ValueError(f"{name} must have shape (N, 3), got {arr.shape}")
+        raise InvalidValueError(f"{name} must have shape (N, 3), got {arr.shape}")
     if arr.shape[0] == 0:
-        raise ValueError(f"{name} is empty")
+        raise InvalidValueError(f"{name} is empty")
     if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} contains non-finite values")
+        raise InvalidValueError(f"{name} contains non-finite values")
     return arr
 
 
@@ -49,11 +51,11 @@ def as_vertices_faces(mesh: Any) -> tuple[np.ndarray, np.ndarray]:
     v = as_points(vertices, "vertices")
     f = np.ascontiguousarray(faces, dtype=np.int64)
     if f.ndim != 2 or f.shape[1] != 3:
-        raise ValueError(f"faces must have shape (F, 3), got {f.shape}")
+        raise InvalidValueError(f"faces must have shape (F, 3), got {f.shape}")
     if f.shape[0] == 0:
-        raise ValueError("mesh has no faces")
+        raise InvalidValueError("mesh has no faces")
     if f.min() < 0 or f.max() >= v.shape[0]:
-        raise ValueError("faces index outside vertices")
+        raise InvalidValueError("faces index outside vertices")
     return v, f
 
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from splice_core.errors import InvalidValueError
 from splice_neural.metrics._common import REPORT_SCALE
 from splice_neural.metrics.chamfer import nearest_distances
 
@@ -35,7 +36,7 @@ def accuracy(
         float >= 0, in the units of the input coordinates.
     """
     if not 0.0 <= percentile <= 100.0:
-        raise ValueError(f"percentile must be in [0, 100], got {percentile}")
+        raise InvalidValueError(f"percentile must be in [0, 100], got {percentile}")
     return float(np.percentile(nearest_distances(pred, gt), percentile))
 
 

@@ -18,6 +18,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 from scipy.spatial.distance import cdist
 
+from splice_core.errors import InvalidValueError
 from splice_neural.metrics._common import REPORT_SCALE, as_points
 
 #: Points per set used by the protocol.
@@ -34,7 +35,7 @@ def subsample(points: np.ndarray, n_points: int, rng: np.random.Generator) -> np
     """
     p = as_points(points)
     if p.shape[0] < n_points:
-        raise ValueError(f"need at least {n_points} points, got {p.shape[0]}")
+        raise InvalidValueError(f"need at least {n_points} points, got {p.shape[0]}")
     if p.shape[0] == n_points:
         return p
     idx = np.sort(rng.choice(p.shape[0], size=n_points, replace=False))
@@ -59,7 +60,7 @@ def emd(
     pa, pb = as_points(a, "a"), as_points(b, "b")
     if n_points is None:
         if pa.shape[0] != pb.shape[0]:
-            raise ValueError(
+            raise InvalidValueError(
                 f"EMD needs equal-size sets, got {pa.shape[0]} and {pb.shape[0]}"
             )
     else:

@@ -16,6 +16,7 @@ import numpy as np
 import trimesh
 from skimage.measure import marching_cubes
 
+from splice_core.errors import InvalidValueError
 from splice_neural.metrics._common import MeshLike
 from splice_neural.metrics.emd import EMD_POINTS
 from splice_neural.metrics.normalize import normalize_mesh
@@ -59,7 +60,7 @@ def voxel_remesh(gt: MeshLike, resolution: int) -> tuple[np.ndarray, np.ndarray]
         vertices (V', 3) float64 in the *normalised* frame of ``gt``, faces (F', 3) int64.
     """
     if resolution < 2:
-        raise ValueError("resolution must be >= 2")
+        raise InvalidValueError("resolution must be >= 2")
     v, f, _, _ = normalize_mesh(gt)
     mesh = trimesh.Trimesh(vertices=v, faces=f, process=False)
     grid = mesh.voxelized(pitch=1.0 / resolution, method="subdivide").fill(method="holes")

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 from scipy import ndimage
 
+from splice_core.errors import InvalidValueError
 from splice_neural.metrics._common import as_bool_grid
 
 #: Grid resolution used by the protocol for IoU.
@@ -32,7 +33,7 @@ def _check_same_shape(**grids: np.ndarray) -> list[np.ndarray]:
     arrs = [as_bool_grid(g, name) for name, g in grids.items()]
     shapes = {a.shape for a in arrs}
     if len(shapes) != 1:
-        raise ValueError(f"grids must have the same shape, got {sorted(shapes)}")
+        raise InvalidValueError(f"grids must have the same shape, got {sorted(shapes)}")
     return arrs
 
 
@@ -65,9 +66,9 @@ def grid_points(bounds: Any, resolution: int = IOU_RESOLUTION) -> np.ndarray:
     """
     b = np.asarray(bounds, dtype=np.float64)
     if b.shape != (2, 3) or not np.all(b[1] > b[0]):
-        raise ValueError(f"bounds must be (2, 3) with max > min on every axis, got {b}")
+        raise InvalidValueError(f"bounds must be (2, 3) with max > min on every axis, got {b}")
     if resolution < 1:
-        raise ValueError("resolution must be >= 1")
+        raise InvalidValueError("resolution must be >= 1")
     axes = [b[0, d] + (np.arange(resolution) + 0.5) * (b[1, d] - b[0, d]) / resolution
             for d in range(3)]
     mesh = np.meshgrid(*axes, indexing="ij")
@@ -99,7 +100,7 @@ def occupancy_grid(
         chunk = pts[start : start + chunk_size]
         values = np.asarray(fn(chunk)).reshape(-1)
         if values.shape[0] != chunk.shape[0]:
-            raise ValueError(
+            raise InvalidValueError(
                 f"occupancy function returned {values.shape[0]} values for {chunk.shape[0]} points"
             )
         out[start : start + chunk.shape[0]] = (
@@ -154,7 +155,7 @@ def untouched_region(
         edited_gt_after=edited_gt_after,
     )
     if margin < 0:
-        raise ValueError("margin must be >= 0")
+        raise InvalidValueError("margin must be >= 0")
     edited = e0 | e1
     if margin > 0:
         u = ndimage.binary_dilation(u, iterations=margin)

@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
+from splice_core.errors import InvalidValueError
 from splice_neural.metrics._common import MeshLike, as_points, as_vertices_faces
 from splice_neural.metrics.sampling import face_areas
 
@@ -27,7 +28,7 @@ ICP_TOLERANCE = 1e-7
 def _largest_side(points: np.ndarray) -> float:
     side = float(np.max(points.max(axis=0) - points.min(axis=0)))
     if not side > 0:
-        raise ValueError("shape has a zero-size bounding box; cannot normalise")
+        raise InvalidValueError("shape has a zero-size bounding box; cannot normalise")
     return side
 
 
@@ -58,7 +59,7 @@ def mesh_centroid(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     areas = face_areas(v, faces)
     total = areas.sum()
     if not total > 0:
-        raise ValueError("mesh has zero surface area")
+        raise InvalidValueError("mesh has zero surface area")
     centres = v[np.asarray(faces)].mean(axis=1)
     return (areas[:, None] * centres).sum(axis=0) / total
 
@@ -135,7 +136,7 @@ def icp(
         float64, homogeneous, with ``aligned = source @ T[:3, :3].T + T[:3, 3]``.
     """
     if max_iterations < 1:
-        raise ValueError("max_iterations must be >= 1")
+        raise InvalidValueError("max_iterations must be >= 1")
     src = as_points(source, "source")
     tgt = as_points(target, "target")
     tree = cKDTree(tgt)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from splice_core.errors import InvalidValueError
 from splice_neural.metrics._common import MeshLike
 from splice_neural.metrics.accuracy import accuracy_x1000
 from splice_neural.metrics.chamfer import chamfer_distance_x1000
@@ -47,7 +48,7 @@ def compare_meshes(
         ``{"cd": float, "emd": float, "acc": float}``, all already ×1000.
     """
     if n_emd > n_points:
-        raise ValueError(f"n_emd ({n_emd}) must be <= n_points ({n_points})")
+        raise InvalidValueError(f"n_emd ({n_emd}) must be <= n_points ({n_points})")
     pred_seq, gt_seq, emd_seq = np.random.SeedSequence(seed).spawn(3)
     pv, pf, _, _ = normalize_mesh(pred)
     gv, gf, _, _ = normalize_mesh(gt)

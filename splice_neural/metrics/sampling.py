@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from splice_core.errors import InvalidValueError
 from splice_neural.metrics._common import MeshLike, as_vertices_faces
 
 
@@ -43,12 +44,12 @@ def sample_surface_with_faces(
         ValueError: if the mesh has zero total area or ``n_points < 1``.
     """
     if n_points < 1:
-        raise ValueError(f"n_points must be >= 1, got {n_points}")
+        raise InvalidValueError(f"n_points must be >= 1, got {n_points}")
     vertices, faces = as_vertices_faces(mesh)
     areas = face_areas(vertices, faces)
     total = areas.sum()
     if not total > 0:
-        raise ValueError("mesh has zero surface area")
+        raise InvalidValueError("mesh has zero surface area")
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
     cdf = np.cumsum(areas)
     # searchsorted on the CDF picks face i with probability area_i / total; the clip

@@ -11,6 +11,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from splice_core.errors import InvalidValueError
+
 #: Score given to masked (invalid) keys; finite so a set with no valid part stays finite.
 MASKED_SCORE = -1.0e9
 #: softplus(-1.4) ≈ 0.22: at the endpoint radius (d² = 1.75² ≈ 3) the bias is about -0.7.
@@ -35,7 +37,7 @@ class MultiHeadAttention(nn.Module):
     ) -> None:
         super().__init__()
         if query_dim % heads:
-            raise ValueError(f"heads ({heads}) must divide query_dim ({query_dim})")
+            raise InvalidValueError(f"heads ({heads}) must divide query_dim ({query_dim})")
         self.heads = heads
         self.head_dim = query_dim // heads
         self.scale = self.head_dim**-0.5

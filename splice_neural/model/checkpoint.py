@@ -21,6 +21,7 @@ import torch
 from safetensors.torch import load_file, save
 
 from splice_core.atomic import write_atomic, write_text_atomic
+from splice_core.errors import InvalidValueError
 from splice_neural.model.config import ModelConfig
 from splice_neural.model.network import SpliceModel
 
@@ -61,7 +62,7 @@ def save_checkpoint(
     """
     model_config, train_dict = _model_config_of(config)
     if model_config != model.config:
-        raise ValueError("config.model does not match the model's own config")
+        raise InvalidValueError("config.model does not match the model's own config")
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     state = {k: v.detach().to("cpu", torch.float32).contiguous() for k, v in model.state_dict().items()}
@@ -87,9 +88,9 @@ def read_checkpoint_config(directory: str | os.PathLike[str]) -> dict[str, Any]:
         raise FileNotFoundError(f"no {CONFIG_FILE} in checkpoint directory {directory}")
     document = json.loads(path.read_text(encoding="utf-8"))
     if document.get("format") != FORMAT_NAME:
-        raise ValueError(f"{path}: not a SPLICE checkpoint (format={document.get('format')!r})")
+        raise InvalidValueError(f"{path}: not a SPLICE checkpoint (format={document.get('format')!r})")
     if document.get("version") != FORMAT_VERSION:
-        raise ValueError(f"{path}: unsupported checkpoint version {document.get('version')!r}")
+        raise InvalidValueError(f"{path}: unsupported checkpoint version {document.get('version')!r}")
     return document
 
 

@@ -13,17 +13,18 @@ from typing import Any
 import attrs
 from attrs import validators as v
 
+from splice_core.errors import InvalidValueError
 from splice_core.geometry import ENDPOINT_RADIUS, PACKED_SIZE
 
 
 def _power_of_two(instance: Any, attribute: attrs.Attribute, value: int) -> None:
     if value < 4 or value & (value - 1):
-        raise ValueError(f"{attribute.name} must be a power of two >= 4, got {value}")
+        raise InvalidValueError(f"{attribute.name} must be a power of two >= 4, got {value}")
 
 
 def _positive(instance: Any, attribute: attrs.Attribute, value: float) -> None:
     if not value > 0:
-        raise ValueError(f"{attribute.name} must be > 0, got {value}")
+        raise InvalidValueError(f"{attribute.name} must be > 0, got {value}")
 
 
 @attrs.frozen(kw_only=True)
@@ -112,9 +113,9 @@ class ModelConfig:
 
     def __attrs_post_init__(self) -> None:
         if self.width % self.heads:
-            raise ValueError(f"heads ({self.heads}) must divide width ({self.width})")
+            raise InvalidValueError(f"heads ({self.heads}) must divide width ({self.width})")
         if self.attention_local_features and not self.attention_gaussian_bias:
-            raise ValueError("attention_local_features needs attention_gaussian_bias")
+            raise InvalidValueError("attention_local_features needs attention_gaussian_bias")
 
     @property
     def part_embedding_dim(self) -> int:
@@ -132,5 +133,5 @@ class ModelConfig:
         known = {f.name for f in attrs.fields(cls)}
         unknown = sorted(set(data) - known)
         if unknown:
-            raise ValueError(f"unknown ModelConfig fields: {unknown}")
+            raise InvalidValueError(f"unknown ModelConfig fields: {unknown}")
         return cls(**data)

@@ -19,6 +19,8 @@ import math
 import torch
 from torch import nn
 
+from splice_core.errors import InvalidValueError
+
 ENCODINGS = ("fourier", "siren")
 
 
@@ -64,7 +66,7 @@ class CoordinateEncoding(nn.Module):
     ) -> None:
         super().__init__()
         if kind not in ENCODINGS:
-            raise ValueError(f"encoding must be one of {ENCODINGS}, got {kind!r}")
+            raise InvalidValueError(f"encoding must be one of {ENCODINGS}, got {kind!r}")
         self.is_siren = kind == "siren"
         self.siren_omega = float(siren_omega)
         if self.is_siren:

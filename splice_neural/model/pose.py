@@ -16,10 +16,20 @@ from torch import nn
 from splice_core.geometry import (
     ENDPOINT_RADIUS,
     PACKED_LAYOUT,
-    pack_gaussian_arrays,
     unpack_gaussian_arrays,
 )
 from splice_neural.model.rotation import quaternion_to_matrix
+
+
+def pack_gaussian_tensors(center: torch.Tensor, radii: torch.Tensor, rotation: torch.Tensor) -> torch.Tensor:
+    """Torch twin of :func:`splice_core.geometry.pack_gaussian_arrays` (keeps autograd).
+
+    Args:
+        center: (..., 3); radii: (..., 3); rotation: (..., 3, 3).
+    Returns:
+        (..., 15) in the core's packed layout.
+    """
+    return torch.cat([center, radii, rotation.reshape(*rotation.shape[:-2], 9)], dim=-1)
 
 
 class PackedGaussian(nn.Module):
@@ -91,7 +101,7 @@ def gaussian_from_pose_head(
     scale = torch.exp(log_scale.clamp(-max_log_scale * 3.0, max_log_scale))
     radii = torch.sqrt((global_scale * scale) ** 2 + min_radius**2)
     rotation = quaternion_to_matrix(quaternion)
-    return pack_gaussian_arrays(centroid + offset, radii, rotation)
+    return pack_gaussian_tensors(centroid + offset, radii, rotation)
 
 
 def transform_gaussians(packed: torch.Tensor, transforms: torch.Tensor) -> torch.Tensor:
@@ -112,4 +122,4 @@ def transform_gaussians(packed: torch.Tensor, transforms: torch.Tensor) -> torch
     scale = torch.linalg.det(linear).clamp_min(1e-12) ** (1.0 / 3.0)
     new_center = (linear @ center.unsqueeze(-1)).squeeze(-1) + translation
     new_rotation = (linear / scale[..., None, None]) @ rotation
-    return pack_gaussian_arrays(new_center, radii * scale[..., None], new_rotation)
+    return pack_gaussian_tensors(new_center, radii * scale[..., None], new_rotation)

@@ -11,6 +11,7 @@ import attrs
 import numpy as np
 import torch
 
+from splice_core.errors import InvalidValueError
 from splice_neural.train.augment import sample_edit_plan, select_parts
 from splice_neural.train.config import TrainConfig
 from splice_neural.train.targets import voxel_moments
@@ -108,7 +109,7 @@ def build_batch(
     for record in records:
         voxels = np.asarray(record.part_voxels)
         if voxels.shape[1:] != (resolution,) * 3:
-            raise ValueError(
+            raise InvalidValueError(
                 f"record {getattr(record, 'source', '?')}: part voxels are {voxels.shape[1:]}, "
                 f"the model expects {(resolution,) * 3} (ModelConfig.voxel_resolution)"
             )

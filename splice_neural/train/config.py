@@ -12,6 +12,7 @@ from typing import Any
 import attrs
 from attrs import validators as v
 
+from splice_core.errors import InvalidValueError
 from splice_neural.model.config import ModelConfig
 
 _probability = [v.ge(0.0), v.le(1.0)]
@@ -175,7 +176,7 @@ class TrainConfig:
         known = {f.name for f in attrs.fields(cls)}
         unknown = sorted(set(data) - known)
         if unknown:
-            raise ValueError(f"unknown TrainConfig fields: {unknown}")
+            raise InvalidValueError(f"unknown TrainConfig fields: {unknown}")
         if "model" in data:
             base = attrs.asdict(ModelConfig())
             base.update(data["model"])
@@ -184,7 +185,7 @@ class TrainConfig:
             base = attrs.asdict(AugmentConfig())
             extra = sorted(set(data["augment"]) - set(base))
             if extra:
-                raise ValueError(f"unknown AugmentConfig fields: {extra}")
+                raise InvalidValueError(f"unknown AugmentConfig fields: {extra}")
             base.update(data["augment"])
             data["augment"] = AugmentConfig(**base)
         return cls(**data)

@@ -19,13 +19,11 @@ def read_metrics(path: str | Path) -> tuple[list[dict], list[dict]]:
 
 def plot_curves(metrics: str | Path, out: str | Path) -> Path:
     """Write a two-panel figure: losses against minutes, validation metrics against minutes."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from splice_neural.figures import new_figure
 
     train, val = read_metrics(metrics)
-    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4))
+    fig = new_figure("the training-curves figure", figsize=(11, 4))
+    left, right = fig.subplots(1, 2)
     minutes = [r["elapsed_s"] / 60 for r in train]
     for key in ("occupancy", "attention", "total"):
         left.plot(minutes, [r[key] for r in train], label=key)
@@ -44,7 +42,6 @@ def plot_curves(metrics: str | Path, out: str | Path) -> Path:
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=110)
-    plt.close(fig)
     return out
 
 

@@ -13,17 +13,15 @@ import attrs
 import torch
 import torch.distributed as dist
 
+from splice_backends.device import choose_device
+
 
 def resolve_device(name: str, local_rank: int = 0) -> torch.device:
-    """``"auto"`` -> ``cuda:<local_rank>`` when CUDA is available, else ``cpu``."""
-    if name == "auto":
-        if torch.cuda.is_available():
-            return torch.device("cuda", local_rank % torch.cuda.device_count())
-        return torch.device("cpu")
-    device = torch.device(name)
-    if device.type == "cuda" and not torch.cuda.is_available():
-        raise RuntimeError(f"device {name!r} requested but CUDA is not available")
-    return device
+    """``"auto"`` -> ``cuda:<local_rank>`` when CUDA is available, else ``cpu``; otherwise
+    :func:`splice_backends.device.choose_device` (which refuses CUDA where there is none)."""
+    if name == "auto" and torch.cuda.is_available():
+        return torch.device("cuda", local_rank % torch.cuda.device_count())
+    return choose_device(name)
 
 
 def available_cpus() -> int:

@@ -31,8 +31,10 @@ from torch.nn.parallel import DistributedDataParallel
 from tqdm import tqdm
 
 from splice_core.atomic import write_atomic, write_text_atomic
+from splice_core.errors import InvalidValueError
 from splice_neural.model.checkpoint import WEIGHTS_FILE, save_checkpoint
 from splice_neural.model.network import SpliceModel
+from splice_neural.torch_state import torch_run_state
 from splice_neural.train.batch import (
     MomentCache,
     Sampler,
@@ -89,7 +91,7 @@ class Trainer:
         context: DistributedContext | None = None,
     ) -> None:
         if len(train_records) == 0:
-            raise ValueError("no training records")
+            raise InvalidValueError("no training records")
         self.config = config
         self.train_records = train_records
         self.out_dir = Path(out_dir)
@@ -98,12 +100,9 @@ class Trainer:
         n_val = min(config.val_shapes, len(val_records)) if self.context.is_main else 0
         self.val_records = [val_records[i] for i in range(n_val)]
         self.device = self.context.device
-        threads = config.num_threads or max(1, available_cpus() // self.context.local_world_size)
-        torch.set_num_threads(threads)
-        torch.set_flush_denormal(True)  # tiny Adam moments are denormal early on: slow on x86
-
-        torch.manual_seed(config.seed)
-        self.model = SpliceModel(config.model).to(self.device)
+        self.threads = config.num_threads or max(1, available_cpus() // self.context.local_world_size)
+        with torch_run_state(self.threads, seed=config.seed):
+            self.model = SpliceModel(config.model).to(self.device)
         self.objective: torch.nn.Module = TrainingObjective(self.model, config)
         if self.context.distributed:
             device_ids = [self.device.index] if self.device.type == "cuda" else None
@@ -256,9 +255,17 @@ class Trainer:
     def run(self) -> dict[str, Any]:
         """Train until the time budget or ``max_steps`` is reached; validate and save.
 
+        Threads, the RNG (seeded from the config and the step, so a resume continues a
+        seeded stream) and denormal flushing are set for the run and restored after it.
+
         Returns:
             summary: steps, elapsed seconds, last validation metrics.
         """
+        # Tiny Adam moments are denormal early on: slow on x86 unless flushed.
+        with torch_run_state(self.threads, seed=self.config.seed + 1 + self.step, flush_denormal=True):
+            return self._run()
+
+    def _run(self) -> dict[str, Any]:
         cfg, ctx = self.config, self.context
         if ctx.is_main:
             self.out_dir.mkdir(parents=True, exist_ok=True)

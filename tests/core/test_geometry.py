@@ -13,6 +13,7 @@ from splice_core.geometry import (
     quaternion_to_matrix,
     unpack_gaussian_arrays,
 )
+from splice_neural.model.pose import PackedGaussian, pack_gaussian_tensors
 from tests.strategies import gaussians, rotations
 
 
@@ -51,7 +52,7 @@ def test_pack_unpack_round_trip_numpy_and_torch(g):
     batch = torch.tensor(np.stack([packed, packed]))
     center, radii, rotation = unpack_gaussian_arrays(batch)
     assert rotation.shape == (2, 3, 3)
-    torch.testing.assert_close(pack_gaussian_arrays(center, radii, rotation), batch)
+    torch.testing.assert_close(pack_gaussian_tensors(center, radii, rotation), batch)
 
 
 @given(gaussians())
@@ -62,5 +63,6 @@ def test_endpoints_lie_on_the_ellipsoid_and_agree_across_libraries(g):
     local = (ends - g.center) @ g.rotation / g.radii
     np.testing.assert_allclose(np.linalg.norm(local, axis=1), 1.75, rtol=1e-9)
     np.testing.assert_allclose(ends[0::2] + ends[1::2], 2 * np.tile(g.center, (3, 1)), atol=1e-12)
-    as_torch = ellipsoid_endpoints(torch.tensor(g.center), torch.tensor(g.radii), torch.tensor(g.rotation), 1.75)
+    packed = torch.tensor(pack_gaussian_arrays(g.center, g.radii, g.rotation))[None]
+    as_torch = PackedGaussian(1.75).endpoints(packed)[0]
     np.testing.assert_allclose(as_torch.numpy(), ends, atol=1e-12)

@@ -148,7 +148,9 @@ def test_mahalanobis_distance(model):
     from splice_neural.model.rotation import quaternion_to_matrix
 
     rotation = quaternion_to_matrix(torch.tensor([[0.9, 0.2, -0.3, 0.1]]))
-    g = torch.cat([torch.tensor([[0.1, 0.0, -0.1]]), torch.tensor([[0.2, 0.05, 0.1]]), rotation.reshape(1, 9)], -1)[None]
+    g = torch.cat([torch.tensor([[0.1, 0.0, -0.1]]), torch.tensor([[0.2, 0.05, 0.1]]), rotation.reshape(1, 9)], -1)[
+        None
+    ]
     points = torch.rand(1, 20, 3) - 0.5
     local = (points[0] - g[0, 0, :3]) @ rotation[0] / torch.tensor([0.2, 0.05, 0.1])
     expected = (local**2).sum(-1)

@@ -2,7 +2,7 @@ import numpy as np
 import torch
 from scipy.stats import multivariate_normal
 
-from splice_core.geometry import pack_gaussian_arrays
+from splice_neural.model.pose import pack_gaussian_tensors
 from splice_neural.model.rotation import quaternion_to_matrix
 from splice_neural.train.losses import (
     attention_guiding_loss,
@@ -23,7 +23,7 @@ def test_nll_from_moments_equals_mean_over_voxels():
     center = torch.tensor([0.05, -0.1, 0.02], dtype=torch.float64)
     radii = torch.tensor([0.12, 0.05, 0.15], dtype=torch.float64)
     rotation = quaternion_to_matrix(torch.tensor([0.9, 0.1, -0.3, 0.2], dtype=torch.float64))
-    packed = pack_gaussian_arrays(center, radii, rotation)[None, None]
+    packed = pack_gaussian_tensors(center, radii, rotation)[None, None]
     ours = gaussian_nll(
         packed,
         torch.tensor(mean)[None, None],
@@ -37,7 +37,7 @@ def test_nll_from_moments_equals_mean_over_voxels():
 
 def test_nll_ignores_padding():
     packed = torch.zeros(1, 2, 15)
-    packed[0, 0] = pack_gaussian_arrays(torch.zeros(3), torch.full((3,), 0.1), torch.eye(3))
+    packed[0, 0] = pack_gaussian_tensors(torch.zeros(3), torch.full((3,), 0.1), torch.eye(3))
     mean = torch.zeros(1, 2, 3)
     cov = torch.eye(3).expand(1, 2, 3, 3) * 0.01
     one = gaussian_nll(packed, mean, cov, torch.tensor([[True, False]]))
@@ -93,7 +93,7 @@ def test_part_occupancy_follows_the_transform():
 
 
 def test_ellipsoid_union_target():
-    g = pack_gaussian_arrays(
+    g = pack_gaussian_tensors(
         torch.tensor([[[0.0, 0, 0], [0.5, 0, 0]]]),
         torch.tensor([[[0.1, 0.1, 0.1], [0.1, 0.1, 0.1]]]),
         torch.eye(3).expand(1, 2, 3, 3),

@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from splice_core.errors import InvalidValueError
 from splice_neural.data.procedural import airplane, chair, lamp, table
 from splice_neural.data.procedural._assembly import Part, assemble
 from splice_neural.data.procedural._sampling import MIN_THICKNESS, category_rng
@@ -64,7 +65,7 @@ def generate(category: str, seed: int) -> SegmentedMesh:
         ValueError: unknown category, or a negative / non-integer seed.
     """
     if category not in _MODULES:
-        raise ValueError(f"unknown category {category!r}; known categories: {', '.join(CATEGORIES)}")
+        raise InvalidValueError(f"unknown category {category!r}; known categories: {', '.join(CATEGORIES)}")
     sample, build = _MODULES[category]
     params = sample(category_rng(category, seed))
     return assemble(build(params), category, f"procedural:{category}:{int(seed)}")
@@ -81,9 +82,9 @@ def generate_many(category: str | None, n: int, start_seed: int = 0) -> Iterator
         start_seed: seed of the first shape.
     """
     if n < 0:
-        raise ValueError(f"n must be >= 0, got {n}")
+        raise InvalidValueError(f"n must be >= 0, got {n}")
     if category is not None and category not in _MODULES:
-        raise ValueError(f"unknown category {category!r}; known categories: {', '.join(CATEGORIES)}")
+        raise InvalidValueError(f"unknown category {category!r}; known categories: {', '.join(CATEGORIES)}")
     names = itertools.cycle(CATEGORIES) if category is None else itertools.repeat(category)
     # Arguments are checked above, when called, not at the first ``next()``.
     return (generate(name, start_seed + i) for i, name in zip(range(n), names, strict=False))

@@ -13,6 +13,8 @@ from typing import TypeVar
 
 import numpy as np
 
+from splice_core.errors import InvalidValueError
+
 T = TypeVar("T")
 
 #: Thinnest allowed part dimension as a fraction of the shape's longest side: above one
@@ -27,7 +29,7 @@ def category_rng(category: str, seed: int) -> np.random.Generator:
     so seed 5 of "chair" and seed 5 of "table" do not share draws.
     """
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
-        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+        raise InvalidValueError(f"seed must be a non-negative integer, got {seed!r}")
     return np.random.default_rng([zlib.crc32(category.encode("utf-8")), int(seed)])
 
 

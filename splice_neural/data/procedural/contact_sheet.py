@@ -104,15 +104,13 @@ def rasterize(
 
 def render_sheet(meshes: Sequence[SegmentedMesh], out: Path, columns: int = 6) -> None:
     """Draw meshes in a grid, one per cell, titled with source and part count."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from splice_neural.figures import colormap, new_figure
 
     rows = math.ceil(len(meshes) / columns)
-    fig, axes = plt.subplots(rows, columns, figsize=(columns * 2.6, rows * 2.8), squeeze=False)
+    fig = new_figure("the contact sheet", figsize=(columns * 2.6, rows * 2.8))
+    axes = fig.subplots(rows, columns, squeeze=False)
     basis = view_basis()
-    palette = plt.get_cmap("tab20")(np.arange(20))
+    palette = colormap("tab20")(np.arange(20))
     for ax, mesh in zip(axes.flat, meshes, strict=False):
         ax.imshow(rasterize(mesh, basis, palette), interpolation="antialiased")
         ax.set_title(f"{mesh.source.removeprefix('procedural:')}  ({mesh.n_parts} parts)", fontsize=8)
@@ -121,7 +119,6 @@ def render_sheet(meshes: Sequence[SegmentedMesh], out: Path, columns: int = 6) -
     fig.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=80)
-    plt.close(fig)
 
 
 def main(argv: Sequence[str] | None = None) -> None:
