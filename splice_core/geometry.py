@@ -151,3 +151,14 @@ def axis_angle_to_matrix(axis: np.ndarray, angle: float) -> np.ndarray:
         raise InvalidValueError(f"rotation axis must be 3 finite numbers, not all zero, got {axis.tolist()!r}")
     half = 0.5 * float(angle)
     return quaternion_to_matrix(np.concatenate([[np.cos(half)], np.sin(half) * axis / norm]))
+
+
+def similarity_matrix(
+    scale: float, rotation: np.ndarray, translation: np.ndarray, pivot: np.ndarray | None = None
+) -> np.ndarray:
+    """(4, 4) matrix of ``x -> s·R·(x - pivot) + pivot + translation``."""
+    pivot = np.zeros(3) if pivot is None else np.asarray(pivot, dtype=np.float64)
+    matrix = np.eye(4)
+    matrix[:3, :3] = scale * np.asarray(rotation, dtype=np.float64)
+    matrix[:3, 3] = pivot - matrix[:3, :3] @ pivot + np.asarray(translation, dtype=np.float64)
+    return matrix

@@ -4,7 +4,8 @@ An :class:`EvalEdit` is an edit the product applies (an op name and parameters f
 :class:`~splice_core.editor.Editor`) together with what it does to the ground truth:
 a list of :class:`TruthPart` — one per part of the edited shape — each a per-part
 occupancy grid (and its surface samples) with a similarity transform. So the edited
-ground truth is ``OR_i occ_i(T_i^-1 x)`` (DESIGN.md §7), evaluated without re-voxelizing.
+ground truth is ``OR_i occ_i(T_i^-1 x)`` (docs/architecture.md, "Edit-aware targets"),
+evaluated without re-voxelizing.
 """
 
 from __future__ import annotations
@@ -16,9 +17,19 @@ import attrs
 import numpy as np
 
 from splice_core.errors import InvalidValueError
+from splice_core.geometry import similarity_matrix
 from splice_core.shape import PartShape
-from splice_neural.train.augment import similarity_matrix
-from splice_neural.train.targets import part_occupancy
+from splice_neural.data.record_query import occupancy_under_transforms
+from splice_neural.fidelity import (
+    COPY_OFFSET,
+    MOVE_OFFSET,
+    ROTATE_DEGREES,
+    SCALE_FACTOR,
+    TRANSFORM_EDITS,
+    edit_matrix,
+    largest_part,
+    towards_centre,
+)
 
 #: The built-in ops the evaluation covers, in table order.
 EVAL_OPS = ("move", "rotate", "scale", "copy", "delete", "mix")
@@ -38,7 +49,7 @@ class TruthPart:
 
     def occupancy(self, points: np.ndarray) -> np.ndarray:
         """(N,) bool occupancy at (N, 3) points after the transform."""
-        return part_occupancy(self.grid[None], self.bounds, points, self.transform[None])[0]
+        return occupancy_under_transforms(self.grid[None], self.bounds, points, self.transform[None])[0]
 
     def placed_surface(self) -> np.ndarray:
         """(M, 3) surface samples after the transform."""
@@ -87,43 +98,30 @@ class EvalEdit:
     removed: list[TruthPart]
 
 
-def largest_part(record: Any) -> int:
-    """Index of the part with the most encoder voxels (the one every edit acts on)."""
-    sizes = np.asarray(record.part_voxels).reshape(len(record.part_centroids), -1).sum(axis=1)
-    return int(np.argmax(sizes))
-
-
 def make_edit(op: str, shape: PartShape, record: Any, donor: tuple[PartShape, Any] | None = None) -> EvalEdit:
     """The evaluation's ``op`` on the record's largest part, with its ground truth.
 
-    Amounts: move 0.15 along x towards the centre line; rotate 30° about y; scale ×1.3
-    (uniform, about the part's Gaussian centre, the op's default pivot); copy at +0.25 x
-    (towards the centre); delete; mix appends the donor's largest part where it sits.
+    Amounts are :mod:`splice_neural.fidelity`'s (move 0.15 along x towards the centre
+    line; rotate 30° about y; scale ×1.3 about the part's Gaussian centre, the op's
+    default pivot; copy at 0.25 x towards the centre); delete; mix appends the donor's
+    largest part where it sits.
     """
     parts = truth_parts(record)
     index = largest_part(record)
     centre = np.asarray(shape.parts[index].g.center, dtype=np.float64)
-    direction = -1.0 if centre[0] > 0 else 1.0
-    identity = np.eye(3)
-    if op in ("move", "rotate", "scale"):
-        if op == "move":
-            offset = (direction * 0.15, 0.0, 0.0)
-            params: dict[str, Any] = {"offset": offset}
-            matrix = similarity_matrix(1.0, identity, np.asarray(offset))
-        elif op == "rotate":
-            angle = np.deg2rad(30.0)
-            rot = np.array([[np.cos(angle), 0, np.sin(angle)], [0, 1, 0], [-np.sin(angle), 0, np.cos(angle)]])
-            params = {"axis": (0.0, 1.0, 0.0), "degrees": 30.0}
-            matrix = similarity_matrix(1.0, rot, np.zeros(3), pivot=centre)
-        else:
-            params = {"factors": 1.3}
-            matrix = similarity_matrix(1.3, identity, np.zeros(3), pivot=centre)
+    direction = towards_centre(centre[0])
+    if op in TRANSFORM_EDITS:
+        params: dict[str, Any] = {
+            "move": {"offset": (direction * MOVE_OFFSET, 0.0, 0.0)},
+            "rotate": {"axis": (0.0, 1.0, 0.0), "degrees": ROTATE_DEGREES},
+            "scale": {"factors": SCALE_FACTOR},
+        }[op]
         truth = list(parts)
-        truth[index] = attrs.evolve(parts[index], transform=matrix)
+        truth[index] = attrs.evolve(parts[index], transform=edit_matrix(op, centre))
         return EvalEdit(op, {"parts": index, **params}, (index,), truth, [parts[index]])
     if op == "copy":
-        offset = (direction * 0.25, 0.0, 0.0)
-        copy = attrs.evolve(parts[index], transform=similarity_matrix(1.0, identity, np.asarray(offset)))
+        offset = (direction * COPY_OFFSET, 0.0, 0.0)
+        copy = attrs.evolve(parts[index], transform=similarity_matrix(1.0, np.eye(3), np.asarray(offset)))
         return EvalEdit(op, {"parts": index, "offset": offset}, (index, len(parts)), [*parts, copy], [])
     if op == "delete":
         return EvalEdit(op, {"parts": index}, (), [p for i, p in enumerate(parts) if i != index], [parts[index]])

@@ -3,10 +3,10 @@
 For each held-out record (the real test split per category, and procedural test shapes):
 
 * ``iou``: volumetric IoU of the decoded shape against the record's ground truth;
-* ``move`` / ``rotate`` / ``scale``: the part with most voxels is moved 0.15 along x
-  (towards the shape's centre line), rotated 30° about y around its centroid, or scaled
-  ×1.3 about its centroid; IoU of the decoded edit against the exact edited ground truth
-  ``OR_i occ_i(T_i⁻¹ x)``;
+* ``move`` / ``rotate`` / ``scale``: the protocol of :mod:`splice_neural.fidelity` (the
+  part with most voxels moved 0.15 along x towards the centre line, rotated 30° about y,
+  or scaled ×1.3 about its centre); IoU of the decoded edit against the exact edited
+  ground truth ``OR_i occ_i(T_i⁻¹ x)``;
 * ``ghost``: after the move, the fraction of the part's vacated volume (not covered by
   the edited ground truth) still decoded as occupied.
 
@@ -29,58 +29,12 @@ from splice_neural.data.sources import is_procedural
 RESOLUTION = 64
 
 
-def edits(record) -> tuple[int, dict[str, np.ndarray]]:
-    """The largest part and (P, 4, 4) transforms for each test edit."""
-    from splice_neural.train.augment import similarity_matrix
-
-    sizes = np.asarray(record.part_voxels).reshape(len(record.part_centroids), -1).sum(axis=1)
-    part = int(np.argmax(sizes))
-    centre = np.asarray(record.part_centroids[part], dtype=np.float64)
-    identity = np.tile(np.eye(4), (len(sizes), 1, 1))
-    angle = np.deg2rad(30.0)
-    rot_y = np.array([[np.cos(angle), 0, np.sin(angle)], [0, 1, 0], [-np.sin(angle), 0, np.cos(angle)]])
-    direction = -1.0 if centre[0] > 0 else 1.0
-    out = {}
-    for name, matrix in (
-        ("move", similarity_matrix(1.0, np.eye(3), np.array([direction * 0.15, 0, 0]))),
-        ("rotate", similarity_matrix(1.0, rot_y, np.zeros(3), pivot=centre)),
-        ("scale", similarity_matrix(1.3, np.eye(3), np.zeros(3), pivot=centre)),
-    ):
-        transforms = identity.copy()
-        transforms[part] = matrix
-        out[name] = transforms
-    return part, out
-
-
 def evaluate_record(model, record, bf16: bool, grid_sample: int | None = None, seed: int = 0) -> dict[str, float]:
-    """IoU of the reconstruction and of each edit, and the ghost fraction after the move.
+    """IoU of the reconstruction and of each edit, and the ghost fraction after the move
+    (:func:`splice_neural.fidelity.evaluate_record` at 64³)."""
+    from splice_neural.fidelity import evaluate_record as evaluate_fidelity
 
-    With ``grid_sample`` the metrics are computed on that many grid points drawn
-    uniformly (seeded) from the 64³ grid: an unbiased estimate of the full-grid values
-    at a fraction of the decoding cost.
-    """
-    from splice_neural.metrics.iou import ghost_fraction, grid_points, iou
-    from splice_neural.train.targets import part_occupancy, record_bounds
-    from splice_neural.train.validate import decode_record
-
-    bounds = record_bounds(record)
-    points = grid_points(bounds, RESOLUTION)
-    shape3: tuple[int, ...] = (RESOLUTION,) * 3
-    if grid_sample is not None and grid_sample < len(points):
-        points = points[np.random.default_rng(seed).choice(len(points), grid_sample, replace=False)]
-        shape3 = (grid_sample,)
-    grids = np.asarray(record.occupancy_grids)
-    truth_parts = part_occupancy(grids, bounds, points)
-    truth = truth_parts.any(axis=0).reshape(shape3)
-    row = {"iou": iou((decode_record(model, record, points, bf16=bf16) > 0).reshape(shape3), truth)}
-    part, transforms = edits(record)
-    for name, t in transforms.items():
-        edited_truth = part_occupancy(grids, bounds, points, t).any(axis=0).reshape(shape3)
-        decoded = (decode_record(model, record, points, t, bf16=bf16) > 0).reshape(shape3)
-        row[name] = iou(decoded, edited_truth)
-        if name == "move":
-            row["ghost"] = ghost_fraction(decoded, truth_parts[part].reshape(shape3), edited_truth)
-    return row
+    return evaluate_fidelity(model, record, RESOLUTION, bf16=bf16, grid_sample=grid_sample, seed=seed)
 
 
 def summarize(rows: list[dict[str, float]]) -> dict[str, float]:

@@ -247,7 +247,7 @@ def sequence_run(
     backend: Any, shape: Any, record: Any, cfg: ReportConfig, seed: int, registry: Any | None = None
 ) -> list[float]:
     """IoU against the exact ground truth after each of ``sequence_steps`` random edits."""
-    from splice_neural.train.augment import similarity_matrix
+    from splice_core.geometry import similarity_matrix
 
     rng = np.random.default_rng(seed)
     parts = truth_parts(record)

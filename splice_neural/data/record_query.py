@@ -1,6 +1,6 @@
 """Occupancy queries and training-point sampling on a :class:`~.record.TrainingRecord`.
 
-The edit-aware target (DESIGN.md section 7): for per-part transforms ``T_i`` applied to
+The edit-aware target (docs/architecture.md, "Edit-aware targets"): for per-part transforms ``T_i`` applied to
 the part geometry, ``occ(x) = OR_i occ_i(T_i^-1 x)``. Grids are looked up at the nearest
 voxel; points outside the grid box (after the inverse transform) are outside.
 """
@@ -34,44 +34,75 @@ def _check_transforms(
     return t
 
 
-def _lookup(
-    record: TrainingRecord, points: np.ndarray, transforms: np.ndarray | None
+def occupancy_under_transforms(
+    grids: np.ndarray,
+    bounds: np.ndarray,
+    points: np.ndarray,
+    part_transforms: np.ndarray | None = None,
+    part_boxes: np.ndarray | None = None,
 ) -> np.ndarray:
-    """(P, N) bool: is point n inside part p (after part p's inverse transform)?
+    """Occupancy of every part at every point after per-part transforms: ``occ_i(T_i⁻¹ x)``.
 
-    Each part is only tested on the points inside its (transformed) bounding box.
+    The one implementation of the edit-aware target (training, validation, evaluation
+    and the synthetic shapes all call it). Grids are looked up at the nearest cell
+    (cells centred as in :func:`splice_neural.data.cell_grid.grid_centers`); points that
+    map outside the grid box are outside.
+
+    Args:
+        grids: (P, G, G, G) bool per-part occupancy over ``bounds``.
+        bounds: (2, 3) box of the grids.
+        points: (N, 3) query points (after the edit).
+        part_transforms: (P, 4, 4) affine transforms applied to each part, or None.
+        part_boxes: optional (P, 2, 3) bounding boxes of each part's occupied cells in
+            the untransformed frame; when given, each part is only tested on the points
+            inside its transformed box (much faster for small parts).
+    Returns:
+        (P, N) bool.
     """
-    lo, hi = record.occupancy_bounds
-    g = record.occupancy_resolution
-    n_parts = record.n_parts
+    grids = np.asarray(grids)
+    n_parts, g = grids.shape[0], grids.shape[1]
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    lo, hi = np.asarray(bounds, dtype=np.float64)
     scale = g / (hi - lo)
-    boxes = record.part_boxes  # (P, 2, 3) local frame
-    if transforms is None:
+    if part_transforms is None:
         inverse = np.broadcast_to(np.eye(4), (n_parts, 4, 4))
-        world_lo, world_hi = boxes[:, 0], boxes[:, 1]
     else:
-        inverse = np.linalg.inv(transforms)
-        corners = boxes[:, _CORNERS, [0, 1, 2]]  # (P, 8, 3)
-        moved = np.matmul(corners, transforms[:, :3, :3].transpose(0, 2, 1))
-        moved += transforms[:, None, :3, 3]
-        world_lo, world_hi = moved.min(axis=1), moved.max(axis=1)
-    x, y, z = (np.ascontiguousarray(points[:, k]) for k in range(3))
+        inverse = np.linalg.inv(np.asarray(part_transforms, dtype=np.float64))
+    if part_boxes is not None:
+        boxes = np.asarray(part_boxes, dtype=np.float64)
+        if part_transforms is None:
+            world_lo, world_hi = boxes[:, 0], boxes[:, 1]
+        else:
+            corners = boxes[:, _CORNERS, [0, 1, 2]]  # (P, 8, 3)
+            moved = np.matmul(corners, part_transforms[:, :3, :3].transpose(0, 2, 1))
+            moved += part_transforms[:, None, :3, 3]
+            world_lo, world_hi = moved.min(axis=1), moved.max(axis=1)
+        x, y, z = (np.ascontiguousarray(points[:, k]) for k in range(3))
     inside = np.zeros((n_parts, len(points)), dtype=bool)
-    grids = record.occupancy_grids.reshape(n_parts, -1)
+    flat_grids = grids.reshape(n_parts, -1)
     for p in range(n_parts):
-        (x0, y0, z0), (x1, y1, z1) = world_lo[p], world_hi[p]
-        in_box = (x >= x0) & (x <= x1) & (y >= y0) & (y <= y1) & (z >= z0) & (z <= z1)
-        rows = np.flatnonzero(in_box)
-        if len(rows) == 0:
-            continue
-        # inverse transform and world -> continuous voxel index, as one affine map
+        if part_boxes is None:
+            rows = np.arange(len(points))
+        else:
+            (x0, y0, z0), (x1, y1, z1) = world_lo[p], world_hi[p]
+            rows = np.flatnonzero((x >= x0) & (x <= x1) & (y >= y0) & (y <= y1) & (z >= z0) & (z <= z1))
+            if len(rows) == 0:
+                continue
+        # inverse transform and world -> continuous cell index, as one affine map
         scaled = (points[rows] @ inverse[p, :3, :3].T + inverse[p, :3, 3] - lo) * scale
         ix, iy, iz = scaled[:, 0], scaled[:, 1], scaled[:, 2]
         valid = (ix >= 0) & (ix < g) & (iy >= 0) & (iy < g) & (iz >= 0) & (iz < g)
         rows, ix, iy, iz = rows[valid], ix[valid], iy[valid], iz[valid]
         flat = (ix.astype(np.intp) * g + iy.astype(np.intp)) * g + iz.astype(np.intp)
-        inside[p, rows] = grids[p, flat]
+        inside[p, rows] = flat_grids[p, flat]
     return inside
+
+
+def _lookup(record: TrainingRecord, points: np.ndarray, transforms: np.ndarray | None) -> np.ndarray:
+    """(P, N) bool: is point n inside part p (after part p's inverse transform)?"""
+    return occupancy_under_transforms(
+        record.occupancy_grids, record.occupancy_bounds, points, transforms, part_boxes=record.part_boxes
+    )
 
 
 #: corner selectors into a (2, 3) [min, max] box: (8, 3) rows of 0/1

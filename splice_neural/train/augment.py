@@ -14,7 +14,7 @@ from typing import Any
 import attrs
 import numpy as np
 
-from splice_core.geometry import axis_angle_to_matrix
+from splice_core.geometry import axis_angle_to_matrix, similarity_matrix
 from splice_neural.train.config import AugmentConfig
 
 
@@ -32,17 +32,6 @@ class EditPlan:
     part_indices: np.ndarray
     part_transforms: np.ndarray
     edited: np.ndarray
-
-
-def similarity_matrix(
-    scale: float, rotation: np.ndarray, translation: np.ndarray, pivot: np.ndarray | None = None
-) -> np.ndarray:
-    """4x4 matrix of ``x -> s·R·(x - pivot) + pivot + translation``."""
-    pivot = np.zeros(3) if pivot is None else np.asarray(pivot, dtype=np.float64)
-    matrix = np.eye(4)
-    matrix[:3, :3] = scale * np.asarray(rotation, dtype=np.float64)
-    matrix[:3, 3] = pivot - matrix[:3, :3] @ pivot + np.asarray(translation, dtype=np.float64)
-    return matrix
 
 
 def random_rotation(rng: np.random.Generator, max_angle: float) -> np.ndarray:

@@ -11,7 +11,8 @@ from __future__ import annotations
 import attrs
 import numpy as np
 
-from splice_neural.train.targets import DEFAULT_OCCUPANCY_BOUNDS, PART_CUBE_SIDE, part_occupancy
+from splice_neural.data.record_query import occupancy_under_transforms
+from splice_neural.train.targets import DEFAULT_OCCUPANCY_BOUNDS, PART_CUBE_SIDE
 
 
 @attrs.frozen(eq=False)
@@ -156,7 +157,7 @@ def sample_box_points(
         surface = np.einsum("nij,nj->ni", t[:, :3, :3], surface) + t[:, :3, 3]
     surface = surface + rng.normal(0.0, sigma, size=surface.shape)
     points = np.concatenate([uniform, surface])
-    occ_parts = part_occupancy(record.occupancy_grids, bounds, points, part_transforms)
+    occ_parts = occupancy_under_transforms(record.occupancy_grids, bounds, points, part_transforms)
     occupied = occ_parts.any(axis=0)
     part = np.where(occupied, occ_parts.argmax(axis=0), -1)
     src = np.concatenate([np.full(n_uniform, -1), source])

@@ -1,8 +1,7 @@
-"""Exact targets from per-part data: occupancy under per-part transforms, voxel moments.
+"""Exact targets from per-part data: a record's occupancy box and the parts' voxel moments.
 
-``occ(x) = OR_i occ_i(T_i⁻¹ x)`` — each part's occupancy grid is looked up at the point
-mapped back into the part's original frame (nearest cell; cells are centred as in
-:func:`splice_neural.metrics.iou.grid_points`).
+Occupancy under per-part transforms, ``occ(x) = OR_i occ_i(T_i⁻¹ x)``, has one
+implementation: :func:`splice_neural.data.record_query.occupancy_under_transforms`.
 """
 
 from __future__ import annotations
@@ -21,47 +20,6 @@ def record_bounds(record: object) -> np.ndarray:
     """(2, 3) occupancy box of ``record`` (its ``occupancy_bounds`` or the default)."""
     bounds = getattr(record, "occupancy_bounds", None)
     return DEFAULT_OCCUPANCY_BOUNDS if bounds is None else np.asarray(bounds, dtype=np.float64)
-
-
-def invert_similarity(transforms: np.ndarray) -> np.ndarray:
-    """Inverse of (..., 4, 4) affine transforms (general inverse of the 3x3 block)."""
-    linear = transforms[..., :3, :3]
-    inv_linear = np.linalg.inv(linear)
-    out = np.zeros_like(transforms)
-    out[..., :3, :3] = inv_linear
-    out[..., :3, 3] = -np.einsum("...ij,...j->...i", inv_linear, transforms[..., :3, 3])
-    out[..., 3, 3] = 1.0
-    return out
-
-
-def part_occupancy(
-    grids: np.ndarray,
-    bounds: np.ndarray,
-    points: np.ndarray,
-    part_transforms: np.ndarray | None = None,
-) -> np.ndarray:
-    """Occupancy of every part at every point.
-
-    Args:
-        grids: (P, G, G, G) bool per-part occupancy over ``bounds``.
-        bounds: (2, 3) box of the grids.
-        points: (N, 3) query points (after the edit).
-        part_transforms: (P, 4, 4) transforms applied to each part, or None (identity).
-    Returns:
-        (P, N) bool.
-    """
-    n_parts, res = grids.shape[0], grids.shape[1]
-    pts = np.asarray(points, dtype=np.float64)
-    lo, hi = bounds[0], bounds[1]
-    out = np.zeros((n_parts, len(pts)), dtype=bool)
-    inverse = None if part_transforms is None else invert_similarity(np.asarray(part_transforms, np.float64))
-    for i in range(n_parts):
-        local = pts if inverse is None else pts @ inverse[i, :3, :3].T + inverse[i, :3, 3]
-        cell = np.floor((local - lo) / (hi - lo) * res).astype(np.int64)
-        inside = np.all((cell >= 0) & (cell < res), axis=1)
-        c = cell[inside]
-        out[i, inside] = grids[i, c[:, 0], c[:, 1], c[:, 2]]
-    return out
 
 
 def voxel_moments(

@@ -3,7 +3,8 @@ import numpy as np
 import pytest
 import torch
 
-from splice_neural.train.augment import sample_edit_plan, select_parts, similarity_matrix
+from splice_core.geometry import similarity_matrix
+from splice_neural.train.augment import sample_edit_plan, select_parts
 from splice_neural.train.batch import build_batch
 from splice_neural.train.config import AugmentConfig
 from splice_neural.train.synthetic import sample_box_points

@@ -2,6 +2,7 @@ import numpy as np
 import torch
 from scipy.stats import multivariate_normal
 
+from splice_neural.data.record_query import occupancy_under_transforms
 from splice_neural.model.pose import pack_gaussian_tensors
 from splice_neural.model.rotation import quaternion_to_matrix
 from splice_neural.train.losses import (
@@ -12,7 +13,7 @@ from splice_neural.train.losses import (
 )
 from splice_neural.train.objective import ellipsoid_union_target
 from splice_neural.train.synthetic import record_from_boxes
-from splice_neural.train.targets import part_occupancy, voxel_moments
+from splice_neural.train.targets import voxel_moments
 
 
 def test_nll_from_moments_equals_mean_over_voxels():
@@ -85,10 +86,10 @@ def test_part_occupancy_follows_the_transform():
     moved[0, :3, 3] = [0.3, 0, 0]
     points = np.array([[0.0, 0, 0], [0.3, 0, 0], [0.38, 0.05, 0], [0.45, 0, 0]])
     np.testing.assert_array_equal(
-        part_occupancy(record.occupancy_grids, record.occupancy_bounds, points)[0], [1, 0, 0, 0]
+        occupancy_under_transforms(record.occupancy_grids, record.occupancy_bounds, points)[0], [1, 0, 0, 0]
     )
     np.testing.assert_array_equal(
-        part_occupancy(record.occupancy_grids, record.occupancy_bounds, points, moved)[0], [0, 1, 1, 0]
+        occupancy_under_transforms(record.occupancy_grids, record.occupancy_bounds, points, moved)[0], [0, 1, 1, 0]
     )
 
 
