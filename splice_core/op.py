@@ -22,6 +22,7 @@ import attrs
 import numpy as np
 
 from splice_core.errors import InvalidValueError, UnknownOpError
+from splice_core.known_fields import check_known_fields, field_names
 from splice_core.selection import normalize_selector
 from splice_core.shape import PartShape
 
@@ -77,10 +78,7 @@ class Operation:
     @classmethod
     def from_params(cls, params: Mapping[str, Any]) -> Operation:
         """Build from plain data, rejecting unknown parameter names."""
-        known = {field.name for field in attrs.fields(cls)}
-        unknown = sorted(set(params) - known)
-        if unknown:
-            raise InvalidValueError(f"op {cls.name!r}: unknown parameter(s) {unknown}; known: {sorted(known)}")
+        check_known_fields(params, field_names(cls), f"parameter(s) of op {cls.name!r}")
         try:
             return cls(**params)
         except TypeError as error:  # a required parameter is missing

@@ -14,6 +14,7 @@ import attrs
 from attrs import validators as v
 
 from splice_core.errors import InvalidValueError
+from splice_core.known_fields import from_known_fields
 
 
 def _positive(instance: Any, attribute: attrs.Attribute, value: float) -> None:
@@ -35,14 +36,6 @@ def _scale_range(instance: Any, attribute: attrs.Attribute, value: tuple[float, 
 def _pair(value: Any) -> tuple[float, float]:
     low, high = value
     return float(low), float(high)
-
-
-def _from_dict(cls: type, data: dict[str, Any]) -> Any:
-    known = {f.name for f in attrs.fields(cls)}
-    unknown = sorted(set(data) - known)
-    if unknown:
-        raise InvalidValueError(f"unknown {cls.__name__} fields: {unknown}")
-    return cls(**data)
 
 
 @attrs.frozen(kw_only=True)
@@ -119,7 +112,7 @@ class DiffusionConfig:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> DiffusionConfig:
         """Inverse of :meth:`to_dict`; unknown keys are an error (names them)."""
-        return _from_dict(cls, data)
+        return from_known_fields(cls, data)
 
 
 @attrs.frozen(kw_only=True)
@@ -158,4 +151,4 @@ class DiffusionTrainConfig:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> DiffusionTrainConfig:
         """Inverse of :meth:`to_dict`; unknown keys are an error (names them)."""
-        return _from_dict(cls, data)
+        return from_known_fields(cls, data)

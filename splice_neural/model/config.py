@@ -15,6 +15,7 @@ from attrs import validators as v
 
 from splice_core.errors import InvalidValueError
 from splice_core.geometry import ENDPOINT_RADIUS, PACKED_SIZE
+from splice_core.known_fields import from_known_fields
 
 
 def _power_of_two(instance: Any, attribute: attrs.Attribute, value: int) -> None:
@@ -130,8 +131,4 @@ class ModelConfig:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> ModelConfig:
         """Inverse of :meth:`to_dict`; unknown keys are an error (names them)."""
-        known = {f.name for f in attrs.fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise InvalidValueError(f"unknown ModelConfig fields: {unknown}")
-        return cls(**data)
+        return from_known_fields(cls, data)

@@ -12,7 +12,7 @@ from typing import Any
 import attrs
 from attrs import validators as v
 
-from splice_core.errors import InvalidValueError
+from splice_core.known_fields import from_known_fields
 from splice_neural.model.config import ModelConfig
 
 _probability = [v.ge(0.0), v.le(1.0)]
@@ -173,22 +173,10 @@ class TrainConfig:
         """Build from a (possibly partial) dictionary; missing fields keep defaults,
         unknown fields are an error naming them."""
         data = dict(data)
-        known = {f.name for f in attrs.fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise InvalidValueError(f"unknown TrainConfig fields: {unknown}")
-        if "model" in data:
-            base = attrs.asdict(ModelConfig())
-            base.update(data["model"])
-            data["model"] = ModelConfig.from_dict(base)
-        if "augment" in data:
-            base = attrs.asdict(AugmentConfig())
-            extra = sorted(set(data["augment"]) - set(base))
-            if extra:
-                raise InvalidValueError(f"unknown AugmentConfig fields: {extra}")
-            base.update(data["augment"])
-            data["augment"] = AugmentConfig(**base)
-        return cls(**data)
+        for key, nested in (("model", ModelConfig), ("augment", AugmentConfig)):
+            if key in data:
+                data[key] = from_known_fields(nested, {**attrs.asdict(nested()), **data[key]})
+        return from_known_fields(cls, data)
 
     def merged(self, overrides: dict[str, Any]) -> TrainConfig:
         """A copy with ``overrides`` (nested dictionaries allowed) applied."""

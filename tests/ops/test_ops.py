@@ -182,7 +182,7 @@ def test_params_round_trip_through_json_data(op):
 
 
 def test_unknown_parameter_is_rejected():
-    with pytest.raises(InvalidValueError, match=r"unknown parameter\(s\) \['ofset'\]"):
+    with pytest.raises(InvalidValueError, match=r"unknown parameter\(s\) of op 'move': \['ofset'\]"):
         MoveOp.from_params({"parts": 0, "ofset": (1, 0, 0)})
     with pytest.raises(InvalidValueError, match="missing"):
         MoveOp.from_params({"parts": 0})
