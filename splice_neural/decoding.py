@@ -15,11 +15,12 @@ import numpy as np
 from splice_core.errors import InvalidValueError
 from splice_core.plugins import PluginRegistry
 from splice_core.shape import PartShape
+from splice_neural.bundled import DEFAULT_CHECKPOINT_DIR
 
 
 def default_checkpoint_dir() -> Path:
     """``splice_neural/assets/checkpoints/default`` inside the installed package."""
-    return Path(__file__).resolve().parent / "assets" / "checkpoints" / "default"
+    return DEFAULT_CHECKPOINT_DIR
 
 
 def load_model(checkpoint: str | os.PathLike[str] | None = None, device: str | None = None) -> Any:

@@ -15,12 +15,12 @@ from pathlib import Path
 from splice_core.errors import InvalidValueError
 from splice_core.params import parse_value
 from splice_core.shape import PartShape
+from splice_neural.bundled import DEFAULT_DIFFUSION_DIR
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``generate`` and ``diffusion-train`` sub-commands."""
-    # The shipped location, spelled out here so building the CLI does not import torch.
-    default_dir = Path(__file__).resolve().parent.parent / "assets" / "checkpoints" / "diffusion"
+    default_dir = DEFAULT_DIFFUSION_DIR  # splice_neural.bundled imports no torch
 
     gen = subparsers.add_parser("generate", help="generate shapes with the diffusion model")
     gen.add_argument(

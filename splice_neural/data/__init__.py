@@ -6,8 +6,9 @@ only imported when :class:`RecordDataset` is used.
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from splice_core.lazy_exports import lazy_exports
 
 _EXPORTS = {
     "ShapeDataError": ".errors",
@@ -120,14 +121,4 @@ if TYPE_CHECKING:
     from splice_neural.data.winding import winding_numbers, winding_numbers_exact
 
 
-def __getattr__(name: str) -> Any:
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(module, __name__), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return __all__
+__getattr__, __dir__ = lazy_exports(__name__, globals(), _EXPORTS)

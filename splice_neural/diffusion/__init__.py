@@ -11,8 +11,7 @@ Training code (:mod:`.train`, :mod:`.train_state`, :mod:`.encode`) is imported o
 when ``train_diffusion``, ``TrainResult`` or ``encode_training_set`` is first used.
 """
 
-from typing import Any
-
+from splice_core.lazy_exports import lazy_exports
 from splice_neural.diffusion.checkpoint import DEFAULT_DIFFUSION_DIR, load_diffusion, save_diffusion
 from splice_neural.diffusion.config import DiffusionConfig, DiffusionTrainConfig
 from splice_neural.diffusion.generate import complete_shapes, generate_shapes, generate_with_structure
@@ -53,11 +52,4 @@ _LAZY = {
     "train_diffusion": "splice_neural.diffusion.train",
     "encode_training_set": "splice_neural.diffusion.encode",
 }
-
-
-def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        import importlib
-
-        return getattr(importlib.import_module(_LAZY[name]), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__, __dir__ = lazy_exports(__name__, globals(), _LAZY)

@@ -17,6 +17,7 @@ from safetensors.torch import load_file, save
 
 from splice_core.atomic import write_atomic, write_text_atomic
 from splice_core.errors import InvalidValueError
+from splice_neural.bundled import DEFAULT_DIFFUSION_DIR
 from splice_neural.diffusion.config import DiffusionConfig
 from splice_neural.diffusion.model import DiffusionModel
 
@@ -24,8 +25,6 @@ WEIGHTS_FILE = "weights.safetensors"
 CONFIG_FILE = "config.json"
 FORMAT_NAME = "splice-diffusion"
 FORMAT_VERSION = 1
-#: Where a shipped diffusion checkpoint would live.
-DEFAULT_DIFFUSION_DIR = Path(__file__).resolve().parent.parent / "assets" / "checkpoints" / "diffusion"
 #: Budget for the shipped weights file.
 MAX_WEIGHTS_BYTES = 25 * 1024 * 1024
 

@@ -1,5 +1,7 @@
 """The SPLICE network: part encoder, pose mixing, cross-attention decoder, checkpoints.
 
+Names import their module on first use (the config classes need no torch).
+
 Public API::
 
     from splice_neural.model import ModelConfig, SpliceModel, load_checkpoint, save_checkpoint
@@ -11,16 +13,22 @@ Public API::
     scripted = torch.jit.script(model.embed_decode())     # TorchScript embed + decode
 """
 
-from splice_neural.model.checkpoint import (
-    DEFAULT_CHECKPOINT_DIR,
-    load_checkpoint,
-    read_checkpoint_config,
-    save_checkpoint,
-)
-from splice_neural.model.config import ModelConfig
-from splice_neural.model.network import EmbedDecode, PartEncoding, SpliceModel
-from splice_neural.model.rotation import axis_angle_to_matrix, quaternion_to_matrix
+from typing import TYPE_CHECKING
 
+from splice_core.lazy_exports import lazy_exports
+
+_EXPORTS = {
+    "DEFAULT_CHECKPOINT_DIR": "splice_neural.bundled",
+    "EmbedDecode": ".network",
+    "ModelConfig": ".config",
+    "PartEncoding": ".network",
+    "SpliceModel": ".network",
+    "axis_angle_to_matrix": ".rotation",
+    "load_checkpoint": ".checkpoint",
+    "quaternion_to_matrix": ".rotation",
+    "read_checkpoint_config": ".checkpoint",
+    "save_checkpoint": ".checkpoint",
+}
 __all__ = [
     "DEFAULT_CHECKPOINT_DIR",
     "EmbedDecode",
@@ -33,3 +41,11 @@ __all__ = [
     "read_checkpoint_config",
     "save_checkpoint",
 ]
+__getattr__, __dir__ = lazy_exports(__name__, globals(), _EXPORTS)
+
+if TYPE_CHECKING:
+    from splice_neural.bundled import DEFAULT_CHECKPOINT_DIR
+    from splice_neural.model.checkpoint import load_checkpoint, read_checkpoint_config, save_checkpoint
+    from splice_neural.model.config import ModelConfig
+    from splice_neural.model.network import EmbedDecode, PartEncoding, SpliceModel
+    from splice_neural.model.rotation import axis_angle_to_matrix, quaternion_to_matrix

@@ -22,6 +22,7 @@ from safetensors.torch import load_file, save
 
 from splice_core.atomic import write_atomic, write_text_atomic
 from splice_core.errors import InvalidValueError
+from splice_neural.bundled import DEFAULT_CHECKPOINT_DIR
 from splice_neural.model.config import ModelConfig
 from splice_neural.model.network import SpliceModel
 
@@ -29,8 +30,6 @@ WEIGHTS_FILE = "weights.safetensors"
 CONFIG_FILE = "config.json"
 FORMAT_NAME = "splice-checkpoint"
 FORMAT_VERSION = 1
-#: The shipped checkpoint's directory.
-DEFAULT_CHECKPOINT_DIR = Path(__file__).resolve().parent.parent / "assets" / "checkpoints" / "default"
 
 
 def _model_config_of(config: Any) -> tuple[ModelConfig, dict[str, Any] | None]:

@@ -121,7 +121,7 @@ class ModelConfig:
     @property
     def part_embedding_dim(self) -> int:
         """Width of ``h`` as ``embed`` returns it (``embed_dim``, plus the 15 packed
-        Gaussian numbers with ``attention_gaussian_bias``)."""
+        Gaussian numbers with ``attention_gaussian_bias``: :mod:`.part_embedding`)."""
         return self.embed_dim + (PACKED_SIZE if self.attention_gaussian_bias else 0)
 
     def to_dict(self) -> dict[str, Any]:

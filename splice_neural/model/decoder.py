@@ -13,6 +13,7 @@ from torch import nn
 from splice_neural.model.attention import CrossAttentionBlock
 from splice_neural.model.config import ModelConfig
 from splice_neural.model.coordinate_encoding import CoordinateEncoding, FourierFeatures
+from splice_neural.model.part_embedding import split_gaussian
 from splice_neural.model.pose import PackedGaussian
 
 #: Cap on the squared Mahalanobis distance fed to the attention bias.
@@ -101,12 +102,12 @@ class OccupancyDecoder(nn.Module):
         distance: torch.Tensor | None = None
         local: torch.Tensor | None = None
         if self.distance_bias:
-            frame = self.part_frame(h[..., self.embed_dim :], points)
+            h, g_packed = split_gaussian(h, self.embed_dim)
+            frame = self.part_frame(g_packed, points)
             distance = frame.pow(2).sum(-1).clamp_max(self.max_distance)
             if self.use_local:
                 # u = ℓ/4: octave k has a period of 8/2^k standard deviations.
                 local = self.local_features(frame.clamp(-self.local_clamp, self.local_clamp) * 0.25)
-            h = h[..., : self.embed_dim]
         phi = self.point_encoding(points)
         x = phi
         total = torch.zeros(points.shape[0], points.shape[1], h.shape[1], device=points.device)

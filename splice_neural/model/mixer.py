@@ -14,6 +14,7 @@ from splice_core.geometry import PACKED_SIZE
 from splice_neural.model.attention import SelfAttentionBlock
 from splice_neural.model.config import ModelConfig
 from splice_neural.model.coordinate_encoding import CoordinateEncoding
+from splice_neural.model.part_embedding import attach_gaussian
 from splice_neural.model.pose import PackedGaussian
 
 
@@ -86,5 +87,5 @@ class PoseMixer(nn.Module):
             h = block(h, valid)
         h = h * valid.unsqueeze(-1).to(h.dtype)
         if self.append_gaussian:
-            h = torch.cat([h.float(), g_packed.float()], dim=-1)
+            h = attach_gaussian(h, g_packed)
         return h

@@ -179,3 +179,12 @@ def test_torchscript_with_part_frame_features(tiny_config, tiny_inputs):
         scripted = torch.jit.script(module)(z, g, valid, points)
     for a, b in zip(scripted, eager, strict=True):
         torch.testing.assert_close(a, b, atol=1e-4, rtol=1e-4)
+
+
+def test_part_embedding_layout_round_trips():
+    from splice_core.geometry import PACKED_SIZE
+    from splice_neural.model.part_embedding import attach_gaussian, split_gaussian
+
+    features, g = torch.randn(2, 3, 7), torch.randn(2, 3, PACKED_SIZE)
+    back_features, back_g = split_gaussian(attach_gaussian(features, g), 7)
+    assert torch.equal(back_features, features) and torch.equal(back_g, g)
