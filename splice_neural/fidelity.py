@@ -31,6 +31,9 @@ from splice_neural.data.record_query import occupancy_under_transforms
 from splice_neural.metrics.iou import ghost_fraction, grid_points, iou
 from splice_neural.model.pose import transform_gaussians
 from splice_neural.train.targets import record_bounds
+from splice_ops.move import MoveOp
+from splice_ops.rotate import RotateOp
+from splice_ops.scale import ScaleOp
 
 #: Translation of the ``move`` edit (and the ghost test), along x towards the centre line.
 MOVE_OFFSET = 0.15
@@ -40,8 +43,8 @@ ROTATE_DEGREES = 30.0
 SCALE_FACTOR = 1.3
 #: Offset of the report's ``copy`` edit, along x towards the centre line.
 COPY_OFFSET = 0.25
-#: The edits :func:`evaluate_record` can apply.
-TRANSFORM_EDITS = ("move", "rotate", "scale")
+#: The edits :func:`evaluate_record` can apply (named as the ops that make them).
+TRANSFORM_EDITS = (MoveOp.name, RotateOp.name, ScaleOp.name)
 
 
 def largest_part(record: Any) -> int:
@@ -58,12 +61,12 @@ def towards_centre(centre_x: float) -> float:
 def edit_matrix(edit: str, centre: np.ndarray) -> np.ndarray:
     """(4, 4) similarity of ``edit`` (one of :data:`TRANSFORM_EDITS`) for a part centred at ``centre``."""
     centre = np.asarray(centre, dtype=np.float64)
-    if edit == "move":
+    if edit == MoveOp.name:
         return similarity_matrix(1.0, np.eye(3), np.array([towards_centre(centre[0]) * MOVE_OFFSET, 0.0, 0.0]))
-    if edit == "rotate":
+    if edit == RotateOp.name:
         rotation = axis_angle_to_matrix(np.array([0.0, 1.0, 0.0]), np.deg2rad(ROTATE_DEGREES))
         return similarity_matrix(1.0, rotation, np.zeros(3), pivot=centre)
-    if edit == "scale":
+    if edit == ScaleOp.name:
         return similarity_matrix(SCALE_FACTOR, np.eye(3), np.zeros(3), pivot=centre)
     raise InvalidValueError(f"unknown edit {edit!r}; expected one of {TRANSFORM_EDITS}")
 
@@ -151,6 +154,6 @@ def evaluate_record(
         edited_truth = occupancy_under_transforms(grids, bounds, points, t).any(axis=0)
         decoded = decode_record(model, record, points, t, bf16=bf16) > 0
         row[name] = iou(decoded, edited_truth)
-        if name == "move":
+        if name == MoveOp.name:
             row["ghost"] = ghost_fraction(decoded, truth_parts[part], edited_truth)
     return row

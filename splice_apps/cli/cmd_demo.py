@@ -16,6 +16,10 @@ from pathlib import Path
 from splice_core.editor import Editor
 from splice_core.samples import sample_shape
 from splice_core.shape import PartShape
+from splice_ops.copy import CopyOp
+from splice_ops.delete import DeleteOp
+from splice_ops.rotate import RotateOp
+from splice_ops.scale import ScaleOp
 
 
 def demo_edits(shape: PartShape) -> tuple[tuple[str, dict], ...]:
@@ -24,11 +28,11 @@ def demo_edits(shape: PartShape) -> tuple[tuple[str, dict], ...]:
     seat_height = float(seat.g.center[1])
     return (
         # legs 30 % longer, growing downwards from the seat (the pivot's x and z do not matter)
-        ("scale", {"parts": "leg", "factors": [1.0, 1.3, 1.0], "pivot": [0.0, seat_height, 0.0]}),
-        ("rotate", {"parts": "back", "axis": [1.0, 0.0, 0.0], "degrees": -12.0, "pivot": "group"}),
-        ("copy", {"parts": "seat", "offset": [0.0, -0.22, 0.0]}),
-        ("scale", {"parts": -1, "factors": [0.9, 0.6, 0.9]}),
-        ("delete", {"parts": 2}),
+        (ScaleOp.name, {"parts": "leg", "factors": [1.0, 1.3, 1.0], "pivot": [0.0, seat_height, 0.0]}),
+        (RotateOp.name, {"parts": "back", "axis": [1.0, 0.0, 0.0], "degrees": -12.0, "pivot": "group"}),
+        (CopyOp.name, {"parts": "seat", "offset": [0.0, -0.22, 0.0]}),
+        (ScaleOp.name, {"parts": -1, "factors": [0.9, 0.6, 0.9]}),
+        (DeleteOp.name, {"parts": 2}),
     )
 
 

@@ -30,9 +30,12 @@ from splice_neural.fidelity import (
     largest_part,
     towards_centre,
 )
+from splice_ops.copy import CopyOp
+from splice_ops.delete import DeleteOp
+from splice_ops.mix import MixOp
 
 #: The built-in ops the evaluation covers, in table order.
-EVAL_OPS = ("move", "rotate", "scale", "copy", "delete", "mix")
+EVAL_OPS = (*TRANSFORM_EDITS, CopyOp.name, DeleteOp.name, MixOp.name)
 #: Name under which ``mix`` finds the donor shape among the editor's references.
 DONOR = "donor"
 
@@ -119,13 +122,13 @@ def make_edit(op: str, shape: PartShape, record: Any, donor: tuple[PartShape, An
         truth = list(parts)
         truth[index] = attrs.evolve(parts[index], transform=edit_matrix(op, centre))
         return EvalEdit(op, {"parts": index, **params}, (index,), truth, [parts[index]])
-    if op == "copy":
+    if op == CopyOp.name:
         offset = (direction * COPY_OFFSET, 0.0, 0.0)
         copy = attrs.evolve(parts[index], transform=similarity_matrix(1.0, np.eye(3), np.asarray(offset)))
         return EvalEdit(op, {"parts": index, "offset": offset}, (index, len(parts)), [*parts, copy], [])
-    if op == "delete":
+    if op == DeleteOp.name:
         return EvalEdit(op, {"parts": index}, (), [p for i, p in enumerate(parts) if i != index], [parts[index]])
-    if op == "mix":
+    if op == MixOp.name:
         if donor is None:
             raise InvalidValueError("mix needs a donor (shape, record)")
         donor_record = donor[1]

@@ -58,6 +58,9 @@ from splice_neural.metrics.emd import emd_x1000
 from splice_neural.metrics.iou import ghost_fraction, iou, leakage, untouched_region
 from splice_neural.metrics.normalize import icp, normalize_points
 from splice_neural.metrics.sampling import sample_surface
+from splice_ops.move import MoveOp
+from splice_ops.rotate import RotateOp
+from splice_ops.scale import ScaleOp
 
 #: The grid of every decode and occupancy comparison.
 BOUNDS = DECODING_BOX
@@ -114,21 +117,21 @@ def quick_config() -> ReportConfig:
 
 
 @attrs.frozen(eq=False)
-class Decoded:
+class DecodedGrid:
     """A decoded shape state: its mesh and its occupancy on the corner grid (flat bool)."""
 
     mesh: Any
     occupied: np.ndarray
 
 
-def decode(backend: Any, shape: Any, resolution: int) -> Decoded:
+def decode(backend: Any, shape: Any, resolution: int) -> DecodedGrid:
     from splice_neural.decoding import decode_mesh
 
     if shape.n_valid == 0:
         size = (resolution + 1) ** 3
-        return Decoded(mesh=None, occupied=np.zeros(size, dtype=bool))
+        return DecodedGrid(mesh=None, occupied=np.zeros(size, dtype=bool))
     result = decode_mesh(shape, backend, resolution=resolution, bounds=BOUNDS)
-    return Decoded(mesh=result.mesh, occupied=(result.grid.volume > 0).reshape(-1))
+    return DecodedGrid(mesh=result.mesh, occupied=(result.grid.volume > 0).reshape(-1))
 
 
 @functools.lru_cache(maxsize=2)
@@ -191,7 +194,7 @@ def apply_edit(
 # --- per shape -----------------------------------------------------------------------
 
 
-def reconstruction_row(record: Any, cfg: ReportConfig, decoded: Decoded) -> dict[str, float]:
+def reconstruction_row(record: Any, cfg: ReportConfig, decoded: DecodedGrid) -> dict[str, float]:
     """IoU, CD / EMD / ACC of one decoded record, and (``cfg.floors``) the two floors."""
     rng = np.random.default_rng(cfg.seed)
     parts = truth_parts(record)
@@ -213,7 +216,7 @@ def reconstruction_row(record: Any, cfg: ReportConfig, decoded: Decoded) -> dict
 
 
 def edit_row(
-    backend: Any, shape: Any, record: Any, op: str, cfg: ReportConfig, before: Decoded,
+    backend: Any, shape: Any, record: Any, op: str, cfg: ReportConfig, before: DecodedGrid,
     donor: tuple[Any, Any] | None, registry: Any | None = None,
 ) -> dict[str, float]:
     """IoU, CD, leakage and ghost of one op on one record, against its exact ground truth."""
@@ -247,7 +250,7 @@ def sequence_run(
     backend: Any, shape: Any, record: Any, cfg: ReportConfig, seed: int, registry: Any | None = None
 ) -> list[float]:
     """IoU against the exact ground truth after each of ``sequence_steps`` random edits."""
-    from splice_core.geometry import similarity_matrix
+    from splice_core.geometry import axis_angle_to_matrix, similarity_matrix
 
     rng = np.random.default_rng(seed)
     parts = truth_parts(record)
@@ -258,21 +261,20 @@ def sequence_run(
     for _ in range(cfg.sequence_steps):
         index = int(rng.integers(len(parts)))
         centre = np.asarray(editor.shape.parts[index].g.center, dtype=np.float64)
-        op = ("move", "rotate", "scale")[int(rng.integers(3))]
-        if op == "move":
+        op = (MoveOp, RotateOp, ScaleOp)[int(rng.integers(3))]
+        if op is MoveOp:
             offset = rng.uniform(-0.08, 0.08, 3)
             offset = np.clip(centre + offset, -0.4, 0.4) - centre  # keep parts in the grid
-            editor.apply("move", parts=index, offset=tuple(offset))
+            editor.apply(MoveOp.name, parts=index, offset=tuple(offset))
             step = similarity_matrix(1.0, np.eye(3), offset)
-        elif op == "rotate":
+        elif op is RotateOp:
             degrees = float(rng.uniform(-25, 25))
-            a = np.deg2rad(degrees)
-            rot = np.array([[np.cos(a), 0, np.sin(a)], [0, 1, 0], [-np.sin(a), 0, np.cos(a)]])
-            editor.apply("rotate", parts=index, axis=(0.0, 1.0, 0.0), degrees=degrees)
+            rot = axis_angle_to_matrix(np.array([0.0, 1.0, 0.0]), np.deg2rad(degrees))
+            editor.apply(RotateOp.name, parts=index, axis=(0.0, 1.0, 0.0), degrees=degrees)
             step = similarity_matrix(1.0, rot, np.zeros(3), pivot=centre)
         else:
             factor = float(np.exp(rng.uniform(-0.2, 0.2)))
-            editor.apply("scale", parts=index, factors=factor)
+            editor.apply(ScaleOp.name, parts=index, factors=factor)
             step = similarity_matrix(factor, np.eye(3), np.zeros(3), pivot=centre)
         transforms[index] = step @ transforms[index]
         truth = union_occupancy([attrs.evolve(p, transform=t) for p, t in zip(parts, transforms, strict=True)], points)

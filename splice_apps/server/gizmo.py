@@ -19,6 +19,9 @@ from typing import Any
 import numpy as np
 
 from splice_core.errors import InvalidValueError
+from splice_ops.move import MoveOp
+from splice_ops.rotate import RotateOp
+from splice_ops.scale import ScaleOp
 
 MODES = ("translate", "rotate", "scale")
 #: Changes smaller than these are a click on the gizmo, not an edit.
@@ -64,7 +67,7 @@ def gizmo_edit(mode: str, part: int, delta: Mapping[str, Sequence[float]]) -> tu
         offset = _numbers("offset", delta[key], 3)
         if np.linalg.norm(offset) < MIN_OFFSET:
             return None
-        return "move", {"parts": parts, "offset": offset.tolist()}
+        return MoveOp.name, {"parts": parts, "offset": offset.tolist()}
     if mode == "rotate":
         quaternion = _numbers("quaternion", delta[key], 4)
         norm = np.linalg.norm(quaternion)
@@ -75,8 +78,8 @@ def gizmo_edit(mode: str, part: int, delta: Mapping[str, Sequence[float]]) -> tu
             quaternion = -quaternion
         if 2.0 * np.arccos(min(1.0, quaternion[0])) < MIN_ANGLE_RADIANS:
             return None
-        return "rotate", {"parts": parts, "quaternion": quaternion.tolist(), "pivot": "center"}
+        return RotateOp.name, {"parts": parts, "quaternion": quaternion.tolist(), "pivot": "center"}
     factors = np.clip(_numbers("factors", delta[key], 3), *SCALE_LIMITS)
     if np.max(np.abs(factors - 1.0)) < MIN_SCALE_CHANGE:
         return None
-    return "scale", {"parts": parts, "factors": factors.tolist(), "frame": "part"}
+    return ScaleOp.name, {"parts": parts, "factors": factors.tolist(), "frame": "part"}

@@ -26,6 +26,7 @@ import numpy as np
 from splice_apps.server.gizmo import gizmo_edit
 from splice_apps.server.sources import load_source, unique_name
 from splice_backends.proxy import BOX_HALF_EXTENT_SIGMAS
+from splice_core.diffusion_service import DIFFUSION_SERVICE
 from splice_core.editor import Editor
 from splice_core.errors import InvalidValueError
 from splice_core.gaussian import Gaussian
@@ -37,6 +38,11 @@ from splice_neural.meshing import MeshResult, export_mesh
 from splice_neural.meshing.coarse_to_fine import DEFAULT_COARSE_RESOLUTION
 from splice_neural.meshing.export import EXPORTERS
 from splice_neural.meshing.palette import part_colors
+from splice_ops.copy import CopyOp
+from splice_ops.delete import DeleteOp
+from splice_ops.mix import MixOp
+from splice_ops.refine import RefineOp
+from splice_ops.vary import VaryOp
 
 #: Decoded meshes kept (undo and redo of recent edits then cost nothing).
 MESH_CACHE_SIZE = 16
@@ -177,8 +183,8 @@ class EditorState:
                     for name, s in sorted(self.editor.references.items())
                 ],
                 "backend": self.backend_label,
-                "refine": "diffusion" in self.editor.services and "refine" in self.editor.ops,
-                "vary": "diffusion" in self.editor.services and "vary" in self.editor.ops,
+                "refine": DIFFUSION_SERVICE in self.editor.services and RefineOp.name in self.editor.ops,
+                "vary": DIFFUSION_SERVICE in self.editor.services and VaryOp.name in self.editor.ops,
                 "resolution": self.resolution,
                 "session_path": str(self.session_path),
                 "export_path": str(self.export_path),
@@ -341,11 +347,11 @@ class EditorState:
                 if self._selection is None:
                     raise InvalidValueError("copy: select a part first")
                 offset = (box_width_x(self.editor.shape[self._selection].g) + COPY_GAP, 0.0, 0.0)
-        return self.apply("copy", {"offset": [float(v) for v in offset]})
+        return self.apply(CopyOp.name, {"offset": [float(v) for v in offset]})
 
     def delete(self) -> PartShape:
         """Delete the selected part."""
-        return self.apply("delete")
+        return self.apply(DeleteOp.name)
 
     def mix(self, source: str, take: Any, replace_selected: bool = False, fit: str = "auto") -> PartShape:
         """Take parts ``take`` from reference shape ``source``; replace the selected part or append."""
@@ -355,7 +361,7 @@ class EditorState:
                 if self._selection is None:
                     raise InvalidValueError("mix: select the part to replace first")
                 params["replace"] = [self._selection]
-        return self.apply("mix", params)
+        return self.apply(MixOp.name, params)
 
     def add_source(self, spec: str, name: str | None = None) -> str:
         """Make a shape available to ``mix``: ``sample:NAME`` or a shape/session file path.

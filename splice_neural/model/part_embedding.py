@@ -5,7 +5,8 @@ With ``attention_gaussian_bias`` the decoder needs each part's Gaussian at decod
 tensor per part. So ``h = [features (embed_dim) | packed Gaussian (15, float32)]``; the
 mixer builds it with :func:`attach_gaussian` and the decoder takes it apart with
 :func:`split_gaussian` (15 is :data:`splice_core.geometry.PACKED_SIZE`, written as a
-literal because TorchScript cannot read module constants; a test checks they agree). Without the bias, ``h`` is the features alone.
+literal because TorchScript cannot read module constants; a test checks they agree).
+Without the bias, ``h`` is the features alone.
 """
 
 from __future__ import annotations

@@ -29,7 +29,7 @@ import numpy as np
 
 from splice_core.errors import InvalidValueError
 from splice_neural.data.procedural import airplane, chair, lamp, table
-from splice_neural.data.procedural._assembly import Part, assemble
+from splice_neural.data.procedural._assembly import MeshPart, assemble
 from splice_neural.data.procedural._sampling import MIN_THICKNESS, category_rng
 from splice_neural.data.segmented_mesh import SegmentedMesh
 
@@ -38,7 +38,7 @@ __all__ = ["CATEGORIES", "MIN_THICKNESS", "generate", "generate_many"]
 CATEGORIES: tuple[str, ...] = ("chair", "table", "airplane", "lamp")
 
 _Sampler = Callable[[np.random.Generator], Any]
-_Builder = Callable[[Any], list[Part]]
+_Builder = Callable[[Any], list[MeshPart]]
 
 _MODULES: MappingProxyType[str, tuple[_Sampler, _Builder]] = MappingProxyType(
     {

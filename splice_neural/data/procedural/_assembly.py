@@ -11,7 +11,7 @@ from splice_neural.data.procedural._mesh import Piece
 from splice_neural.data.segmented_mesh import SegmentedMesh
 
 
-class Part(NamedTuple):
+class MeshPart(NamedTuple):
     """One semantic part: a label and the closed pieces whose union is the part.
 
     Pieces of one part may overlap (e.g. an arm rest and its support post); each piece
@@ -22,9 +22,9 @@ class Part(NamedTuple):
     pieces: tuple[Piece, ...]
 
 
-def part(label: str, *pieces: Piece) -> Part:
-    """Shorthand for ``Part(label, pieces)``."""
-    return Part(label, tuple(pieces))
+def part(label: str, *pieces: Piece) -> MeshPart:
+    """Shorthand for ``MeshPart(label, pieces)``."""
+    return MeshPart(label, tuple(pieces))
 
 
 def normalise(vertices: np.ndarray) -> np.ndarray:
@@ -33,7 +33,7 @@ def normalise(vertices: np.ndarray) -> np.ndarray:
     return (vertices - (lo + hi) / 2.0) / float((hi - lo).max())
 
 
-def assemble(parts: Sequence[Part], category: str, source: str) -> SegmentedMesh:
+def assemble(parts: Sequence[MeshPart], category: str, source: str) -> SegmentedMesh:
     """Concatenate parts into one mesh in the canonical frame.
 
     Args:

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from splice_neural.data.procedural import _mesh as m
-from splice_neural.data.procedural._assembly import Part, part
+from splice_neural.data.procedural._assembly import MeshPart, part
 from splice_neural.data.procedural._sampling import MIN_THICKNESS, chance, choice, uniform
 
 #: Chord stations of the wing section, leading edge (0) to trailing edge (1).
@@ -189,7 +189,7 @@ def _sample_engines(rng: np.random.Generator, style: str) -> tuple[str, tuple[fl
     return mount, (uniform(rng, 0.25, 0.4),)
 
 
-def build(p: AirplaneParams) -> list[Part]:
+def build(p: AirplaneParams) -> list[MeshPart]:
     """Build the labelled parts of an airplane (design units, nose at +z)."""
     parts = [part("fuselage", _fuselage(p))]
     wing = surface(p.wing)
@@ -256,11 +256,11 @@ def surface(s: Surface) -> m.Piece:
     return m.loft(np.stack(rings))
 
 
-def _engines(p: AirplaneParams) -> list[Part]:
+def _engines(p: AirplaneParams) -> list[MeshPart]:
     rn, ln = p.engine_radius, p.engine_length
     profile_t = np.array([0.0, 0.08, 0.3, 0.75, 1.0])
     profile_r = rn * np.array([0.85, 1.0, 1.0, 0.85, 0.6])
-    parts: list[Part] = []
+    parts: list[MeshPart] = []
     if p.engine_mount == "wing":
         w = p.wing
         for frac in p.engine_span_fractions:

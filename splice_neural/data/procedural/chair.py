@@ -15,7 +15,7 @@ import numpy as np
 
 from splice_neural.data.procedural import _furniture as fu
 from splice_neural.data.procedural import _mesh as m
-from splice_neural.data.procedural._assembly import Part, part
+from splice_neural.data.procedural._assembly import MeshPart, part
 from splice_neural.data.procedural._sampling import (
     MIN_THICKNESS,
     chance,
@@ -150,7 +150,7 @@ def sample_params(rng: np.random.Generator) -> ChairParams:
     )
 
 
-def build(p: ChairParams) -> list[Part]:
+def build(p: ChairParams) -> list[MeshPart]:
     """Build the labelled parts of a chair (design units, floor at y = 0)."""
     parts = [part("seat", _seat(p))]
     parts += _back(p)
@@ -174,12 +174,12 @@ def _upright(x: float, width: float, depth: float, y0: float, y1: float) -> m.Pi
     return m.box([x, (y0 + y1) / 2.0, 0.0], [width, y1 - y0, depth])
 
 
-def _back(p: ChairParams) -> list[Part]:
+def _back(p: ChairParams) -> list[MeshPart]:
     """Back parts, built upright in a local frame then tilted about the pivot."""
     y0 = -0.5 * p.seat_thickness  # sunk into the seat so the back never floats
     top, t = p.back_height, p.back_thickness
     half = p.back_width / 2.0
-    local: list[Part] = []
+    local: list[MeshPart] = []
     if p.back_style == "solid":
         bottom = m.rounded_rect_2d(p.back_width, t, 0.0)
         upper = m.rounded_rect_2d(p.back_width * p.back_top_scale, t, 0.0)
@@ -211,7 +211,7 @@ def _back(p: ChairParams) -> list[Part]:
                 local.append(part("back_slat", m.box([0.0, y, 0.0], [2 * inner, h, slat_t])))
     rotation = m.rotation_x(-p.back_tilt)
     pivot = _back_pivot(p)
-    return [Part(q.label, tuple(m.transform(pc, rotation, pivot) for pc in q.pieces)) for q in local]
+    return [MeshPart(q.label, tuple(m.transform(pc, rotation, pivot) for pc in q.pieces)) for q in local]
 
 
 def _leg_axes(p: ChairParams) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -227,7 +227,7 @@ def _leg_axes(p: ChairParams) -> list[tuple[np.ndarray, np.ndarray]]:
     return fu.splayed_legs(tops, dirs, p.seat_height - 0.5 * p.seat_thickness, p.leg_splay)
 
 
-def _legs(p: ChairParams) -> list[Part]:
+def _legs(p: ChairParams) -> list[MeshPart]:
     axes = _leg_axes(p)
     parts = [part("leg", fu.leg(top, bottom, p.leg_section, p.leg_thickness, p.leg_taper)) for top, bottom in axes]
 
@@ -247,7 +247,7 @@ def _legs(p: ChairParams) -> list[Part]:
     return parts
 
 
-def _swivel_base(p: ChairParams) -> list[Part]:
+def _swivel_base(p: ChairParams) -> list[MeshPart]:
     rw, s = p.wheel_radius, p.spoke_size
     tip_y = 1.75 * rw + s / 2.0
     hub_y = tip_y + 0.02
@@ -270,7 +270,7 @@ def _swivel_base(p: ChairParams) -> list[Part]:
     return parts
 
 
-def _arms(p: ChairParams) -> list[Part]:
+def _arms(p: ChairParams) -> list[MeshPart]:
     if p.arms == "none":
         return []
     y_top = p.seat_height + p.arm_height

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from splice_neural.data.procedural import _mesh as m
-from splice_neural.data.procedural._assembly import Part, part
+from splice_neural.data.procedural._assembly import MeshPart, part
 from splice_neural.data.procedural._sampling import (
     MIN_THICKNESS,
     chance,
@@ -116,7 +116,7 @@ def sample_params(rng: np.random.Generator) -> LampParams:
     )
 
 
-def build(p: LampParams) -> list[Part]:
+def build(p: LampParams) -> list[MeshPart]:
     """Build the labelled parts of a lamp (design units, floor at y = 0)."""
     parts = _base(p)
     if p.kind == "desk":
@@ -143,7 +143,7 @@ def build(p: LampParams) -> list[Part]:
     return parts
 
 
-def _base(p: LampParams) -> list[Part]:
+def _base(p: LampParams) -> list[MeshPart]:
     t = p.base_thickness
     if p.base_style == "disc":
         r = p.base_size
@@ -194,7 +194,7 @@ def _shade(p: LampParams, open_centre: np.ndarray, axis: np.ndarray) -> m.Piece:
     return m.lathe(open_centre, axis, stations, radii, 24)
 
 
-def _desk_arms(p: LampParams) -> list[Part]:
+def _desk_arms(p: LampParams) -> list[MeshPart]:
     t = p.base_thickness
     elbow_len = p.stem_height
     lower = np.array([0.0, math.cos(p.lower_arm_angle), -math.sin(p.lower_arm_angle)])

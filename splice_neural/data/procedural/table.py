@@ -14,7 +14,7 @@ import numpy as np
 
 from splice_neural.data.procedural import _furniture as fu
 from splice_neural.data.procedural import _mesh as m
-from splice_neural.data.procedural._assembly import Part, part
+from splice_neural.data.procedural._assembly import MeshPart, part
 from splice_neural.data.procedural._sampling import (
     MIN_THICKNESS,
     chance,
@@ -132,7 +132,7 @@ def sample_params(rng: np.random.Generator) -> TableParams:
     )
 
 
-def build(p: TableParams) -> list[Part]:
+def build(p: TableParams) -> list[MeshPart]:
     """Build the labelled parts of a table (design units, floor at y = 0)."""
     parts = [part("top", _top(p))]
     if p.support == "legs":
@@ -173,7 +173,7 @@ def _leg_axes(p: TableParams) -> list[tuple[np.ndarray, np.ndarray]]:
     return fu.splayed_legs(tops, dirs, y_top, p.leg_splay)
 
 
-def _legs(p: TableParams) -> list[Part]:
+def _legs(p: TableParams) -> list[MeshPart]:
     axes = _leg_axes(p)
     parts = [part("leg", fu.leg(top, bottom, p.leg_section, p.leg_thickness, p.leg_taper)) for top, bottom in axes]
     ring = list(zip(axes, axes[1:] + axes[:1], strict=True))
@@ -211,7 +211,7 @@ def _column(p: TableParams, y0: float, y1: float) -> m.Piece:
     return m.lathe([0.0, y0, 0.0], [0.0, 1.0, 0.0], t * (y1 - y0), radii, 20)
 
 
-def _pedestal(p: TableParams) -> list[Part]:
+def _pedestal(p: TableParams) -> list[MeshPart]:
     t = p.foot_thickness
     column = _column(p, t * 0.5, p.height - 0.5 * p.top_thickness)
     parts = [part("column", column)]
@@ -230,12 +230,12 @@ def _pedestal(p: TableParams) -> list[Part]:
     return parts
 
 
-def _trestle(p: TableParams) -> list[Part]:
+def _trestle(p: TableParams) -> list[MeshPart]:
     thick = p.leg_thickness
     board = max(0.25 * p.top_depth, 2 * thick)
     foot_h = p.foot_thickness
     y_top = p.height - 0.5 * p.top_thickness
-    parts: list[Part] = []
+    parts: list[MeshPart] = []
     xs = (-(p.top_width / 2 - p.leg_inset - 0.05), p.top_width / 2 - p.leg_inset - 0.05)
     for x in xs:
         parts.append(part("leg", m.box([x, (foot_h / 2 + y_top) / 2, 0.0], [thick, y_top - foot_h / 2, board])))
