@@ -2,8 +2,8 @@
 
 Prints one JSON object: per resolution, seconds and field queries for both methods,
 their ratio, the IoU of the two inside-voxel sets, connected-component counts, and
-what the query counts would cost with a decoder of a given throughput (DESIGN §11:
-the authors' decoder runs at ~53 k points/s on this machine). Both methods run in the
+what the query counts would cost with a decoder of a given throughput (measured on this machine in
+December: the paper code's decoder ran at ~53 k points/s). Both methods run in the
 same process, one after the other, so their times are comparable; the machines are
 shared, so compare ratios, not absolute seconds, across runs.
 

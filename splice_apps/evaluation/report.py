@@ -8,7 +8,7 @@ Each decode's 64³ corner grid (exact in sign wherever the coarse-to-fine band h
 see :mod:`splice_neural.meshing.coarse_to_fine`) doubles as the occupancy grid for IoU,
 leakage and ghost, so one decode per shape state serves every metric.
 
-Metrics (DESIGN.md §8):
+Metrics (docs/architecture.md, "Evaluation protocol"):
 
 * reconstruction: IoU (64³ over [-0.55, 0.55]³) against the record's exact occupancy;
   CD, EMD (exact assignment) and ACC ×1000 between mesh samples and the record's
@@ -150,7 +150,7 @@ def mesh_samples(mesh: Any, n: int, seed: int) -> np.ndarray | None:
 
 
 def aligned_metrics(pred: np.ndarray | None, truth: np.ndarray, n_emd: int, seed: int) -> dict[str, float]:
-    """CD / EMD / ACC ×1000 after normalising each set and ICP (DESIGN.md §8)."""
+    """CD / EMD / ACC ×1000 after normalising each set and ICP (docs/architecture.md, "Evaluation protocol")."""
     if pred is None:
         return {"cd": float("nan"), "emd": float("nan"), "acc": float("nan")}
     a = normalize_points(pred)[0]

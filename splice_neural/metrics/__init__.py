@@ -1,4 +1,4 @@
-"""Evaluation metrics for SPLICE (DESIGN §8).
+"""Evaluation metrics for SPLICE (docs/architecture.md, "Evaluation protocol").
 
 Distances are reported ×1000 on shapes normalised to a unit largest bounding-box side;
 every distance metric has a raw version and an ``_x1000`` reported version.

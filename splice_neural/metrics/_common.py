@@ -17,7 +17,7 @@ from splice_core.errors import InvalidValueError
 #: A triangle mesh: a :class:`trimesh.Trimesh` or ``(vertices (V, 3), faces (F, 3))``.
 MeshLike: TypeAlias = trimesh.Trimesh | tuple[Any, Any]
 
-#: Scale applied to every reported distance metric (CD, EMD, ACC), as in DESIGN §8.
+#: Scale applied to every reported distance metric (CD, EMD, ACC), as in the evaluation protocol (docs/architecture.md).
 REPORT_SCALE = 1000.0
 
 

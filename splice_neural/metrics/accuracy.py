@@ -1,4 +1,4 @@
-"""Mesh accuracy (DESIGN §8).
+"""Mesh accuracy (docs/architecture.md, "Evaluation protocol").
 
 ``ACC(P, G) = percentile_90 { min_{g∈G} ||p - g|| : p ∈ P }``
 

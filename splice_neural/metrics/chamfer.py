@@ -1,4 +1,4 @@
-"""Chamfer distance (DESIGN §8).
+"""Chamfer distance (docs/architecture.md, "Evaluation protocol").
 
 ``CD(A, B) = mean_{a∈A} min_{b∈B} ||a - b||² + mean_{b∈B} min_{a∈A} ||a - b||²``
 

@@ -1,4 +1,4 @@
-"""Earth mover's distance on equal-size point sets (DESIGN §8).
+"""Earth mover's distance on equal-size point sets (docs/architecture.md, "Evaluation protocol").
 
 ``EMD(A, B) = min_σ (1/N) Σ_i ||a_i - b_σ(i)||``
 

@@ -1,4 +1,4 @@
-"""Metric floors (DESIGN §8): what the metrics read when the output *is* the ground truth.
+"""Metric floors (docs/architecture.md, "Evaluation protocol"): what the metrics read when the output *is* the ground truth.
 
 * :func:`self_sampling_floor` — the ground truth against a second, independent
   sampling of itself: the floor set by the finite number of samples.

@@ -1,4 +1,4 @@
-"""Normalisation and rigid ICP alignment (DESIGN §8, first step of the protocol).
+"""Normalisation and rigid ICP alignment (first step of the evaluation protocol, docs/architecture.md).
 
 Normalisation maps a shape to ``x' = (x - c) / s`` where ``c`` is the centroid and ``s``
 the largest side of the axis-aligned bounding box, so the normalised shape has its

@@ -1,4 +1,4 @@
-"""The whole reconstruction protocol of DESIGN §8 in one call: :func:`compare_meshes`."""
+"""The whole reconstruction protocol (docs/architecture.md, "Evaluation protocol") in one call: :func:`compare_meshes`."""
 
 from __future__ import annotations
 
@@ -24,7 +24,7 @@ def compare_meshes(
     align: bool = True,
     seed: int = 0,
 ) -> dict[str, float]:
-    """Compare an output mesh with a ground-truth mesh by the DESIGN §8 protocol.
+    """Compare an output mesh with a ground-truth mesh by the evaluation protocol of docs/architecture.md.
 
     1. Normalise each mesh on its own (:func:`~splice_neural.metrics.normalize.normalize_mesh`:
        surface centroid to the origin, largest bounding-box side to 1).

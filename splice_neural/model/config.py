@@ -1,6 +1,6 @@
 """Network hyper-parameters: one frozen, documented, JSON-serialisable config.
 
-The defaults are the shipped scale (DESIGN §7): 32³ part grids, ``z`` of 128, decoder
+The defaults are the shipped scale (docs/architecture.md, "The network"): 32³ part grids, ``z`` of 128, decoder
 width 128, 4 cross-attention layers with 8 heads. Everything the paper fixes (six
 endpoints at radius 1.75, Fourier or SIREN encoding) is a field here, and so are the
 ablation switches (raw Gaussian parameters, self-attention across parts).

@@ -20,7 +20,7 @@ _probability = [v.ge(0.0), v.le(1.0)]
 
 @attrs.frozen(kw_only=True)
 class AugmentConfig:
-    """Edit-aware augmentation (paper §3.2 + DESIGN §7).
+    """Edit-aware augmentation (paper §3.2; docs/architecture.md, "Edit-aware targets").
 
     Every training sample draws a whole-shape similarity transform (with probability
     ``global_prob``) and, independently, per-part edits of a random subset of parts
