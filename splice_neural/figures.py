@@ -12,6 +12,12 @@ from typing import Any
 from splice_core.errors import MissingDependencyError
 
 
+def require_figures(purpose: str) -> None:
+    """Fail now, with the install command, if matplotlib is missing (before hours of work
+    that end in a figure)."""
+    new_figure(purpose)
+
+
 def new_figure(purpose: str, **figure_kwargs: Any) -> Any:
     """A fresh ``matplotlib.figure.Figure`` (figsize etc. as keywords).
 

@@ -106,7 +106,9 @@ def run_report(args: argparse.Namespace) -> int:
     from splice_core.errors import SpliceError
     from splice_neural.data import RecordDataset
     from splice_neural.decoding import load_model, make_backend
+    from splice_neural.figures import require_figures
 
+    require_figures("splice eval --report")
     cfg = quick_config() if args.quick else ReportConfig(
         real_per_category=args.real, procedural_per_category=args.procedural_per_category
     )

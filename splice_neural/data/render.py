@@ -11,7 +11,6 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from splice_core.backend import DECODING_BOX
 from splice_core.errors import InvalidValueError
 
 #: 12 well-separated RGB colours; parts cycle through them.

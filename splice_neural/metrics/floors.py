@@ -1,4 +1,6 @@
-"""Metric floors (docs/architecture.md, "Evaluation protocol"): what the metrics read when the output *is* the ground truth.
+"""Metric floors: what the metrics read when the output *is* the ground truth.
+
+The floors of the evaluation protocol (docs/architecture.md, "Evaluation protocol").
 
 * :func:`self_sampling_floor` — the ground truth against a second, independent
   sampling of itself: the floor set by the finite number of samples.

@@ -1,4 +1,7 @@
-"""The whole reconstruction protocol (docs/architecture.md, "Evaluation protocol") in one call: :func:`compare_meshes`."""
+"""The whole reconstruction protocol in one call: :func:`compare_meshes`.
+
+See docs/architecture.md, "Evaluation protocol".
+"""
 
 from __future__ import annotations
 

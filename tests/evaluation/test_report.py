@@ -88,3 +88,17 @@ def test_eval_spreads_procedural_shapes_over_categories() -> None:
     categories = [entries[i]["category"] for i in order[1:]]
     assert sorted(categories) == ["chair", "chair", "lamp", "lamp", "table", "table"]
     assert len(evaluation_order(entries, 100)) == 16
+
+
+def test_report_without_matplotlib_says_what_to_install(monkeypatch, tmp_path, capsys):
+    import sys
+
+    from splice_apps.cli.main import main
+    from splice_core.errors import MissingDependencyError
+    from splice_neural.figures import new_figure
+
+    monkeypatch.setitem(sys.modules, "matplotlib.figure", None)  # as if not installed
+    with pytest.raises(MissingDependencyError, match="pip install matplotlib"):
+        new_figure("a test figure")
+    assert main(["eval", "--data", str(tmp_path), "--report", str(tmp_path / "r")]) == 2
+    assert "pip install matplotlib" in capsys.readouterr().err
