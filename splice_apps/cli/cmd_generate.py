@@ -73,7 +73,8 @@ def numbered_path(path: Path, index: int, count: int) -> Path:
 
 
 def _load_model(directory: Path):
-    from splice_neural.diffusion.checkpoint import CONFIG_FILE, load_diffusion
+    from splice_neural.checkpoint_files import CONFIG_FILE
+    from splice_neural.diffusion.checkpoint import load_diffusion
 
     if not (directory / CONFIG_FILE).is_file():
         raise InvalidValueError(

@@ -18,7 +18,7 @@ from safetensors.torch import load_file
 
 from splice_core.atomic import write_atomic, write_text_atomic
 from splice_core.errors import InvalidValueError
-from splice_neural.diffusion.checkpoint import state_blob
+from splice_neural.checkpoint_files import state_blob
 
 STATE_TENSORS = "train_state.safetensors"
 STATE_JSON = "train_state.json"
@@ -59,7 +59,7 @@ def save_train_state(state: TrainState, directory: str | os.PathLike[str]) -> No
         moments[str(param_id)] = sorted(entries)
         for name, value in entries.items():
             tensors[f"optim.{param_id}.{name}"] = torch.as_tensor(value)
-    blob = state_blob(tensors, STATE_FORMAT)
+    blob = state_blob(tensors, STATE_FORMAT, version=1)
     write_atomic(directory / STATE_TENSORS, lambda file: file.write(blob))
     groups = [
         {k: list(v) if isinstance(v, tuple) else v for k, v in group.items()}

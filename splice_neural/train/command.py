@@ -58,7 +58,8 @@ def _read_overrides(value: str | None) -> dict[str, Any]:
 
 def build_config(args: argparse.Namespace) -> Any:
     """The TrainConfig for ``args``: stored config when resuming, then overrides."""
-    from splice_neural.model.checkpoint import CONFIG_FILE, read_checkpoint_config
+    from splice_neural.checkpoint_files import CONFIG_FILE
+    from splice_neural.model.checkpoint import read_checkpoint_config
     from splice_neural.train.config import TrainConfig
     from splice_neural.train.trainer import CHECKPOINT_DIR
 

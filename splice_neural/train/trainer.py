@@ -32,7 +32,8 @@ from tqdm import tqdm
 
 from splice_core.atomic import write_atomic, write_text_atomic
 from splice_core.errors import InvalidValueError
-from splice_neural.model.checkpoint import WEIGHTS_FILE, save_checkpoint
+from splice_neural.checkpoint_files import WEIGHTS_FILE
+from splice_neural.model.checkpoint import save_checkpoint
 from splice_neural.model.network import SpliceModel
 from splice_neural.torch_state import torch_run_state
 from splice_neural.train.batch import (

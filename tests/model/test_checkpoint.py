@@ -3,13 +3,8 @@ import json
 import pytest
 import torch
 
-from splice_neural.model.checkpoint import (
-    CONFIG_FILE,
-    WEIGHTS_FILE,
-    load_checkpoint,
-    read_checkpoint_config,
-    save_checkpoint,
-)
+from splice_neural.checkpoint_files import CONFIG_FILE, WEIGHTS_FILE
+from splice_neural.model.checkpoint import load_checkpoint, read_checkpoint_config, save_checkpoint
 from splice_neural.model.config import ModelConfig
 from splice_neural.model.network import SpliceModel
 
@@ -55,3 +50,14 @@ def test_default_scale_fits_size_budget(tmp_path):
     save_checkpoint(model, model.config, tmp_path)
     size = sum(p.stat().st_size for p in tmp_path.iterdir())
     assert size <= 25 * 1024 * 1024
+
+
+def test_unreadable_config_names_the_file(tmp_path):
+    from splice_core.errors import InvalidValueError
+
+    (tmp_path / CONFIG_FILE).write_text("{not json")
+    with pytest.raises(InvalidValueError, match=r"config\.json: not readable as JSON"):
+        load_checkpoint(tmp_path)
+    (tmp_path / CONFIG_FILE).write_text("[1, 2]")
+    with pytest.raises(InvalidValueError, match="not a SPLICE checkpoint"):
+        load_checkpoint(tmp_path)
