@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from splice_core.backend import DecoderBackend
 from splice_core.errors import InvalidValueError
 from splice_core.plugins import PluginRegistry
 from splice_core.shape import PartShape
@@ -40,7 +41,7 @@ def make_backend(
     device: str | None = None,
     registry: PluginRegistry | None = None,
     **options: Any,
-) -> Any:
+) -> DecoderBackend:
     """Build backend ``name`` from the registry around ``model`` (or a loaded checkpoint).
 
     Raises:
@@ -55,7 +56,7 @@ def make_backend(
 
 def decode_mesh(
     shape: PartShape,
-    backend: Any,
+    backend: DecoderBackend,
     resolution: int = 128,
     method: str = "coarse_to_fine",
     split_parts: bool = False,

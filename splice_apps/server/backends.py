@@ -11,6 +11,7 @@ from typing import Any
 
 import attrs
 
+from splice_core.backend import DecoderBackend
 from splice_core.errors import InvalidValueError
 from splice_core.plugins import PluginRegistry
 from splice_neural.decoding import default_checkpoint_dir, load_model, make_backend
@@ -43,7 +44,7 @@ class BackendChoice:
         warning: a warning to print loudly, or None.
     """
 
-    backend: Any
+    backend: DecoderBackend
     label: str
     warning: str | None = None
 

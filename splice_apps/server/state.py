@@ -26,6 +26,7 @@ import numpy as np
 from splice_apps.server.gizmo import gizmo_edit
 from splice_apps.server.sources import load_source, unique_name
 from splice_backends.proxy import BOX_HALF_EXTENT_SIGMAS
+from splice_core.backend import DecoderBackend
 from splice_core.diffusion_service import DIFFUSION_SERVICE
 from splice_core.editor import Editor
 from splice_core.errors import InvalidValueError
@@ -89,7 +90,7 @@ class EditorState:
     def __init__(
         self,
         editor: Editor,
-        backend: Any,
+        backend: DecoderBackend,
         *,
         resolution: int = 64,
         method: str = "coarse_to_fine",
