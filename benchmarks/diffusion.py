@@ -47,7 +47,7 @@ from splice_neural.diffusion import (
     load_diffusion,
     refine_shape,
 )
-from splice_neural.diffusion.synthetic import random_box_chairs
+from splice_neural.diffusion.synthetic_part_sets import random_box_chairs
 from splice_neural.metrics import chamfer_distance_x1000, normalize_points
 from splice_neural.metrics.iou import iou
 from splice_ops.scale import scale_gaussian_world

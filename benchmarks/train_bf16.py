@@ -22,7 +22,7 @@ import torch
 
 from splice_neural.train.config import TrainConfig
 from splice_neural.train.distributed import DistributedContext, available_cpus
-from splice_neural.train.synthetic import make_box_chair, sample_box_points
+from splice_neural.train.synthetic_records import make_box_chair, sample_box_points
 from splice_neural.train.trainer import Trainer
 
 

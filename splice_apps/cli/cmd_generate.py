@@ -148,7 +148,7 @@ def _json_file(path: Path | None) -> dict:
 
 def run_train(args: argparse.Namespace) -> int:
     from splice_neural.diffusion import DiffusionConfig, DiffusionTrainConfig, train_diffusion
-    from splice_neural.diffusion.synthetic import random_box_chairs
+    from splice_neural.diffusion.synthetic_part_sets import random_box_chairs
 
     if args.minutes is None and args.steps is None:
         raise InvalidValueError("give --minutes and/or --steps")

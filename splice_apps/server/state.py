@@ -24,7 +24,7 @@ import attrs
 import numpy as np
 
 from splice_apps.server.gizmo import gizmo_edit
-from splice_apps.server.sources import load_source, unique_name
+from splice_apps.server.mix_sources import load_source, unique_name
 from splice_backends.proxy import BOX_HALF_EXTENT_SIGMAS
 from splice_core.backend import DecoderBackend
 from splice_core.diffusion_service import DIFFUSION_SERVICE

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from splice_neural.diffusion import DiffusionModel
-from splice_neural.diffusion.synthetic import random_box_chairs
+from splice_neural.diffusion.synthetic_part_sets import random_box_chairs
 from tests.diffusion.diffusion_helpers import LATENT, random_tiny_model
 
 

@@ -5,7 +5,7 @@ from splice_neural.diffusion import encode_training_set, train_diffusion
 from splice_neural.diffusion.config import DiffusionTrainConfig
 from splice_neural.model.config import ModelConfig
 from splice_neural.model.network import SpliceModel
-from splice_neural.train.synthetic import make_box_chair
+from splice_neural.train.synthetic_records import make_box_chair
 from tests.diffusion.diffusion_helpers import tiny_config
 from tests.tiny_models import TINY_MODEL
 

@@ -11,7 +11,7 @@ from splice_neural.diffusion import (
     save_shape_set,
     train_diffusion,
 )
-from splice_neural.diffusion.synthetic import random_box_chairs
+from splice_neural.diffusion.synthetic_part_sets import random_box_chairs
 from tests.diffusion.diffusion_helpers import LATENT, tiny_config
 
 # One thread: on a busy shared 2-core machine two OpenMP threads can be 10x slower.

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from splice_neural.train.config import TrainConfig
-from splice_neural.train.synthetic import make_box_chair, make_random_boxes
+from splice_neural.train.synthetic_records import make_box_chair, make_random_boxes
 from tests.tiny_models import TINY_MODEL
 
 

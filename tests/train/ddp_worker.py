@@ -15,7 +15,7 @@ from safetensors.torch import save_file
 sys.path.insert(0, str(Path(__file__).parent))
 from conftest import tiny_train_config  # noqa: E402
 
-from splice_neural.train.synthetic import make_box_chair, sample_box_points  # noqa: E402
+from splice_neural.train.synthetic_records import make_box_chair, sample_box_points  # noqa: E402
 from splice_neural.train.trainer import Trainer  # noqa: E402
 
 

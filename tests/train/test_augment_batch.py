@@ -7,7 +7,7 @@ from splice_core.geometry import similarity_matrix
 from splice_neural.train.augment import sample_edit_plan, select_parts
 from splice_neural.train.batch import build_batch
 from splice_neural.train.config import AugmentConfig
-from splice_neural.train.synthetic import sample_box_points
+from splice_neural.train.synthetic_records import sample_box_points
 
 NO_AUGMENT = AugmentConfig(global_prob=0, part_edit_prob=0, part_drop_prob=0, part_copy_prob=0)
 

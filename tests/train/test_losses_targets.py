@@ -12,7 +12,7 @@ from splice_neural.train.losses import (
     occupancy_loss,
 )
 from splice_neural.train.objective import ellipsoid_union_target
-from splice_neural.train.synthetic import record_from_boxes
+from splice_neural.train.synthetic_records import record_from_boxes
 from splice_neural.train.targets import voxel_moments
 
 

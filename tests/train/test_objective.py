@@ -5,7 +5,7 @@ import torch
 from splice_neural.model.network import SpliceModel
 from splice_neural.train.batch import build_batch
 from splice_neural.train.objective import LOSS_NAMES, TrainingObjective
-from splice_neural.train.synthetic import sample_box_points
+from splice_neural.train.synthetic_records import sample_box_points
 
 
 @pytest.mark.parametrize("bf16", [False, True])

@@ -7,7 +7,7 @@ from safetensors.torch import load_file
 
 from splice_neural.model.checkpoint import load_checkpoint, read_checkpoint_config
 from splice_neural.train.config import TrainConfig
-from splice_neural.train.synthetic import sample_box_points
+from splice_neural.train.synthetic_records import sample_box_points
 from splice_neural.train.trainer import Trainer, learning_rate
 
 
