@@ -21,6 +21,7 @@ import json
 import sys
 import time
 from collections import defaultdict
+from typing import Any
 
 import numpy as np
 
@@ -66,6 +67,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="procedural test shapes to evaluate, spread over the categories")
     parser.add_argument("--fp32", action="store_true", help="decode in fp32 instead of bf16 autocast")
     parser.add_argument("--out", default=None, help="also write the JSON report to this file")
+    parser.add_argument(
+        "--rotation", action="store_true",
+        help="also run the rotation check (largest part turned 30/60/90° about x, y, z; "
+        "median angle between expected and decoded principal axes, per angle)",
+    )
+    parser.add_argument("--rotation-resolution", type=int, default=48, metavar="R",
+                        help="grid of the rotation check (default 48)")
     parser.add_argument(
         "--grid-sample", type=int, default=None, metavar="N",
         help="estimate the 64³ metrics on N random grid points per shape (default: the full grid)",
@@ -140,6 +148,28 @@ def run_report(args: argparse.Namespace) -> int:
     return 0
 
 
+def rotation_report(model: Any, dataset: Any, args: argparse.Namespace, bf16: bool) -> dict[str, Any]:
+    """The rotation check (:mod:`splice_neural.rotation_check`) on the evaluated shapes,
+    grouped like the fidelity rows: per group the median error per angle, and every row."""
+    from splice_neural.decoding import make_backend
+    from splice_neural.encoding import encode_record
+    from splice_neural.fidelity import largest_part
+    from splice_neural.rotation_check import rotation_errors
+    from splice_neural.rotation_check import summarize as summarize_rotation
+
+    backend = make_backend("eager", model=model, device="cpu", autocast_bf16=bf16)
+    groups: dict[str, list[dict[str, Any]]] = defaultdict(list)
+    for index in evaluation_order(dataset.entries, args.procedural):
+        record = dataset[index]
+        group = "procedural" if is_procedural(record.source) else f"real/{record.category}"
+        row = rotation_errors(
+            backend, encode_record(model, record), largest_part(record), resolution=args.rotation_resolution
+        )
+        groups[group].append({"source": record.source, **row})
+        print(f"rotation {group} {record.source}: {row['errors']}", file=sys.stderr, flush=True)
+    return {group: {"median_error_degrees": summarize_rotation(rows), "rows": rows} for group, rows in groups.items()}
+
+
 def run(args: argparse.Namespace) -> int:
     """Evaluate and print the JSON report; returns the exit code."""
     import torch
@@ -163,6 +193,8 @@ def run(args: argparse.Namespace) -> int:
         groups[group].append(evaluate_record(model, record, bf16=not args.fp32, grid_sample=args.grid_sample))
         print(f"{group} {source}: {groups[group][-1]}", file=sys.stderr, flush=True)
     report = {group: summarize(rows) for group, rows in sorted(groups.items())}
+    if args.rotation:
+        report["rotation"] = rotation_report(model, dataset, args, bf16=not args.fp32)
     report["seconds"] = round(time.perf_counter() - start, 1)
     report["resolution"] = RESOLUTION
     report["grid_sample"] = args.grid_sample

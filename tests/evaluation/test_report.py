@@ -57,7 +57,10 @@ def test_quick_report_on_a_tiny_model(tiny_dataset, tmp_path) -> None:
     from splice_backends.eager import EagerBackend
 
     path = write_report(
-        tmp_path / "report", tiny_dataset, {"tiny": EagerBackend(tiny_model(seed=1))}, quick_config(),
+        tmp_path / "report",
+        tiny_dataset,
+        {"tiny": EagerBackend(tiny_model(seed=1))},
+        quick_config(),
         {"tiny-b": EagerBackend(tiny_model(seed=2))},
     )
     text = path.read_text()
@@ -102,3 +105,36 @@ def test_report_without_matplotlib_says_what_to_install(monkeypatch, tmp_path, c
         new_figure("a test figure")
     assert main(["eval", "--data", str(tmp_path), "--report", str(tmp_path / "r")]) == 2
     assert "pip install matplotlib" in capsys.readouterr().err
+
+
+def test_eval_cli_with_the_rotation_check(tiny_dataset, tmp_path, capsys) -> None:
+    from splice_apps.cli.main import main
+    from splice_neural.model.checkpoint import save_checkpoint
+
+    model = tiny_model(seed=3)
+    save_checkpoint(model, model.config, tmp_path / "ckpt")
+    out = tmp_path / "eval.json"
+    argv = [
+        "eval",
+        "--data",
+        str(tiny_dataset.root),
+        "--checkpoint",
+        str(tmp_path / "ckpt"),
+        "--procedural",
+        "1",
+        "--grid-sample",
+        "2000",
+        "--rotation",
+        "--rotation-resolution",
+        "16",
+        "--out",
+        str(out),
+    ]
+    assert main(argv) == 0
+    report = json.loads(out.read_text())
+    assert report["procedural"]["shapes"] >= 1
+    rotation = report["rotation"]["procedural"]
+    assert set(rotation["median_error_degrees"]) >= {"30", "60", "90"}
+    row = rotation["rows"][0]
+    assert set(row["errors"]) == {f"{a}{d}" for a in "xyz" for d in (30, 60, 90)}
+    assert all(v != v or 0.0 <= v <= 90.0 for v in row["errors"].values())  # NaN or an angle
