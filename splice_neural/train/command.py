@@ -28,7 +28,25 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The options of ``train`` (shared with ``python -m splice_neural.train``)."""
     parser.add_argument("--data", required=True, help="prepared data cache (holds manifest.json)")
     parser.add_argument("--out", required=True, help="output directory (metrics, checkpoint)")
-    parser.add_argument("--minutes", type=float, default=None, help="wall-clock budget (overrides the config)")
+    parser.add_argument(
+        "--minutes",
+        type=float,
+        default=None,
+        help="planned length of the whole run in minutes of training (the learning-rate schedule spans it; "
+        "set once, kept by --resume)",
+    )
+    parser.add_argument(
+        "--sitting-minutes",
+        type=float,
+        default=None,
+        metavar="M",
+        help="stop after M minutes of this sitting and save; --resume continues the same schedule",
+    )
+    parser.add_argument(
+        "--replan",
+        action="store_true",
+        help="with --resume: accept a --minutes that differs from the stored plan (the schedule re-stretches)",
+    )
     parser.add_argument(
         "--config",
         default=None,
@@ -65,12 +83,19 @@ def build_config(args: argparse.Namespace) -> Any:
 
     config = TrainConfig()
     stored = Path(args.out) / CHECKPOINT_DIR
+    resumed = False
     if args.resume and (stored / CONFIG_FILE).is_file():
         train_dict = read_checkpoint_config(stored).get("train")
         if train_dict:
-            config = TrainConfig.from_dict(train_dict)
+            config, resumed = TrainConfig.from_dict(train_dict), True
     overrides = _read_overrides(args.config)
     if args.minutes is not None:
+        if resumed and args.minutes != config.minutes and not getattr(args, "replan", False):
+            raise InvalidValueError(
+                f"--minutes {args.minutes:g}: {args.out} was planned for {config.minutes:g} minutes; --resume keeps "
+                "that plan (leave --minutes out), or pass --replan to change it (the learning-rate schedule "
+                "then re-stretches)"
+            )
         overrides["minutes"] = args.minutes
     try:
         return config.merged(overrides) if overrides else config
@@ -92,7 +117,14 @@ def run(args: argparse.Namespace) -> int:
     if len(train_records) == 0:
         raise InvalidValueError(f"--data: {data} has no training records")
     val_records = RecordDataset(data, split="test")
-    trainer = Trainer(config, train_records, val_records, args.out, resume=args.resume)
+    trainer = Trainer(
+        config,
+        train_records,
+        val_records,
+        args.out,
+        resume=args.resume,
+        sitting_minutes=getattr(args, "sitting_minutes", None),
+    )
     try:
         summary = trainer.run()
     finally:

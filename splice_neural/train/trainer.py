@@ -79,6 +79,9 @@ class Trainer:
         sampler: point sampler (default ``splice_neural.data.record.sample_training_points``).
         resume: continue from ``out_dir/checkpoint`` when it holds a training state.
         context: process placement (default: read from torchrun's environment).
+        sitting_minutes: stop this process after this long (then save, so ``resume``
+            continues); the learning-rate schedule always spans ``config.minutes`` of
+            training in total, however many sittings it takes.
     """
 
     def __init__(
@@ -90,9 +93,13 @@ class Trainer:
         sampler: Sampler | None = None,
         resume: bool = False,
         context: DistributedContext | None = None,
+        sitting_minutes: float | None = None,
     ) -> None:
         if len(train_records) == 0:
             raise InvalidValueError("no training records")
+        if sitting_minutes is not None and not sitting_minutes > 0:
+            raise InvalidValueError(f"sitting_minutes must be positive, got {sitting_minutes!r}")
+        self.sitting_seconds = None if sitting_minutes is None else 60.0 * float(sitting_minutes)
         self.config = config
         self.train_records = train_records
         self.out_dir = Path(out_dir)
@@ -158,6 +165,11 @@ class Trainer:
     def _log(self, row: dict[str, Any]) -> None:
         with open(self.out_dir / METRICS_FILE, "a", encoding="utf-8") as file:
             file.write(json.dumps(row) + "\n")
+
+    @property
+    def finished(self) -> bool:
+        """True when the planned time or step budget is already used (a resume would train 0 steps)."""
+        return self.elapsed_before >= 60.0 * self.config.minutes or 0 < self.config.max_steps <= self.step
 
     # --- steps ----------------------------------------------------------------------
     def _progress(self, elapsed: float) -> float:
@@ -227,7 +239,9 @@ class Trainer:
             self._pending = None
 
     # --- loop -----------------------------------------------------------------------
-    def _decide(self, elapsed: float, since_val: float, since_ckpt: float) -> tuple[bool, bool, bool]:
+    def _decide(
+        self, elapsed: float, since_val: float, since_ckpt: float, since_start: float = 0.0
+    ) -> tuple[bool, bool, bool]:
         """Rank 0's (stop, validate, checkpoint) for this step, shared with every rank.
 
         Training stops early enough for the final validation (as long as the last one
@@ -236,6 +250,7 @@ class Trainer:
         cfg = self.config
         reserve = self._validation_seconds if self.val_records else 0.0
         stop = elapsed + reserve >= 60.0 * cfg.minutes or 0 < cfg.max_steps <= self.step
+        stop = stop or (self.sitting_seconds is not None and since_start + reserve >= self.sitting_seconds)
         by_time = cfg.val_every_minutes > 0 and since_val >= 60 * cfg.val_every_minutes
         by_step = cfg.val_every_steps > 0 and self.step % cfg.val_every_steps == 0
         validate = (by_time or by_step) and 0 < self.step != self._validated_step
@@ -268,6 +283,13 @@ class Trainer:
 
     def _run(self) -> dict[str, Any]:
         cfg, ctx = self.config, self.context
+        if self.finished:
+            raise InvalidValueError(
+                f"nothing to train: {self.out_dir} has used {self.elapsed_before / 60:.1f} of its planned "
+                f"{cfg.minutes:g} minutes ({self.step} steps"
+                + (f" of {cfg.max_steps}" if cfg.max_steps else "")
+                + "); to train on, plan a longer run deliberately: --minutes TOTAL --replan"
+            )
         if ctx.is_main:
             self.out_dir.mkdir(parents=True, exist_ok=True)
             write_text_atomic(self.out_dir / "train_config.json", json.dumps(cfg.to_dict(), indent=2) + "\n")
@@ -284,7 +306,7 @@ class Trainer:
             while True:
                 now = time.monotonic()
                 elapsed = self.elapsed_before + now - start
-                stop, validate, checkpoint = self._decide(elapsed, now - last_val, now - last_ckpt)
+                stop, validate, checkpoint = self._decide(elapsed, now - last_val, now - last_ckpt, now - start)
                 if stop:
                     break
                 if validate:
@@ -302,7 +324,7 @@ class Trainer:
                     group["lr"] = learning_rate(cfg, self.step, self._progress(elapsed))
                 meter.add(self.train_step().cpu())
                 bar.update(1)
-                if self.step % cfg.log_every_steps == 0:
+                if self.step % cfg.log_every_steps == 0 or self.step == 1:  # a first line at once
                     row = meter.row(self.step, ctx, self.elapsed_before - start, self.optimizer.param_groups[0]["lr"])
                     if ctx.is_main:
                         self._log(row)

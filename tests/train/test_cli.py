@@ -45,6 +45,19 @@ def test_bad_config_is_a_user_error(tmp_path):
 def test_resume_reads_the_stored_config(tmp_path, tiny_train):
     stored = tiny_train(seed=11)
     save_checkpoint(SpliceModel(stored.model), stored, tmp_path / "checkpoint")
-    args = _parse(["train", "--data", "d", "--out", str(tmp_path), "--resume", "--minutes", "3"])
+    args = _parse(["train", "--data", "d", "--out", str(tmp_path), "--resume"])
     config = command.build_config(args)
-    assert config.seed == 11 and config.model == stored.model and config.minutes == 3.0
+    assert config.seed == 11 and config.model == stored.model and config.minutes == stored.minutes
+
+
+def test_resume_keeps_the_planned_length_unless_replanned(tmp_path, tiny_train):
+    stored = tiny_train(seed=11, minutes=30.0)
+    save_checkpoint(SpliceModel(stored.model), stored, tmp_path / "checkpoint")
+    same = _parse(["train", "--data", "d", "--out", str(tmp_path), "--resume", "--minutes", "30"])
+    assert command.build_config(same).minutes == 30.0
+    longer = ["train", "--data", "d", "--out", str(tmp_path), "--resume", "--minutes", "90"]
+    with pytest.raises(InvalidValueError, match="planned for 30 minutes.*--replan"):
+        command.build_config(_parse(longer))
+    assert command.build_config(_parse([*longer, "--replan"])).minutes == 90.0
+    fresh = _parse(["train", "--data", "d", "--out", str(tmp_path / "new"), "--minutes", "5", "--sitting-minutes", "2"])
+    assert command.build_config(fresh).minutes == 5.0 and fresh.sitting_minutes == 2.0

@@ -5,6 +5,7 @@ import pytest
 import torch
 from safetensors.torch import load_file
 
+from splice_core.errors import InvalidValueError
 from splice_neural.model.checkpoint import load_checkpoint, read_checkpoint_config
 from splice_neural.train.config import TrainConfig
 from splice_neural.train.synthetic_records import sample_box_points
@@ -22,7 +23,7 @@ def test_run_writes_metrics_and_a_loadable_checkpoint(tiny_train, records, tmp_p
     assert set(summary["validation"]) >= {"iou", "ghost", "edit_iou"}
     rows = [json.loads(line) for line in (tmp_path / "metrics.jsonl").read_text().splitlines()]
     kinds = [row["kind"] for row in rows]
-    assert kinds.count("train") == 2 and kinds[-2:] == ["val", "end"]
+    assert kinds.count("train") == 3 and kinds[-2:] == ["val", "end"]  # steps 1, 2 and 4 (log_every_steps=2)
     assert all(np.isfinite(row["total"]) for row in rows if row["kind"] == "train")
     model = load_checkpoint(tmp_path / "checkpoint")
     assert model.config == trainer.config.model
@@ -69,3 +70,26 @@ def test_prefetch_draws_the_same_batches(tiny_train, records, tmp_path):
         weights.append({k: v.clone() for k, v in trainer.model.state_dict().items()})
     for key in weights[0]:
         torch.testing.assert_close(weights[0][key], weights[1][key], rtol=1e-5, atol=1e-6)
+
+
+def test_a_finished_run_says_there_is_nothing_to_train(tiny_train, records, tmp_path):
+    config = tiny_train(max_steps=2, val_shapes=0)
+    _train(config, records, tmp_path)
+    with pytest.raises(InvalidValueError, match="nothing to train.*2 steps of 2.*--replan"):
+        _train(config, records, tmp_path, resume=True)
+
+
+def test_sittings_follow_one_planned_schedule(tiny_train, records, tmp_path):
+
+    config = tiny_train(minutes=1000.0, val_shapes=0, lr_warmup_steps=0, lr_final_fraction=0.0)
+    trainer = Trainer(config, records, [], tmp_path, sampler=sample_box_points, sitting_minutes=1e-4)
+    summary = trainer.run()
+    assert 1 <= summary["steps"] <= 2 and summary["elapsed_s"] < 60.0  # stopped by the sitting, then saved
+    rows = [json.loads(line) for line in (tmp_path / "metrics.jsonl").read_text().splitlines()]
+    first = next(r for r in rows if r["kind"] == "train")
+    assert first["step"] == 1  # the first step is logged at once
+    # a cosine over the planned 1000 minutes has barely moved after a sitting of seconds
+    assert first["lr"] == pytest.approx(config.lr, rel=1e-3)
+    resumed = Trainer(config, records, [], tmp_path, sampler=sample_box_points, resume=True, sitting_minutes=1e-4)
+    assert resumed.step == summary["steps"] and not resumed.finished
+    assert resumed.run()["steps"] > summary["steps"]
