@@ -27,26 +27,50 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Preprocess the real set and/or procedural shapes into training "
         "records with a manifest.json. Re-running skips shapes already done.",
     )
-    prepare.add_argument("--real", type=Path, default=None, metavar="DIR",
-                         help="real data folder with index.csv (e.g. /work/shared/data)")
-    prepare.add_argument("--procedural", type=int, default=0, metavar="N",
-                         help="procedural training shapes per category (default 0)")
-    prepare.add_argument("--procedural-test", type=int, default=0, metavar="N",
-                         help="procedural test shapes per category, seeds from "
-                         f"{PROCEDURAL_TEST_SEED} so they never overlap the training seeds (default 0)")
-    prepare.add_argument("--out", type=Path, required=True, metavar="DIR",
-                         help="output dataset folder")
-    prepare.add_argument("--voxel-res", type=int, default=32, metavar="R",
-                         help="per-part encoder voxel resolution (default 32, up to 256)")
-    prepare.add_argument("--occ-res", type=int, default=64, metavar="G",
-                         help="per-part occupancy grid resolution (default 64)")
-    prepare.add_argument("--n-surface", type=int, default=8192,
-                         help="surface samples per shape (default 8192)")
+    prepare.add_argument(
+        "--real",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="real data folder with index.csv (e.g. /work/shared/data)",
+    )
+    prepare.add_argument(
+        "--procedural", type=int, default=0, metavar="N", help="procedural training shapes per category (default 0)"
+    )
+    prepare.add_argument(
+        "--procedural-test",
+        type=int,
+        default=0,
+        metavar="N",
+        help="procedural test shapes per category, seeds from "
+        f"{PROCEDURAL_TEST_SEED} so they never overlap the training seeds (default 0)",
+    )
+    prepare.add_argument("--out", type=Path, required=True, metavar="DIR", help="output dataset folder")
+    prepare.add_argument(
+        "--voxel-res",
+        type=int,
+        default=32,
+        metavar="R",
+        help="per-part encoder voxel resolution (default 32, up to 256)",
+    )
+    prepare.add_argument(
+        "--occ-res", type=int, default=64, metavar="G", help="per-part occupancy grid resolution (default 64)"
+    )
+    prepare.add_argument("--n-surface", type=int, default=8192, help="surface samples per shape (default 8192)")
     prepare.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
-    prepare.add_argument("--method", choices=("auto", "winding", "flood"), default="auto",
-                         help="inside/outside method (default auto: flood fill for closed "
-                         "meshes, winding number otherwise)")
+    prepare.add_argument(
+        "--method",
+        choices=("auto", "winding", "flood"),
+        default="auto",
+        help="inside/outside method (default auto: flood fill for closed meshes, winding number otherwise)",
+    )
     prepare.add_argument("--workers", type=int, default=1, help="processes building records in parallel (default 1)")
+    prepare.add_argument(
+        "--distance-grids",
+        action="store_true",
+        help="also store per-part signed distance grids: sub-voxel targets for training "
+        '(train with {"subvoxel_targets": true})',
+    )
     prepare.add_argument("--quiet", action="store_true", help="no progress bar")
     prepare.set_defaults(func=run_prepare)
 
@@ -58,10 +82,19 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     encode.add_argument("datasets", type=Path, nargs="+", metavar="DIR", help="prepared dataset folders")
     encode.add_argument("--out", type=Path, required=True, metavar="FILE", help="output shape-set file (.npz)")
-    encode.add_argument("--split", choices=("train", "test", "all"), default="train",
-                        help="which split to encode (default train: never diffuse on the test split)")
-    encode.add_argument("--sources", nargs="+", default=None, metavar="SOURCE",
-                        help="only records of these sources (e.g. partnet psb procedural)")
+    encode.add_argument(
+        "--split",
+        choices=("train", "test", "all"),
+        default="train",
+        help="which split to encode (default train: never diffuse on the test split)",
+    )
+    encode.add_argument(
+        "--sources",
+        nargs="+",
+        default=None,
+        metavar="SOURCE",
+        help="only records of these sources (e.g. partnet psb procedural)",
+    )
     encode.add_argument("--checkpoint", type=Path, default=None, help="SPLICE checkpoint folder (default: bundled)")
     encode.add_argument("--quiet", action="store_true", help="no progress bar")
     encode.set_defaults(func=run_encode)
@@ -85,17 +118,26 @@ def run_prepare(args: argparse.Namespace) -> int:
             print("nothing to prepare: give --real DIR and/or --procedural N / --procedural-test N")
             return 2
         manifest = prepare_dataset(
-            items, args.out, voxel_resolution=args.voxel_res,
-            occupancy_resolution=args.occ_res, n_surface=args.n_surface, seed=args.seed,
-            method=args.method, progress=not args.quiet, workers=args.workers,
+            items,
+            args.out,
+            voxel_resolution=args.voxel_res,
+            occupancy_resolution=args.occ_res,
+            n_surface=args.n_surface,
+            seed=args.seed,
+            method=args.method,
+            progress=not args.quiet,
+            workers=args.workers,
+            distance_grids=args.distance_grids,
         )
     except ShapeDataError as exc:
         print(f"error: {exc}")
         return 1
     shapes = manifest["shapes"]
     splits = {s: sum(e["split"] == s for e in shapes) for s in ("train", "test")}
-    print(f"{len(shapes)} shapes in {args.out} (train {splits['train']}, test "
-          f"{splits['test']}); {len(manifest['failed'])} failed")
+    print(
+        f"{len(shapes)} shapes in {args.out} (train {splits['train']}, test "
+        f"{splits['test']}); {len(manifest['failed'])} failed"
+    )
     return 0
 
 

@@ -46,6 +46,7 @@ def prepare_dataset(
     method: str = "auto",
     progress: bool = True,
     workers: int = 1,
+    distance_grids: bool = False,
 ) -> dict[str, Any]:
     """Build and store a :class:`TrainingRecord` for every item not done yet.
 
@@ -58,6 +59,7 @@ def prepare_dataset(
             results do not depend on order, resumption or the number of workers.
         workers: processes building records in parallel (each item's ``load`` must be
             picklable, as the built-in sources' are).
+        distance_grids: also store per-part signed distance grids (sub-voxel targets).
     Returns:
         The manifest (also written to ``out_dir/manifest.json``).
     Raises:
@@ -76,10 +78,11 @@ def prepare_dataset(
         "seed": int(seed),
         "method": str(method),
     }
+    if distance_grids:  # only when asked, so caches prepared without them keep their config
+        config["distance_grids"] = True
     manifest = _read_manifest(out) if (out / MANIFEST).is_file() else None
     if manifest is None:
-        manifest = {"format": FORMAT_NAME, "version": FORMAT_VERSION, "config": config,
-                    "shapes": [], "failed": []}
+        manifest = {"format": FORMAT_NAME, "version": FORMAT_VERSION, "config": config, "shapes": [], "failed": []}
     elif manifest.get("config") != config:
         raise ShapeDataError(
             f"{out / MANIFEST}: prepared with config {manifest.get('config')}, asked for "
@@ -91,8 +94,14 @@ def prepare_dataset(
     manifest["shapes"] = [e for e in manifest["shapes"] if e["key"] in done]
     todo = [item for item in items if item.key not in done]
     build = functools.partial(
-        _prepare_one, out=out, seed=seed, voxel_resolution=voxel_resolution,
-        occupancy_resolution=occupancy_resolution, n_surface=n_surface, method=method,
+        _prepare_one,
+        out=out,
+        seed=seed,
+        voxel_resolution=voxel_resolution,
+        occupancy_resolution=occupancy_resolution,
+        n_surface=n_surface,
+        method=method,
+        distance_grids=distance_grids,
     )
     with contextlib.ExitStack() as stack:
         if workers > 1 and len(todo) > 1:
@@ -115,23 +124,35 @@ def prepare_dataset(
 
 
 def _prepare_one(
-    item: ShapeItem, out: Path, seed: int, voxel_resolution: int, occupancy_resolution: int,
-    n_surface: int, method: str,
+    item: ShapeItem,
+    out: Path,
+    seed: int,
+    voxel_resolution: int,
+    occupancy_resolution: int,
+    n_surface: int,
+    method: str,
+    distance_grids: bool = False,
 ) -> dict[str, Any]:
     """Build and save one record; returns its manifest entry, or ``{"key", "error"}``."""
     start = time.perf_counter()
     rng = np.random.default_rng([seed, zlib.crc32(item.key.encode())])
     try:
         mesh = item.load()
-        record = build_record(mesh, voxel_resolution, occupancy_resolution, n_surface, rng, method=method)
+        record = build_record(
+            mesh, voxel_resolution, occupancy_resolution, n_surface, rng, method=method, distance_grids=distance_grids
+        )
     except ShapeDataError as exc:
         return {"key": item.key, "error": str(exc)}
     file = f"records/{item.key}.npz"
     (out / file).parent.mkdir(parents=True, exist_ok=True)
     save_record(record, out / file)
     return {
-        "key": item.key, "file": file, "category": item.category, "split": item.split,
-        "source": item.source, "n_parts": record.n_parts,
+        "key": item.key,
+        "file": file,
+        "category": item.category,
+        "split": item.split,
+        "source": item.source,
+        "n_parts": record.n_parts,
         "seconds": round(time.perf_counter() - start, 3),
     }
 
@@ -166,6 +187,5 @@ def _check_splits(items: list[ShapeItem], manifest: dict[str, Any]) -> None:
         previous = split_of.setdefault(item.key, item.split)
         if previous != item.split:
             raise ShapeDataError(
-                f"shape {item.key} appears in split {previous!r} and {item.split!r}; "
-                "train and test must stay disjoint"
+                f"shape {item.key} appears in split {previous!r} and {item.split!r}; train and test must stay disjoint"
             )

@@ -33,7 +33,7 @@ from pathlib import Path
 import attrs
 import numpy as np
 
-from splice_neural.data.cell_grid import OCCUPANCY_BOUNDS
+from splice_neural.data.cell_grid import OCCUPANCY_BOUNDS, voxel_size
 from splice_neural.data.errors import ShapeDataError
 from splice_neural.data.record_build import build_record
 from splice_neural.data.record_query import occupancy_at, sample_training_points
@@ -72,6 +72,9 @@ class TrainingRecord:
         surface_part: (M,) int64 part of each surface sample.
         part_labels: one label per part; category, source: metadata.
         occupancy_bounds: (2, 3) float64 box of the occupancy grids.
+        distance_grids: optional (P, G, G, G) float16 signed distance of each part's
+            surface at the occupancy grid's cell centres, negative inside, clamped to a
+            band (:mod:`~.distance_grid`): sub-voxel training targets.
     """
 
     part_voxels: np.ndarray = attrs.field(converter=lambda v: np.asarray(v, dtype=bool))
@@ -83,6 +86,9 @@ class TrainingRecord:
     category: str = "unknown"
     source: str = ""
     occupancy_bounds: np.ndarray = attrs.field(factory=OCCUPANCY_BOUNDS.copy, converter=_bounds)
+    distance_grids: np.ndarray | None = attrs.field(
+        default=None, converter=lambda v: None if v is None else np.asarray(v, np.float16)
+    )
     #: (P, 2, 3) float64 [min, max] corners of each part's occupied voxels (derived)
     part_boxes: np.ndarray = attrs.field(init=False, repr=False)
     #: (G, G, G) int16 owner of each voxel: part id, -1 empty, -2 several parts (derived)
@@ -101,27 +107,35 @@ class TrainingRecord:
             if array.ndim != ndim or array.shape[0] != p or len(set(array.shape[1:])) != 1:
                 raise ShapeDataError(f"{at}{name} must be ({p}, R, R, R), got {array.shape}")
         if self.part_centroids.shape != (p, 3):
-            raise ShapeDataError(f"{at}part_centroids must be ({p}, 3), got "
-                                 f"{self.part_centroids.shape}")
+            raise ShapeDataError(f"{at}part_centroids must be ({p}, 3), got {self.part_centroids.shape}")
         m = len(self.surface_points)
         if self.surface_points.shape != (m, 3) or self.surface_part.shape != (m,):
-            raise ShapeDataError(f"{at}surface_points (M, 3) and surface_part (M,) mismatch: "
-                                 f"{self.surface_points.shape} vs {self.surface_part.shape}")
+            raise ShapeDataError(
+                f"{at}surface_points (M, 3) and surface_part (M,) mismatch: "
+                f"{self.surface_points.shape} vs {self.surface_part.shape}"
+            )
         if m and (self.surface_part.min() < 0 or self.surface_part.max() >= p):
             raise ShapeDataError(f"{at}surface_part ids must lie in 0..{p - 1}")
         if np.any(np.diff(self.surface_part) < 0):
             raise ShapeDataError(f"{at}surface samples must be sorted by part (part-major)")
-        for name, array in (("part_centroids", self.part_centroids),
-                            ("surface_points", self.surface_points)):
+        for name, array in (("part_centroids", self.part_centroids), ("surface_points", self.surface_points)):
             if not np.all(np.isfinite(array)):
                 raise ShapeDataError(f"{at}{name} contain non-finite values")
-        if self.occupancy_bounds.shape != (2, 3) or not np.all(
-            self.occupancy_bounds[1] > self.occupancy_bounds[0]
-        ):
+        if self.occupancy_bounds.shape != (2, 3) or not np.all(self.occupancy_bounds[1] > self.occupancy_bounds[0]):
             raise ShapeDataError(f"{at}occupancy_bounds must be (2, 3) with max > min")
-        object.__setattr__(self, "part_boxes", _occupied_boxes(self.occupancy_grids,
-                                                              self.occupancy_bounds))
+        if self.distance_grids is not None and self.distance_grids.shape != self.occupancy_grids.shape:
+            raise ShapeDataError(
+                f"{at}distance_grids must be {self.occupancy_grids.shape}, got {self.distance_grids.shape}"
+            )
+        object.__setattr__(self, "part_boxes", _occupied_boxes(self.occupancy_grids, self.occupancy_bounds))
         object.__setattr__(self, "label_grid", _owner_grid(self.occupancy_grids))
+
+    @property
+    def distance_boxes(self) -> np.ndarray:
+        """(P, 2, 3) part boxes grown by the distance band: where interpolated distances
+        can be negative (a surface between cell centres can lie just outside the occupied cells)."""
+        pad = voxel_size(self.occupancy_bounds, self.occupancy_resolution)
+        return self.part_boxes + np.stack([-pad, pad])[None]
 
     @property
     def n_parts(self) -> int:
@@ -188,6 +202,7 @@ def save_record(record: TrainingRecord, path: str | Path) -> None:
         centroids=record.part_centroids.astype(np.float32),
         surface_points=record.surface_points.astype(np.float32),
         surface_part=record.surface_part.astype(np.int32),
+        **({} if record.distance_grids is None else {"distance": record.distance_grids.astype(np.float16)}),
     )
     os.replace(tmp, path)
 
@@ -230,6 +245,7 @@ def load_record(path: str | Path) -> TrainingRecord:
             category=meta.get("category", "unknown"),
             source=meta.get("source", ""),
             occupancy_bounds=meta["occupancy_bounds"],
+            distance_grids=arrays.get("distance"),
         )
     except (KeyError, ValueError) as exc:
         raise ShapeDataError(f"{path}: inconsistent record ({exc})") from exc

@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from splice_neural.data.cell_grid import OCCUPANCY_BOUNDS, voxel_size
+from splice_neural.data.distance_grid import part_distance_grids
 from splice_neural.data.errors import ShapeDataError
 from splice_neural.data.occupancy import Method, PartRule, part_occupancy
 from splice_neural.data.part_voxels import occupancy_centroid, part_voxel_grid
@@ -30,6 +31,7 @@ def build_record(
     method: Method = "auto",
     part_rule: PartRule = "auto",
     min_points_per_part: int = 64,
+    distance_grids: bool = False,
 ) -> TrainingRecord:
     """Preprocess one canonical-frame mesh into a :class:`~.record.TrainingRecord`.
 
@@ -42,6 +44,8 @@ def build_record(
     Args:
         mesh: a mesh inside [-0.5, 0.5]^3 (see :func:`~.canonical.canonicalize`).
         rng: randomness for the surface samples (default: ``default_rng(0)``).
+        distance_grids: also store each part's signed distance at the occupancy cell
+            centres (:mod:`~.distance_grid`), for sub-voxel training targets.
     Raises:
         ShapeDataError: the mesh is not in the canonical box.
     """
@@ -64,11 +68,16 @@ def build_record(
     dense_part = mesh.face_part[face]
     order = np.argsort(dense_part, kind="stable")
     starts = np.searchsorted(dense_part[order], np.arange(mesh.n_parts + 1))
-    voxels = np.stack([
-        part_voxel_grid(grids[k], bounds, dense[order[starts[k] : starts[k + 1]]],
-                        centroids[k], voxel_resolution)
-        for k in range(mesh.n_parts)
-    ])
+    voxels = np.stack(
+        [
+            part_voxel_grid(grids[k], bounds, dense[order[starts[k] : starts[k + 1]]], centroids[k], voxel_resolution)
+            for k in range(mesh.n_parts)
+        ]
+    )
+    distances = None
+    if distance_grids:
+        normals = _face_normals(mesh)[face[order]]
+        distances = part_distance_grids(grids, bounds, dense[order], dense_part[order], normals)
     points, part = sample_surface(mesh, n_surface, rng, min_points_per_part)
     return TrainingRecord(
         part_voxels=voxels,
@@ -80,4 +89,13 @@ def build_record(
         category=mesh.category,
         source=mesh.source,
         occupancy_bounds=bounds,
+        distance_grids=distances,
     )
+
+
+def _face_normals(mesh: SegmentedMesh) -> np.ndarray:
+    """(F, 3) unit normals of the mesh's triangles (zero for degenerate ones)."""
+    a, b, c = (mesh.vertices[mesh.faces[:, k]] for k in range(3))
+    normals = np.cross(b - a, c - a)
+    length = np.linalg.norm(normals, axis=1, keepdims=True)
+    return np.divide(normals, length, out=np.zeros_like(normals), where=length > 0)

@@ -12,7 +12,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 from scipy.spatial import cKDTree
 
-from splice_core.errors import InvalidValueError
+from splice_core.errors import InvalidValueError, ShapeDataError
+from splice_neural.data.distance_grid import interpolate_distance
 
 if TYPE_CHECKING:
     from splice_neural.data.record import TrainingRecord
@@ -21,9 +22,7 @@ if TYPE_CHECKING:
 _BRUTE_FORCE_PAIRS = 1 << 16
 
 
-def _check_transforms(
-    record: TrainingRecord, part_transforms: np.ndarray | None
-) -> np.ndarray | None:
+def _check_transforms(record: TrainingRecord, part_transforms: np.ndarray | None) -> np.ndarray | None:
     if part_transforms is None:
         return None
     t = np.asarray(part_transforms, dtype=np.float64)
@@ -40,6 +39,7 @@ def occupancy_under_transforms(
     points: np.ndarray,
     part_transforms: np.ndarray | None = None,
     part_boxes: np.ndarray | None = None,
+    distance_grids: np.ndarray | None = None,
 ) -> np.ndarray:
     """Occupancy of every part at every point after per-part transforms: ``occ_i(T_i⁻¹ x)``.
 
@@ -56,6 +56,10 @@ def occupancy_under_transforms(
         part_boxes: optional (P, 2, 3) bounding boxes of each part's occupied cells in
             the untransformed frame; when given, each part is only tested on the points
             inside its transformed box (much faster for small parts).
+        distance_grids: optional (P, G, G, G) signed distances at the same cell centres
+            (:mod:`splice_neural.data.distance_grid`); when given, a point is inside where
+            their trilinear interpolation is negative: a surface between cell centres,
+            not a staircase. ``part_boxes`` must then cover the band around each part.
     Returns:
         (P, N) bool.
     """
@@ -92,14 +96,32 @@ def occupancy_under_transforms(
         scaled = (points[rows] @ inverse[p, :3, :3].T + inverse[p, :3, 3] - lo) * scale
         ix, iy, iz = scaled[:, 0], scaled[:, 1], scaled[:, 2]
         valid = (ix >= 0) & (ix < g) & (iy >= 0) & (iy < g) & (iz >= 0) & (iz < g)
+        if distance_grids is not None:
+            rows = rows[valid]
+            inside[p, rows] = interpolate_distance(distance_grids[p], scaled[valid] - 0.5) < 0
+            continue
         rows, ix, iy, iz = rows[valid], ix[valid], iy[valid], iz[valid]
         flat = (ix.astype(np.intp) * g + iy.astype(np.intp)) * g + iz.astype(np.intp)
         inside[p, rows] = flat_grids[p, flat]
     return inside
 
 
-def _lookup(record: TrainingRecord, points: np.ndarray, transforms: np.ndarray | None) -> np.ndarray:
-    """(P, N) bool: is point n inside part p (after part p's inverse transform)?"""
+def _lookup(
+    record: TrainingRecord, points: np.ndarray, transforms: np.ndarray | None, use_distance: bool = False
+) -> np.ndarray:
+    """(P, N) bool: is point n inside part p (after part p's inverse transform)?
+
+    With ``use_distance`` the record's signed distance grids decide (sub-voxel surface).
+    """
+    if use_distance:
+        return occupancy_under_transforms(
+            record.occupancy_grids,
+            record.occupancy_bounds,
+            points,
+            transforms,
+            part_boxes=record.distance_boxes,
+            distance_grids=record.distance_grids,
+        )
     return occupancy_under_transforms(
         record.occupancy_grids, record.occupancy_bounds, points, transforms, part_boxes=record.part_boxes
     )
@@ -109,9 +131,7 @@ def _lookup(record: TrainingRecord, points: np.ndarray, transforms: np.ndarray |
 _CORNERS = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)])
 
 
-def transformed_samples(
-    record: TrainingRecord, transforms: np.ndarray | None
-) -> np.ndarray:
+def transformed_samples(record: TrainingRecord, transforms: np.ndarray | None) -> np.ndarray:
     """(M, 3) float64 surface samples moved by their part's transform."""
     samples = record.surface_points.astype(np.float64)
     if transforms is None:
@@ -128,6 +148,7 @@ def occupancy_at(
     record: TrainingRecord,
     points: np.ndarray,
     part_transforms: np.ndarray | None = None,
+    use_distance: bool = False,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Occupancy of the (possibly edited) shape at ``points``.
 
@@ -136,6 +157,8 @@ def occupancy_at(
         points: (N, 3) float query points (canonical frame).
         part_transforms: optional (P, 4, 4) affine transforms applied to each part's
             geometry (None = identity); usually similarities.
+        use_distance: decide by the record's signed distance grids (sub-voxel surface;
+            the record must have them) instead of the nearest occupancy cell.
     Returns:
         occ: (N,) bool, ``OR_i occ_i(T_i^-1 x)``;
         part: (N,) int64 owning part, -1 outside. Where several parts contain a point,
@@ -143,7 +166,16 @@ def occupancy_at(
     """
     points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     transforms = _check_transforms(record, part_transforms)
-    return _occupancy(record, points, transforms, None)
+    _check_distance(record, use_distance)
+    return _occupancy(record, points, transforms, None, use_distance)
+
+
+def _check_distance(record: TrainingRecord, use_distance: bool) -> None:
+    if use_distance and record.distance_grids is None:
+        raise ShapeDataError(
+            f"{record.source or 'record'}: no signed distance grids for sub-voxel targets; "
+            "prepare the data cache with --distance-grids"
+        )
 
 
 def _occupancy(
@@ -151,9 +183,10 @@ def _occupancy(
     points: np.ndarray,
     transforms: np.ndarray | None,
     samples: np.ndarray | None,
+    use_distance: bool = False,
 ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`occupancy_at` on validated input; ``samples`` = transformed samples or None."""
-    if transforms is None:  # fast path: one lookup in the precomputed owner grid
+    if transforms is None and not use_distance:  # fast path: one lookup in the precomputed owner grid
         lo, hi = record.occupancy_bounds
         g = record.occupancy_resolution
         scaled = (points - lo) * (g / (hi - lo))
@@ -168,7 +201,7 @@ def _occupancy(
             samples = transformed_samples(record, None)
             part[conflict] = _nearest_owner(record, points[conflict], inside, samples)
         return part >= 0, part
-    inside = _lookup(record, points, transforms)  # (P, N)
+    inside = _lookup(record, points, transforms, use_distance)  # (P, N)
     count = inside.sum(axis=0)
     occ = count > 0
     part = np.where(occ, np.argmax(inside, axis=0), -1).astype(np.int64)
@@ -219,6 +252,7 @@ def sample_training_points(
     n_surface: int = 3000,
     sigma: float = 0.02,
     bounds: np.ndarray | None = None,
+    use_distance: bool = False,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Balanced occupancy supervision for one (possibly edited) shape.
 
@@ -227,7 +261,9 @@ def sample_training_points(
     and jittered by N(0, sigma^2 I). As in the paper, the set is then resampled to be
     balanced: half of the ``n_uniform + n_surface`` returned points are inside and
     half outside (extra inside points come from further jittered surface samples, and
-    only if those run out are inside points repeated).
+    only if those run out are inside points repeated). With ``use_distance`` the labels
+    come from the record's signed distance grids (sub-voxel surface, see
+    :func:`occupancy_at`).
 
     Returns:
         points: (N, 3) float32; occ: (N,) float32 in {0, 1}; part: (N,) int64 (-1
@@ -235,6 +271,7 @@ def sample_training_points(
     """
     lo, hi = np.asarray(record.occupancy_bounds if bounds is None else bounds, np.float64)
     transforms = _check_transforms(record, part_transforms)
+    _check_distance(record, use_distance)
     n_total = n_uniform + n_surface
     n_in = n_total // 2
     n_out = n_total - n_in
@@ -246,14 +283,14 @@ def sample_training_points(
         return base + rng.normal(0.0, sigma, base.shape)
 
     points = np.concatenate([lo + rng.random((n_uniform, 3)) * (hi - lo), near_surface(n_surface)])
-    occ, part = _occupancy(record, points, transforms, samples)
+    occ, part = _occupancy(record, points, transforms, samples, use_distance)
     inside_pts, inside_part = [points[occ]], [part[occ]]
     have = int(occ.sum())
     for _ in range(4):  # top up inside points from the surface band
         if have >= n_in:
             break
         extra = near_surface(2 * (n_in - have) + 64)
-        e_occ, e_part = _occupancy(record, extra, transforms, samples)
+        e_occ, e_part = _occupancy(record, extra, transforms, samples, use_distance)
         inside_pts.append(extra[e_occ])
         inside_part.append(e_part[e_occ])
         have += int(e_occ.sum())
@@ -263,7 +300,7 @@ def sample_training_points(
         if len(out_pts) >= n_out:
             break
         extra = lo + rng.random((2 * (n_out - len(out_pts)) + 64, 3)) * (hi - lo)
-        extra_occ = _occupancy(record, extra, transforms, samples)[0]
+        extra_occ = _occupancy(record, extra, transforms, samples, use_distance)[0]
         out_pts = np.concatenate([out_pts, extra[~extra_occ]])
 
     take_in = _take(rng, len(in_pts), n_in)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import functools
 import weakref
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -22,10 +23,13 @@ from splice_neural.train.targets import voxel_moments
 Sampler = Callable[..., tuple[np.ndarray, np.ndarray, np.ndarray]]
 
 
-def default_sampler() -> Sampler:
-    """``splice_neural.data.record.sample_training_points`` (imported when first needed)."""
+def default_sampler(subvoxel_targets: bool = False) -> Sampler:
+    """``splice_neural.data.record.sample_training_points`` (imported when first needed);
+    with ``subvoxel_targets`` its labels come from the records' signed distance grids."""
     from splice_neural.data.record import sample_training_points
 
+    if subvoxel_targets:
+        return functools.partial(sample_training_points, use_distance=True)
     return sample_training_points
 
 

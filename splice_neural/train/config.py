@@ -93,6 +93,10 @@ class TrainConfig:
     n_surface: int = attrs.field(default=2048, validator=v.ge(0))
     """Query points per shape drawn near the surface (Gaussian noise ``surface_sigma``)."""
     surface_sigma: float = attrs.field(default=0.02, validator=v.gt(0.0))
+    subvoxel_targets: bool = False
+    """Label training points by the records' signed distance grids (a surface between
+    cell centres) instead of the nearest occupancy cell (a 64³ staircase); needs a cache
+    prepared with ``--distance-grids``."""
     """Standard deviation of the near-surface noise (paper: 0.02)."""
     max_parts: int = attrs.field(default=0, validator=v.ge(0))
     """Cap on parts per shape (random subset, target recomputed); 0 = no cap."""

@@ -103,7 +103,7 @@ class Trainer:
         self.config = config
         self.train_records = train_records
         self.out_dir = Path(out_dir)
-        self.sampler = sampler or default_sampler()
+        self.sampler = sampler or default_sampler(config.subvoxel_targets)
         self.context = context or DistributedContext.from_environment(config.device)
         n_val = min(config.val_shapes, len(val_records)) if self.context.is_main else 0
         self.val_records = [val_records[i] for i in range(n_val)]
