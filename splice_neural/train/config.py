@@ -130,6 +130,10 @@ class TrainConfig:
     """Adam betas."""
     weight_decay: float = attrs.field(default=0.0, validator=v.ge(0.0))
     """Adam weight decay (L2)."""
+    ema_decay: float = attrs.field(default=0.0, validator=[v.ge(0.0), v.lt(1.0)])
+    """Exponential moving average of the weights (e.g. 0.999; 0 = off). When on, validation
+    and the checkpoint's ``weights.safetensors`` use the average; the raw weights are
+    kept beside them for ``--resume``."""
     grad_clip: float = attrs.field(default=1.0, validator=v.ge(0.0))
     """Global gradient-norm clip; 0 = off."""
     minutes: float = attrs.field(default=90.0, validator=v.gt(0.0))

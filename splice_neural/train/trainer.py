@@ -15,11 +15,12 @@ Output directory layout::
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
@@ -32,7 +33,7 @@ from tqdm import tqdm
 
 from splice_core.atomic import write_atomic, write_text_atomic
 from splice_core.errors import InvalidValueError
-from splice_neural.checkpoint_files import WEIGHTS_FILE
+from splice_neural.checkpoint_files import WEIGHTS_FILE, state_blob
 from splice_neural.model.checkpoint import save_checkpoint
 from splice_neural.model.network import SpliceModel
 from splice_neural.torch_state import torch_run_state
@@ -50,6 +51,8 @@ from splice_neural.train.validate import evaluate
 
 CHECKPOINT_DIR = "checkpoint"
 OPTIMIZER_FILE = "optimizer.pt"
+#: With ``ema_decay``: the raw (not averaged) weights, for resuming.
+RAW_WEIGHTS_FILE = "raw_weights.safetensors"
 STATE_FILE = "train_state.json"
 METRICS_FILE = "metrics.jsonl"
 
@@ -122,6 +125,10 @@ class Trainer:
             weight_decay=config.weight_decay,
             foreach=True,
         )
+        # float32 running average of every floating-point tensor of the state dict
+        self.ema: dict[str, torch.Tensor] | None = (
+            {k: v.detach().float().clone() for k, v in self.model.state_dict().items()} if config.ema_decay else None
+        )
         self.step = 0
         self.elapsed_before = 0.0
         self.last_validation: dict[str, float] = {}
@@ -144,6 +151,9 @@ class Trainer:
             return
         state = json.loads(state_path.read_text(encoding="utf-8"))
         weights = load_file(str(self.checkpoint_dir / WEIGHTS_FILE), device="cpu")
+        if self.ema is not None:  # the checkpoint's weights are the average; the raw ones lie beside
+            self.ema = {k: v.float().to(self.device) for k, v in weights.items()}
+            weights = load_file(str(self.checkpoint_dir / RAW_WEIGHTS_FILE), device="cpu")
         self.model.load_state_dict(weights, strict=True)
         optimizer_state = torch.load(self.checkpoint_dir / OPTIMIZER_FILE, map_location=self.device, weights_only=True)
         self.optimizer.load_state_dict(optimizer_state)
@@ -155,7 +165,11 @@ class Trainer:
     def save(self, elapsed: float) -> None:
         """Write weights + config, optimizer state, then the training state (main process)."""
         metadata = {"step": self.step, "elapsed_s": elapsed, "validation": self.last_validation}
-        save_checkpoint(self.model, self.config, self.checkpoint_dir, metadata=metadata)
+        with self._averaged_weights():
+            save_checkpoint(self.model, self.config, self.checkpoint_dir, metadata=metadata)
+        if self.ema is not None:
+            blob = state_blob({k: v.float() for k, v in self.model.state_dict().items()}, "splice-raw-weights", 1)
+            write_atomic(self.checkpoint_dir / RAW_WEIGHTS_FILE, lambda file: file.write(blob))
         write_atomic(
             self.checkpoint_dir / OPTIMIZER_FILE,
             lambda file: torch.save(self.optimizer.state_dict(), file),
@@ -215,8 +229,34 @@ class Trainer:
         if cfg.grad_clip > 0:
             torch.nn.utils.clip_grad_norm_(self.model.parameters(), cfg.grad_clip)
         self.optimizer.step()
+        if self.ema is not None:
+            self._update_average()
         self.step += 1
         return components
+
+    @torch.no_grad()
+    def _update_average(self) -> None:
+        # warm-up (1 + step) / (10 + step): early averages do not remember the random start
+        decay = min(self.config.ema_decay, (1.0 + self.step) / (10.0 + self.step))
+        for name, value in self.model.state_dict().items():
+            average = self.ema[name]
+            if value.is_floating_point():
+                average.mul_(decay).add_(value.detach().float(), alpha=1.0 - decay)
+            else:
+                average.copy_(value)
+
+    @contextlib.contextmanager
+    def _averaged_weights(self) -> Iterator[None]:
+        """Within the block the model holds the averaged weights (no-op without EMA)."""
+        if self.ema is None:
+            yield
+            return
+        raw = {k: v.detach().clone() for k, v in self.model.state_dict().items()}
+        self.model.load_state_dict({k: v.to(raw[k].dtype) for k, v in self.ema.items()})
+        try:
+            yield
+        finally:
+            self.model.load_state_dict(raw)
 
     def validate(self, resolution: int | None = None) -> dict[str, float]:
         """Evaluate on the validation records (main process only)."""
@@ -224,7 +264,10 @@ class Trainer:
             return {}
         self.model.eval()
         try:
-            metrics = evaluate(self.model, self.val_records, resolution or self.config.val_resolution, self.config.bf16)
+            with self._averaged_weights():
+                metrics = evaluate(
+                    self.model, self.val_records, resolution or self.config.val_resolution, self.config.bf16
+                )
         finally:
             self.model.train()
         self.last_validation = metrics

@@ -93,3 +93,19 @@ def test_sittings_follow_one_planned_schedule(tiny_train, records, tmp_path):
     resumed = Trainer(config, records, [], tmp_path, sampler=sample_box_points, resume=True, sitting_minutes=1e-4)
     assert resumed.step == summary["steps"] and not resumed.finished
     assert resumed.run()["steps"] > summary["steps"]
+
+
+def test_weight_average_ships_and_resumes_exactly(tiny_train, records, tmp_path):
+    config = tiny_train(max_steps=4, val_shapes=0, lr_final_fraction=1.0, ema_decay=0.9)
+    _train(config, records, tmp_path / "straight")
+    _train(config.merged({"max_steps": 2}), records, tmp_path / "split")
+    _train(config, records, tmp_path / "split", resume=True)
+    for name in ("weights.safetensors", "raw_weights.safetensors"):
+        a = load_file(str(tmp_path / "straight" / "checkpoint" / name))
+        b = load_file(str(tmp_path / "split" / "checkpoint" / name))
+        for key in a:
+            torch.testing.assert_close(a[key], b[key], rtol=1e-5, atol=1e-6)
+    averaged = load_file(str(tmp_path / "straight" / "checkpoint" / "weights.safetensors"))
+    raw = load_file(str(tmp_path / "straight" / "checkpoint" / "raw_weights.safetensors"))
+    assert any(not torch.equal(averaged[k], raw[k]) for k in raw)  # the checkpoint holds the average
+    assert load_checkpoint(tmp_path / "straight" / "checkpoint") is not None
