@@ -22,6 +22,7 @@ import argparse
 import json
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -151,11 +152,52 @@ def pose_input_stats(model, dataset: RecordDataset, indices: list[int]) -> dict:
     return {f"{key}_relative_change_median": float(np.median(v)) for key, v in ratios.items()}
 
 
+def target_floor(dataset: RecordDataset, shared_data: Path, resolution: int = 128, limit: int = 13) -> dict:
+    """CD ×1000 of the training targets themselves against the ground-truth mesh.
+
+    The target of each real test record is sampled on a ``resolution``³ grid twice: by
+    the nearest occupancy cell (the 64³ staircase every network so far learned) and by
+    the signed distance grids (sub-voxel); each is meshed with marching cubes and
+    compared with the real mesh by the evaluation protocol (normalise, ICP, CD).
+    """
+    from skimage.measure import marching_cubes
+
+    from splice_neural.data import load_canonical
+    from splice_neural.metrics import compare_meshes
+
+    lo, hi = np.asarray(dataset[0].occupancy_bounds)[:, 0]
+    axis = np.linspace(lo, hi, resolution)
+    points = np.stack(np.meshgrid(axis, axis, axis, indexing="ij"), -1).reshape(-1, 3)
+    spacing = (hi - lo) / (resolution - 1)
+    rows = {"voxel": [], "subvoxel": []}
+    real = [i for i, e in enumerate(dataset.entries) if str(e["key"]).startswith("real/")][:limit]
+    for index in real:
+        record = dataset[index]
+        _, category, name = str(dataset.entries[index]["key"]).split("/")
+        gt = load_canonical(shared_data / category / "test" / f"{name}.npz")
+        for kind, use_distance in (("voxel", False), ("subvoxel", True)):
+            occ, _ = occupancy_at(record, points, use_distance=use_distance)
+            volume = np.pad(occ.reshape((resolution,) * 3).astype(np.float32), 1)
+            verts, faces, _, _ = marching_cubes(volume, level=0.5)
+            verts = (verts - 1.0) * spacing + lo
+            rows[kind].append(compare_meshes((verts, faces), (gt.vertices, gt.faces))["cd"])
+    return {f"{kind}_target_cd_median": float(np.median(values)) for kind, values in rows.items() if values} | {
+        "shapes": len(real),
+        "resolution": resolution,
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data", required=True, help="prepared data cache")
     parser.add_argument("--checkpoint", default=None, help="checkpoint (default: bundled)")
     parser.add_argument("--records", type=int, default=24, help="training records to measure (spread over the set)")
+    parser.add_argument(
+        "--distance-data",
+        default=None,
+        help="a cache prepared with --distance-grids: also measure the targets' own floor on its real test shapes",
+    )
+    parser.add_argument("--shared-data", type=Path, default=Path("../shared/data"), help="the real meshes")
     args = parser.parse_args(argv)
     torch.set_num_threads(max(1, torch.get_num_threads()))
     start = time.perf_counter()
@@ -172,6 +214,8 @@ def main(argv: list[str] | None = None) -> int:
         "pose_input": pose_input_stats(model, train, indices[:8]),
         "records": len(indices),
     }
+    if args.distance_data:
+        out["target_floor"] = target_floor(RecordDataset(args.distance_data, split="test"), args.shared_data)
     out["seconds"] = round(time.perf_counter() - start, 1)
     print(json.dumps(out, indent=2))
     return 0
