@@ -8,8 +8,10 @@ from __future__ import annotations
 
 import argparse
 import json
+from collections.abc import Iterable
 from pathlib import Path
 
+from splice_core.diffusion_service import DIFFUSION_SERVICE
 from splice_core.editor import Editor
 from splice_core.errors import InvalidValueError
 from splice_core.file_format import load_shape
@@ -77,6 +79,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
     replay = subparsers.add_parser("replay", help="re-run a session's edits from its original shape and check them")
     replay.add_argument("session", type=Path)
+    replay.add_argument(
+        "--diffusion", type=Path, default=None, metavar="DIR",
+        help="diffusion checkpoint for refine/vary steps (default: the bundled one)",
+    )
     replay.set_defaults(func=run_replay)
 
 
@@ -89,24 +95,26 @@ def run_new(args: argparse.Namespace) -> int:
     return 0
 
 
-def _services(op_class: type, args: argparse.Namespace) -> dict:
-    """Load the services an op declares it needs (only those)."""
+def _services(op_classes: Iterable[type], args: argparse.Namespace) -> dict:
+    """Load the services the given ops declare they need (only those, once each)."""
     services = {}
-    if "diffusion" in op_class.services:
+    needing = sorted({c.name for c in op_classes if DIFFUSION_SERVICE in c.services})
+    if needing:
+        from splice_neural.checkpoint_files import CONFIG_FILE
         from splice_neural.diffusion.checkpoint import DEFAULT_DIFFUSION_DIR, load_diffusion
 
         directory = args.diffusion or DEFAULT_DIFFUSION_DIR
-        if not (Path(directory) / "config.json").is_file():
+        if not (Path(directory) / CONFIG_FILE).is_file():
             raise InvalidValueError(
-                f"{args.op!r} needs a diffusion checkpoint; none in {directory} (see `splice diffusion-train`)"
+                f"{', '.join(needing)} needs a diffusion checkpoint; none in {directory} (see `splice diffusion-train`)"
             )
-        services["diffusion"] = load_diffusion(directory)
+        services[DIFFUSION_SERVICE] = load_diffusion(directory)
     return services
 
 
 def run_edit(args: argparse.Namespace) -> int:
     editor = Editor.open(args.session)
-    editor.services.update(_services(editor.registry.op_class(args.op), args))
+    editor.services.update(_services([editor.registry.op_class(args.op)], args))
     for pair in args.reference:
         name, sep, file = pair.partition("=")
         if not sep:
@@ -134,6 +142,8 @@ def run_refine(args: argparse.Namespace) -> int:
 
 
 def run_undo_redo(args: argparse.Namespace) -> int:
+    if args.steps < 1:
+        raise InvalidValueError(f"-n/--steps: expected a whole number >= 1, got {args.steps}")
     editor = Editor.open(args.session)
     step = editor.undo if args.action == "undo" else editor.redo
     for _ in range(args.steps):
@@ -183,6 +193,8 @@ def run_show(args: argparse.Namespace) -> int:
 
 def run_replay(args: argparse.Namespace) -> int:
     editor = Editor.open(args.session)
+    recorded = {entry.op for entry in editor.history.entries}
+    editor.services.update(_services([editor.registry.op_class(name) for name in recorded], args))
     editor.replay()
     print(f"{args.session}: replay of {editor.history.cursor} edits reproduces the recorded shape exactly")
     return 0

@@ -97,3 +97,21 @@ def test_refine_without_a_diffusion_checkpoint_fails_cleanly(tmp_path, capsys):
     assert main(["edit", str(s), "refine", "--diffusion", str(tmp_path / "none")]) == 2
     assert "needs a diffusion checkpoint" in capsys.readouterr().err
     assert s.read_bytes() == before
+
+
+def test_replay_loads_the_diffusion_model_a_refine_step_needs(tmp_path, capsys):
+    s = str(tmp_path / "s.npz")
+    assert main(["new", s]) == 0
+    assert main(["refine", s, "-t", "5", "--steps", "2"]) == 0  # the bundled diffusion model
+    capsys.readouterr()
+    assert main(["replay", s]) == 0
+    assert "reproduces the recorded shape exactly" in capsys.readouterr().out
+    assert main(["replay", s, "--diffusion", str(tmp_path / "none")]) == 2
+    assert "refine needs a diffusion checkpoint" in capsys.readouterr().err
+
+
+def test_undo_needs_at_least_one_step(tmp_path, capsys):
+    s = str(tmp_path / "s.npz")
+    assert main(["new", s]) == 0
+    assert main(["undo", s, "-n", "0"]) == 2
+    assert ">= 1" in capsys.readouterr().err
