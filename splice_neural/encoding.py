@@ -39,18 +39,34 @@ def encode_record(model: Any, record: Any, name: str = "") -> PartShape:
     )
 
 
-def encode_mesh(model: Any, mesh: Any, seed: int = 0) -> PartShape:
-    """Voxelize a canonical-frame :class:`~splice_neural.data.SegmentedMesh` and encode it."""
+def encode_mesh(
+    model: Any, mesh: Any, seed: int = 0, fit: Any | None = None, progress: bool = False
+) -> PartShape:
+    """Voxelize a canonical-frame :class:`~splice_neural.data.SegmentedMesh` and encode it.
+
+    Args:
+        fit: a :class:`~splice_neural.fitting.FitConfig` to fit the codes to the mesh
+            after encoding (None: the encoder's codes as they are).
+        progress: show the fit's progress bar on a terminal.
+    """
     from splice_neural.data import build_record
 
     record = build_record(mesh, voxel_resolution=model.config.voxel_resolution, rng=np.random.default_rng(seed))
-    return encode_record(model, record)
+    shape = encode_record(model, record)
+    if fit is None:
+        return shape
+    from splice_neural.fitting import fit_shape
+
+    return fit_shape(model, shape, record, fit, progress=progress).shape
 
 
-def encode_file(model: Any, path: str | os.PathLike[str]) -> PartShape:
+def encode_file(
+    model: Any, path: str | os.PathLike[str], fit: Any | None = None, progress: bool = False
+) -> PartShape:
     """Load any supported segmented mesh (``.npz`` of the real set, a PartNet folder,
-    GLB/GLTF scene, OBJ with groups), bring it to the canonical frame, encode it."""
+    GLB/GLTF scene, OBJ with groups), bring it to the canonical frame, encode it, and
+    fit the codes to it when ``fit`` (a :class:`~splice_neural.fitting.FitConfig`) is given."""
     from splice_neural.data import load_canonical
 
-    shape = encode_mesh(model, load_canonical(path))
+    shape = encode_mesh(model, load_canonical(path), fit=fit, progress=progress)
     return shape.with_metadata(name=Path(path).stem, source=str(path))

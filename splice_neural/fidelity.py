@@ -157,3 +157,52 @@ def evaluate_record(
         if name == MoveOp.name:
             row["ghost"] = ghost_fraction(decoded, truth_parts[part], edited_truth)
     return row
+
+
+def evaluate_shape(
+    backend: Any,
+    shape: Any,
+    record: Any,
+    resolution: int = 64,
+    edits: Sequence[str] = TRANSFORM_EDITS,
+    grid_sample: int | None = None,
+    seed: int = 0,
+) -> dict[str, float]:
+    """:func:`evaluate_record` for a given shape of the record (e.g. a fitted one), decoded
+    by ``backend`` and edited by the editor's ops, as a user's shape is.
+
+    The edits pivot on the part's Gaussian centre (the ops' default), and the ground
+    truth moves the part's geometry by the same similarity.
+    """
+    from splice_core.editor import Editor
+
+    bounds = record_bounds(record)
+    points = grid_points(bounds, resolution)
+    if grid_sample is not None and grid_sample < len(points):
+        points = points[np.random.default_rng(seed).choice(len(points), grid_sample, replace=False)]
+    grids = np.asarray(record.occupancy_grids)
+    truth_parts = occupancy_under_transforms(grids, bounds, points)
+
+    def occupied(state: Any) -> np.ndarray:
+        return backend.field(state, with_attention=False)(points)[0] > 0
+
+    row = {"iou": iou(occupied(shape), truth_parts.any(axis=0))}
+    part = largest_part(record)
+    centre = np.asarray(shape[part].g.center, dtype=np.float64)
+    for name in edits:
+        matrix = edit_matrix(name, centre)
+        params = {
+            MoveOp.name: {"offset": tuple(matrix[:3, 3])},
+            RotateOp.name: {"axis": (0.0, 1.0, 0.0), "degrees": ROTATE_DEGREES},
+            ScaleOp.name: {"factors": SCALE_FACTOR},
+        }[name]
+        editor = Editor(shape)
+        editor.apply(name, parts=part, **params)
+        transforms = np.tile(np.eye(4), (len(grids), 1, 1))
+        transforms[part] = matrix
+        edited_truth = occupancy_under_transforms(grids, bounds, points, transforms).any(axis=0)
+        decoded = occupied(editor.shape)
+        row[name] = iou(decoded, edited_truth)
+        if name == MoveOp.name:
+            row["ghost"] = ghost_fraction(decoded, truth_parts[part], edited_truth)
+    return row

@@ -9,6 +9,9 @@ from pathlib import Path
 
 from splice_core.editor import Editor
 
+#: Default fitting budget of ``splice import`` (seconds of latent optimisation).
+DEFAULT_FIT_SECONDS = 20.0
+
 
 def _add_model_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--checkpoint", type=Path, default=None, help="checkpoint folder (default: bundled)")
@@ -29,6 +32,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         )
         command.add_argument("mesh", type=Path, help="segmented mesh file or PartNet folder")
         command.add_argument("--out", type=Path, required=True, help="shape file to write (.shape.npz)")
+        fit = command.add_mutually_exclusive_group()
+        fit.add_argument(
+            "--fit",
+            type=float,
+            default=DEFAULT_FIT_SECONDS,
+            metavar="SECONDS",
+            help=f"fit the part codes to the mesh for this long (default {DEFAULT_FIT_SECONDS:g} s; "
+            "the encoder alone draws a typical shape)",
+        )
+        fit.add_argument("--no-fit", dest="fit", action="store_const", const=None, help="keep the encoder's codes")
         _add_model_options(command)
         command.set_defaults(func=run_encode)
 
@@ -63,14 +76,27 @@ def run_encode(args: argparse.Namespace) -> int:
     from splice_neural.data import ShapeDataError
     from splice_neural.decoding import load_model
     from splice_neural.encoding import encode_file
+    from splice_neural.fitting import FitConfig
 
+    fit = None if args.fit is None else FitConfig(seconds=args.fit)
     model = load_model(args.checkpoint, device=args.device)
+    if fit is not None:
+        print(f"fitting the part codes to the mesh for up to {fit.seconds:g} s (--no-fit to skip)", flush=True)
     try:
-        shape = encode_file(model, args.mesh)
+        shape = encode_file(model, args.mesh, fit=fit, progress=True)
     except ShapeDataError as error:
         raise ShapeFileError(str(error)) from error
     save_shape(shape, args.out)
-    print(f"encoded {len(shape)} parts ({', '.join(sorted({str(label) for label in shape.labels}))}) -> {args.out}")
+    labels = ", ".join(sorted({str(label) for label in shape.labels}))
+    fitted = ""
+    if fit is not None:
+        meta = shape.metadata
+        fitted = (
+            f"; fitted {meta['fit_steps']} steps in {float(meta['fit_seconds']):.1f} s "
+            f"(loss {float(meta['fit_initial_loss']):.4f} -> {float(meta['fit_final_loss']):.4f}, "
+            f"stopped: {meta['fit_stopped']})"
+        )
+    print(f"encoded {len(shape)} parts ({labels}){fitted} -> {args.out}")
     return 0
 
 
@@ -90,8 +116,16 @@ def run_decode(args: argparse.Namespace) -> int:
             path = args.out.with_name(f"{args.out.stem}.part{index}{args.out.suffix}")
             export_mesh(part_mesh, path)
             written.append(str(path))
-    print(json.dumps({"faces": len(result.mesh.faces), "queries": result.queries,
-                      "seconds": round(time.perf_counter() - start, 3), "written": written}))
+    print(
+        json.dumps(
+            {
+                "faces": len(result.mesh.faces),
+                "queries": result.queries,
+                "seconds": round(time.perf_counter() - start, 3),
+                "written": written,
+            }
+        )
+    )
     return 0
 
 

@@ -31,13 +31,31 @@ def checkpoint(tmp_path_factory) -> Path:
 def test_import_decode_export_render(checkpoint, tmp_path, capsys) -> None:
     source = sorted(REAL.glob("*.npz"))[0]
     shape_file = tmp_path / "chair.shape.npz"
-    assert main(["import", str(source), "--out", str(shape_file), "--checkpoint", str(checkpoint)]) == 0
+    argv = ["import", str(source), "--out", str(shape_file), "--checkpoint", str(checkpoint), "--fit", "0.5"]
+    assert main(argv) == 0
     shape = load_shape(shape_file)
     assert len(shape) >= 2 and shape.dim_z == 8
+    assert float(shape.metadata["fit_budget_seconds"]) == 0.5 and int(shape.metadata["fit_steps"]) >= 1
+    assert "fitting the part codes" in capsys.readouterr().out
+    plain = tmp_path / "plain.shape.npz"
+    assert main(["import", str(source), "--out", str(plain), "--checkpoint", str(checkpoint), "--no-fit"]) == 0
+    assert "fit_steps" not in load_shape(plain).metadata
+    for bad in ("0", "-3", "nan"):
+        assert main(["import", str(source), "--out", str(plain), "--checkpoint", str(checkpoint), "--fit", bad]) == 2
+    assert "fit seconds" in capsys.readouterr().err
 
     glb = tmp_path / "chair.glb"
-    argv = ["decode", str(shape_file), "--out", str(glb), "--checkpoint", str(checkpoint), "--resolution", "32",
-            "--parts"]
+    argv = [
+        "decode",
+        str(shape_file),
+        "--out",
+        str(glb),
+        "--checkpoint",
+        str(checkpoint),
+        "--resolution",
+        "32",
+        "--parts",
+    ]
     assert main(argv) == 0
     report = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert report["queries"] > 0 and str(glb) in report["written"]
@@ -45,13 +63,31 @@ def test_import_decode_export_render(checkpoint, tmp_path, capsys) -> None:
     assert len(mesh.faces) == report["faces"] > 0
 
     obj = tmp_path / "chair.obj"
-    assert main(["export", str(shape_file), "--out", str(obj), "--checkpoint", str(checkpoint),
-                 "--resolution", "32"]) == 0
+    assert (
+        main(["export", str(shape_file), "--out", str(obj), "--checkpoint", str(checkpoint), "--resolution", "32"]) == 0
+    )
     assert obj.stat().st_size > 0
 
     png = tmp_path / "pair.png"
-    assert main(["render", str(shape_file), "--before", str(shape_file), "--out", str(png), "--size", "96",
-                 "--checkpoint", str(checkpoint), "--resolution", "32"]) == 0
+    assert (
+        main(
+            [
+                "render",
+                str(shape_file),
+                "--before",
+                str(shape_file),
+                "--out",
+                str(png),
+                "--size",
+                "96",
+                "--checkpoint",
+                str(checkpoint),
+                "--resolution",
+                "32",
+            ]
+        )
+        == 0
+    )
     image = np.asarray(Image.open(png))
     assert image.shape[0] == 96 and image.shape[1] > 2 * 96 and image.std() > 0
 

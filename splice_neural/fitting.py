@@ -1,0 +1,222 @@
+"""Fitting an imported shape: optimise the part codes against the shape itself.
+
+A feed-forward encoder trained on a few dozen shapes draws a typical shape, not the
+given one. At import the exact geometry is at hand, so (as DeepSDF and DualSDF do at
+inference) every part's code ``z`` is optimised with the network frozen, against the
+same targets training uses: balanced occupancy samples, uniform and near the surface,
+of the imported parts (:func:`~splice_neural.data.record_query.sample_training_points`).
+An L2 pull towards the encoder's codes keeps them where edits behave. Optionally the
+poses get small corrections too (centre offsets and log-radius changes, pulled towards
+the encoder's pose); rotations stay the encoder's.
+
+Deterministic for a seed on one machine (the point pool is seeded; nothing else is
+random). Stops on the time budget, the step budget, or when the loss stalls.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from typing import Any
+
+import attrs
+import numpy as np
+import torch
+from attrs import validators as v
+
+from splice_core.errors import InvalidValueError
+from splice_core.gaussian import Gaussian
+from splice_core.shape import PartShape
+from splice_neural.data.record_query import sample_training_points
+
+#: Distinct point batches drawn once and cycled (sampling every step costs more than a step).
+POINT_POOL = 24
+
+
+def _finite_positive(instance: Any, attribute: Any, value: float) -> None:
+    if not (isinstance(value, int | float) and np.isfinite(value) and value > 0):
+        raise InvalidValueError(f"fit {attribute.name}: expected a finite number > 0, got {value!r}")
+
+
+@attrs.frozen(kw_only=True)
+class FitConfig:
+    """How long and how hard to fit.
+
+    Attributes:
+        seconds: wall-clock budget (> 0).
+        max_steps: also stop after this many steps (0 = only the other criteria).
+        lr: Adam learning rate of the codes.
+        points: query points per step (half inside, half outside, like training).
+        surface_share: share of the candidate points drawn near the surface.
+        z_prior_weight: weight of the mean squared distance to the encoder's codes.
+        fit_pose: also fit centre offsets and log-radius changes.
+        pose_lr: their learning rate.
+        pose_prior_weight: weight of their squared size (offsets in radii).
+        stall_steps: stop when the smoothed loss has not improved by 0.5% for this many steps.
+        bf16: run the network under bf16 autocast (fast on CPUs with AMX / AVX512-BF16).
+        seed: seeds the point pool.
+    """
+
+    seconds: float = attrs.field(default=20.0, validator=_finite_positive)
+    max_steps: int = attrs.field(default=0, validator=v.ge(0))
+    lr: float = attrs.field(default=3e-2, validator=_finite_positive)
+    points: int = attrs.field(default=6144, validator=v.ge(16))
+    surface_share: float = attrs.field(default=0.6, validator=[v.ge(0.0), v.le(1.0)])
+    z_prior_weight: float = attrs.field(default=1e-2, validator=v.ge(0.0))
+    fit_pose: bool = False
+    pose_lr: float = attrs.field(default=3e-3, validator=_finite_positive)
+    pose_prior_weight: float = attrs.field(default=1.0, validator=v.ge(0.0))
+    stall_steps: int = attrs.field(default=80, validator=v.ge(1))
+    bf16: bool = True
+    seed: int = 0
+
+
+@attrs.frozen
+class FitResult:
+    """A fitted shape and how the fit went (also in ``shape.metadata``, as text like every
+    metadata value: ``fit_seconds``, ``fit_budget_seconds``, ``fit_steps``,
+    ``fit_initial_loss``, ``fit_final_loss``, ``fit_stopped``, ``fit_config`` as JSON)."""
+
+    shape: PartShape
+    steps: int
+    seconds: float
+    initial_loss: float
+    final_loss: float
+    stopped: str  # "time" | "steps" | "stalled"
+
+
+def fit_shape(
+    model: Any, shape: PartShape, record: Any, config: FitConfig | None = None, progress: bool = False
+) -> FitResult:
+    """Fit ``shape`` (the encoder's output for ``record``) to ``record``'s geometry.
+
+    Args:
+        model: a :class:`~splice_neural.model.network.SpliceModel` (left unchanged).
+        shape: the encoded shape; part ``i`` must be record part ``i`` (as
+            :func:`~splice_neural.encoding.encode_record` makes it).
+        record: the :class:`~splice_neural.data.record.TrainingRecord` of the imported mesh.
+        config: budgets and weights (default :class:`FitConfig`).
+        progress: show a tqdm bar on a terminal (stderr).
+    Returns:
+        :class:`FitResult`; its shape has the fitted codes (and poses), the same labels,
+        and the fit's record in its metadata (see :class:`FitResult`).
+    Raises:
+        InvalidValueError: shape and record disagree on the parts.
+    """
+    config = config or FitConfig()
+    if len(shape) != record.n_parts:
+        raise InvalidValueError(f"fit: the shape has {len(shape)} parts, the record {record.n_parts}")
+    device = next(model.parameters()).device
+    z0, g0, valid = shape.to_padded()
+    z0 = torch.as_tensor(z0, dtype=torch.float32, device=device)[None]
+    g0 = torch.as_tensor(g0, dtype=torch.float32, device=device)[None]
+    valid = torch.as_tensor(valid, dtype=torch.bool, device=device)[None]
+    z = z0.clone().requires_grad_(True)
+    offset = torch.zeros(1, len(shape), 3, device=device, requires_grad=config.fit_pose)
+    log_scale = torch.zeros(1, len(shape), 3, device=device, requires_grad=config.fit_pose)
+    groups = [{"params": [z], "lr": config.lr}]
+    if config.fit_pose:
+        groups.append({"params": [offset, log_scale], "lr": config.pose_lr})
+    optimizer = torch.optim.Adam(groups)
+    pool = _point_pool(record, config, device)
+
+    flags = [p.requires_grad for p in model.parameters()]
+    was_training = model.training
+    model.eval().requires_grad_(False)
+    bar = _progress_bar(progress, config)
+    start = time.monotonic()
+    steps, smoothed, best, best_step, initial, last = 0, None, float("inf"), 0, float("nan"), float("nan")
+    stopped = "time"
+    try:
+        while True:
+            if time.monotonic() - start >= config.seconds:
+                stopped = "time"
+                break
+            if config.max_steps and steps >= config.max_steps:
+                stopped = "steps"
+                break
+            points, occupancy = pool[steps % len(pool)]
+            g = _corrected_pose(g0, offset, log_scale) if config.fit_pose else g0
+            with torch.autocast(device.type, dtype=torch.bfloat16, enabled=config.bf16):
+                h = model.embed(z, g, valid)
+                logits, _ = model.decode(h, valid, points)
+            data = torch.nn.functional.binary_cross_entropy_with_logits(logits.float(), occupancy)
+            loss = data + config.z_prior_weight * (z - z0).pow(2).mean()
+            if config.fit_pose:
+                loss = loss + config.pose_prior_weight * (offset.pow(2).mean() + log_scale.pow(2).mean())
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            optimizer.step()
+            steps += 1
+            last = float(data.detach())
+            if steps == 1:
+                initial = last
+            smoothed = last if smoothed is None else 0.9 * smoothed + 0.1 * last
+            if smoothed < best * 0.995:
+                best, best_step = smoothed, steps
+            elif steps - best_step >= config.stall_steps:
+                stopped = "stalled"
+                break
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix(loss=f"{last:.4f}")
+    finally:
+        for parameter, flag in zip(model.parameters(), flags, strict=True):
+            parameter.requires_grad_(flag)
+        model.train(was_training)
+        if bar is not None:
+            bar.close()
+    seconds = time.monotonic() - start
+    with torch.no_grad():
+        g_fit = _corrected_pose(g0, offset, log_scale) if config.fit_pose else g0
+    fitted = _shape_with(shape, z.detach()[0].cpu().numpy(), g_fit[0].cpu().numpy() if config.fit_pose else None)
+    summary = {
+        "fit_seconds": round(seconds, 2),
+        "fit_budget_seconds": float(config.seconds),
+        "fit_steps": steps,
+        "fit_initial_loss": round(initial, 5),
+        "fit_final_loss": round(last, 5),
+        "fit_stopped": stopped,
+        "fit_config": json.dumps(attrs.asdict(config), sort_keys=True),
+    }
+    return FitResult(fitted.with_metadata(**summary), steps, seconds, initial, last, stopped)
+
+
+def _point_pool(record: Any, config: FitConfig, device: torch.device) -> list[tuple[torch.Tensor, torch.Tensor]]:
+    """:data:`POINT_POOL` seeded batches of balanced targets: (1, N, 3) points, (1, N) occupancy."""
+    rng = np.random.default_rng(config.seed)
+    n_surface = int(round(config.points * config.surface_share))
+    pool = []
+    for _ in range(POINT_POOL):
+        points, occupancy, _ = sample_training_points(
+            record, rng, n_uniform=config.points - n_surface, n_surface=n_surface
+        )
+        pool.append((torch.from_numpy(points)[None].to(device), torch.from_numpy(occupancy)[None].to(device)))
+    return pool
+
+
+def _corrected_pose(g0: torch.Tensor, offset: torch.Tensor, log_scale: torch.Tensor) -> torch.Tensor:
+    """(1, P, 15) packed poses with centres moved by ``offset`` radii and radii scaled by exp(log_scale)."""
+    radii = g0[..., 3:6]
+    return torch.cat([g0[..., 0:3] + offset * radii, radii * torch.exp(log_scale), g0[..., 6:15]], dim=-1)
+
+
+def _shape_with(shape: PartShape, z: np.ndarray, packed: np.ndarray | None) -> PartShape:
+    """``shape`` with every part's code replaced (and, given ``packed`` (P, 15), its centre and radii)."""
+    replacements = {}
+    for index, part in enumerate(shape.parts):
+        new = attrs.evolve(part, z=z[index].astype(np.float32))
+        if packed is not None:
+            fitted = Gaussian.from_packed(packed[index].astype(np.float64))
+            new = new.with_pose(Gaussian(center=fitted.center, radii=fitted.radii, rotation=part.g.rotation))
+        replacements[index] = new
+    return shape.replace_parts(replacements)
+
+
+def _progress_bar(progress: bool, config: FitConfig) -> Any:
+    if not progress:
+        return None
+    from tqdm import tqdm
+
+    # disable=None: silent when stderr is not a terminal
+    return tqdm(total=config.max_steps or None, desc=f"fitting ({config.seconds:g} s)", unit="step", disable=None)

@@ -1,0 +1,111 @@
+"""Fitting part codes to an imported shape: the loss falls, the shape gets closer, runs repeat."""
+
+import numpy as np
+import pytest
+import trimesh
+
+from splice_backends.eager import EagerBackend
+from splice_core.errors import InvalidValueError
+from splice_neural.data.record import build_record
+from splice_neural.data.segmented_mesh import SegmentedMesh
+from splice_neural.encoding import encode_record
+from splice_neural.fidelity import evaluate_shape
+from splice_neural.fitting import FitConfig, fit_shape
+from tests.tiny_models import TINY_MODEL, tiny_model
+
+
+def _stool(seat=(0.5, 0.08, 0.45), post=0.4):
+    seat_box = trimesh.creation.box(extents=seat)
+    post_box = trimesh.creation.box(extents=(0.08, post, 0.08))
+    post_box.apply_translation((0.0, -(seat[1] + post) / 2, 0.0))
+    vertices = np.concatenate([seat_box.vertices, post_box.vertices])
+    faces = np.concatenate([seat_box.faces, post_box.faces + len(seat_box.vertices)])
+    face_part = np.concatenate([np.zeros(len(seat_box.faces), int), np.ones(len(post_box.faces), int)])
+    mesh = SegmentedMesh(vertices, faces, face_part, ["seat", "post"], "test", "test:stool")
+    return build_record(mesh, voxel_resolution=8, occupancy_resolution=24, n_surface=2048)
+
+
+@pytest.fixture(scope="module")
+def two_part_record():
+    return _stool(seat=(0.55, 0.1, 0.3), post=0.35)
+
+
+@pytest.fixture(scope="module")
+def trained_model(two_part_record, tmp_path_factory):
+    """A tiny network trained briefly on stools of other proportions, so its codes matter."""
+    from splice_neural.model.config import ModelConfig
+    from splice_neural.train.config import TrainConfig
+    from splice_neural.train.trainer import Trainer
+
+    records = [_stool(seat=(0.4 + 0.1 * k, 0.06, 0.4), post=0.3 + 0.05 * k) for k in range(3)]
+    config = TrainConfig(
+        model=ModelConfig(**TINY_MODEL),
+        batch_shapes=3,
+        n_uniform=256,
+        n_surface=256,
+        progress=False,
+        val_shapes=0,
+        checkpoint_every_minutes=0,
+        minutes=1000.0,
+        max_steps=400,
+        lr=3e-3,
+        lr_warmup_steps=0,
+        num_threads=1,
+    )
+    trainer = Trainer(config, records, [], tmp_path_factory.mktemp("fit-train"))
+    trainer.run()
+    return trainer.model.eval()
+
+
+def _fit(record, model, steps=40, **overrides):
+    shape = encode_record(model, record)
+    settings = {"seconds": 600.0, "max_steps": steps, "points": 1024, "lr": 3e-2, "bf16": False, **overrides}
+    config = FitConfig(**settings)
+    return model, shape, fit_shape(model, shape, record, config)
+
+
+def test_fitting_lowers_the_loss_and_raises_iou(two_part_record, trained_model):
+    model, shape, result = _fit(two_part_record, trained_model, steps=60)
+    assert result.steps == 60 and result.stopped == "steps"
+    assert result.final_loss < result.initial_loss
+    backend = EagerBackend(model, device="cpu")
+    before = evaluate_shape(backend, shape, two_part_record, resolution=24, edits=())
+    after = evaluate_shape(backend, result.shape, two_part_record, resolution=24, edits=())
+    assert after["iou"] > before["iou"] + 0.05, (before, after)
+    # the network itself is left as it was, and labels and poses are kept
+    assert all(p.requires_grad for p in model.parameters())
+    assert result.shape.labels == shape.labels
+    assert all(np.array_equal(a.g.center, b.g.center) for a, b in zip(shape.parts, result.shape.parts, strict=True))
+    meta = result.shape.metadata
+    assert (
+        int(meta["fit_steps"]) == 60 and meta["fit_stopped"] == "steps" and float(meta["fit_budget_seconds"]) == 600.0
+    )
+
+
+def test_fitting_is_deterministic_for_a_seed(two_part_record, trained_model):
+    _, _, a = _fit(two_part_record, trained_model, steps=15)
+    _, _, b = _fit(two_part_record, trained_model, steps=15)
+    _, _, c = _fit(two_part_record, trained_model, steps=15, seed=1)
+    for x, y in zip(a.shape.parts, b.shape.parts, strict=True):
+        np.testing.assert_array_equal(x.z, y.z)
+    assert any(not np.array_equal(x.z, y.z) for x, y in zip(a.shape.parts, c.shape.parts, strict=True))
+
+
+def test_pose_corrections_stay_small_and_rotations_stay(two_part_record, trained_model):
+    _, shape, result = _fit(two_part_record, trained_model, steps=30, fit_pose=True)
+    for before, after in zip(shape.parts, result.shape.parts, strict=True):
+        np.testing.assert_array_equal(before.g.rotation, after.g.rotation)
+        assert np.linalg.norm(after.g.center - before.g.center) < 2 * before.g.radii.max()
+        assert np.all(np.abs(np.log(after.g.radii / before.g.radii)) < 0.5)
+
+
+def test_a_stalled_fit_stops_and_bad_budgets_are_refused(two_part_record, trained_model):
+    _, _, result = _fit(two_part_record, trained_model, steps=0, lr=1e-9, stall_steps=5)  # no progress possible
+    assert result.stopped == "stalled" and result.steps < 50
+    for bad in (0.0, -1.0, float("nan"), float("inf")):
+        with pytest.raises(InvalidValueError, match="seconds"):
+            FitConfig(seconds=bad)
+    model = tiny_model(seed=5)
+    shape = encode_record(model, two_part_record)
+    with pytest.raises(InvalidValueError, match="parts"):
+        fit_shape(model, type(shape)(parts=shape.parts[:1]), two_part_record)
