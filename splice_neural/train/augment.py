@@ -143,8 +143,11 @@ def select_parts(record: Any, indices: np.ndarray) -> Any:
         mask = record.surface_part == source
         surface_points.append(record.surface_points[mask])
         surface_part.append(np.full(int(mask.sum()), slot, dtype=np.int64))
+    distances = getattr(record, "distance_grids", None)
+    per_part_extra = {} if distances is None else {"distance_grids": distances[indices]}
     return attrs.evolve(
         record,
+        **per_part_extra,
         part_voxels=record.part_voxels[indices],
         part_centroids=record.part_centroids[indices],
         occupancy_grids=record.occupancy_grids[indices],

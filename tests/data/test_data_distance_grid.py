@@ -86,3 +86,11 @@ def test_distance_grids_survive_the_file_and_are_required_when_asked(record, tmp
     assert plain.distance_grids is None
     with pytest.raises(ShapeDataError, match="--distance-grids"):
         sample_training_points(plain, np.random.default_rng(0), n_uniform=8, n_surface=8, use_distance=True)
+
+
+def test_augmentation_keeps_distance_grids_with_their_parts(record):
+    from splice_neural.train.augment import select_parts
+
+    chosen = select_parts(record, np.array([1, 0, 1]))
+    assert chosen.distance_grids.shape == (3, *record.distance_grids.shape[1:])
+    np.testing.assert_array_equal(chosen.distance_grids[0], record.distance_grids[1])

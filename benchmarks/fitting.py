@@ -1,0 +1,116 @@
+"""Feed-forward vs fitted shapes on the real test split: IoU, edit fidelity, ghost, time.
+
+For every real test record of a data cache: encode it, fit it (:mod:`splice_neural.fitting`)
+for ``--seconds``, and measure both shapes by :func:`splice_neural.fidelity.evaluate_shape`
+(64³ grid, ``--grid-sample`` points): reconstruction IoU, IoU after the protocol's
+move / rotate / scale of the largest part (through the editor's ops), and the ghost
+after the move. Prints JSON per category; ``--pictures DIR`` also renders ground truth,
+feed-forward and fitted side by side for the named shapes.
+
+    python benchmarks/fitting.py --data CACHE [--seconds 30] [--pictures docs/fitting]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from splice_neural.data import RecordDataset, load_canonical
+from splice_neural.decoding import decode_mesh, load_model, make_backend
+from splice_neural.encoding import encode_record
+from splice_neural.fidelity import evaluate_shape
+from splice_neural.fitting import FitConfig, fit_shape
+
+PICTURED = ("real/chair/partnet_3223", "real/chair/partnet_2320")
+
+
+def picture(gt_path: Path, shapes: dict, backend, path: Path) -> None:
+    """Ground truth, then each shape decoded at 128³, one camera for the row."""
+    import trimesh
+    from PIL import Image, ImageDraw
+
+    from splice_neural.render.camera import three_quarter_camera
+    from splice_neural.render.picture import render_mesh, save_png
+
+    gt = load_canonical(gt_path)
+    meshes = {"ground truth": trimesh.Trimesh(gt.vertices, gt.faces, process=False)}
+    meshes |= {name: decode_mesh(shape, backend, resolution=128).mesh for name, shape in shapes.items()}
+    bounds = np.array(
+        [np.min([m.bounds[0] for m in meshes.values()], 0), np.max([m.bounds[1] for m in meshes.values()], 0)]
+    )
+    camera = three_quarter_camera(bounds)
+    tiles = []
+    for name, mesh in meshes.items():
+        tile = Image.fromarray(render_mesh(mesh, size=(320, 320), camera=camera))
+        ImageDraw.Draw(tile).text((8, 6), name, fill=(20, 20, 20))
+        tiles.append(np.asarray(tile))
+    save_png(np.concatenate(tiles, axis=1), path)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--data", required=True)
+    parser.add_argument("--checkpoint", default=None)
+    parser.add_argument("--seconds", type=float, default=30.0, help="fitting budget per shape")
+    parser.add_argument("--grid-sample", type=int, default=40000, help="64³ grid points per measurement")
+    parser.add_argument("--limit", type=int, default=0, help="at most this many shapes (0 = all)")
+    parser.add_argument("--pictures", type=Path, default=None, help="render GT / feed-forward / fitted here")
+    parser.add_argument("--shared-data", type=Path, default=Path("../shared/data"))
+    args = parser.parse_args(argv)
+    started = time.perf_counter()
+    model = load_model(args.checkpoint)
+    backend = make_backend("eager", model=model, device="cpu", autocast_bf16=True)
+    dataset = RecordDataset(args.data, split="test")
+    real = [i for i, e in enumerate(dataset.entries) if str(e["key"]).startswith("real/")]
+    if args.limit:
+        real = real[: args.limit]
+    rows: dict[str, dict[str, list]] = defaultdict(lambda: defaultdict(list))
+    for index in real:
+        key = str(dataset.entries[index]["key"])
+        record = dataset[index]
+        shape = encode_record(model, record)
+        result = fit_shape(model, shape, record, FitConfig(seconds=args.seconds))
+        category = record.category
+        for name, state in (("feed_forward", shape), ("fitted", result.shape)):
+            row = evaluate_shape(backend, state, record, grid_sample=args.grid_sample)
+            rows[category][name].append(row)
+        rows[category]["fit_seconds"].append(result.seconds)
+        rows[category]["fit_steps"].append(result.steps)
+        print(
+            f"{key}: {rows[category]['feed_forward'][-1]} -> {rows[category]['fitted'][-1]} "
+            f"({result.steps} steps, {result.seconds:.1f} s)",
+            file=sys.stderr,
+            flush=True,
+        )
+        if args.pictures and key in PICTURED:
+            _, category_name, name = key.split("/")
+            gt_path = args.shared_data / category_name / "test" / f"{name}.npz"
+            picture(
+                gt_path, {"feed-forward": shape, "fitted": result.shape}, backend, args.pictures / f"fit_{name}.png"
+            )
+    summary = {}
+    for category, groups in rows.items():
+        summary[category] = {
+            "shapes": len(groups["fitted"]),
+            "fit_seconds_mean": round(float(np.mean(groups["fit_seconds"])), 1),
+            "fit_steps_mean": round(float(np.mean(groups["fit_steps"])), 1),
+        }
+        for name in ("feed_forward", "fitted"):
+            summary[category][name] = {
+                k: round(float(np.nanmean([r[k] for r in groups[name]])), 4) for k in groups[name][0]
+            }
+    summary["threads"] = torch.get_num_threads()
+    summary["seconds"] = round(time.perf_counter() - started, 1)
+    print(json.dumps(summary, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
