@@ -54,6 +54,23 @@ def rotation_row(run: Path, dataset: RecordDataset, shapes: int, resolution: int
     return summarize(rows)
 
 
+def revalidate(run: Path, dataset: RecordDataset, shapes: int, grid_sample: int) -> dict:
+    """IoU, edit IoU and ghost of the run's checkpoint by today's protocol (:mod:`splice_neural.fidelity`),
+    on the first ``shapes`` test records, so runs made by different code versions compare."""
+    from splice_neural.fidelity import evaluate_record
+
+    model = load_model(run / "checkpoint")
+    rows = [
+        evaluate_record(model, dataset[i], 64, edits=("move",), bf16=True, grid_sample=grid_sample)
+        for i in range(min(shapes, len(dataset)))
+    ]
+    return {
+        "iou": round(float(np.mean([r["iou"] for r in rows])), 4),
+        "edit_iou": round(float(np.mean([r["move"] for r in rows])), 4),
+        "ghost": round(float(np.nanmean([r["ghost"] for r in rows])), 4),
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("runs", nargs="+", type=Path)
@@ -61,6 +78,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--shapes", type=int, default=6, help="real test shapes for the rotation check")
     parser.add_argument("--resolution", type=int, default=32, help="grid of the rotation check")
     parser.add_argument("--markdown", type=Path, default=None, help="also write the table here")
+    parser.add_argument(
+        "--revalidate",
+        type=int,
+        default=8,
+        metavar="N",
+        help="re-measure IoU / edit IoU / ghost on N test records by today's protocol (0: off)",
+    )
+    parser.add_argument("--grid-sample", type=int, default=60000, help="64³ grid points per re-measurement")
     args = parser.parse_args(argv)
     start = time.perf_counter()
     dataset = RecordDataset(args.data, split="test")
@@ -70,20 +95,23 @@ def main(argv: list[str] | None = None) -> int:
             **read_metrics(run),
             "rotation_error": rotation_row(run, dataset, args.shapes, args.resolution),
         }
+        if args.revalidate:
+            table[run.name]["now"] = revalidate(run, dataset, args.revalidate, args.grid_sample)
         print(f"{run.name}: {table[run.name]}", file=sys.stderr, flush=True)
     lines = [
-        "| run | steps | steps/min | train acc | val IoU | val edit IoU | val ghost | rot. err 30° | 60° | 90° |",
+        "| run | steps | steps/min | train acc | IoU | edit IoU | ghost | rot. err 30° | 60° | 90° |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, row in table.items():
         rot = row["rotation_error"]
+        now = row.get("now") or {"iou": row["val_iou"], "edit_iou": row["val_edit_iou"], "ghost": row["val_ghost"]}
         cells = [
             row["steps"],
             row["steps_per_minute"],
             row["train_accuracy_last"],
-            row["val_iou"],
-            row["val_edit_iou"],
-            row["val_ghost"],
+            now["iou"],
+            now["edit_iou"],
+            now["ghost"],
             rot["30"],
             rot["60"],
             rot["90"],
