@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 from collections import defaultdict
@@ -91,6 +92,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     report.add_argument("--procedural-per-category", type=int, default=3, metavar="N",
                         help="procedural test shapes per category in the report (default 3)")
     report.add_argument("--quick", action="store_true", help="tiny grids and one shape per group (a smoke test)")
+    report.add_argument("--fit", type=float, default=0.0, metavar="SECONDS",
+                        help="also evaluate every shape fitted for SECONDS (fitted rows beside the feed-forward ones)")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -120,6 +123,11 @@ def run_report(args: argparse.Namespace) -> int:
     cfg = quick_config() if args.quick else ReportConfig(
         real_per_category=args.real, procedural_per_category=args.procedural_per_category
     )
+    if args.fit:
+        if not args.fit > 0 or not math.isfinite(args.fit):
+            print(f"error: --fit expects a number of seconds > 0, got {args.fit}")
+            return 2
+        cfg = attrs.evolve(cfg, fit_seconds=float(args.fit))
     checkpoints = {"default" if args.checkpoint is None else str(args.checkpoint): args.checkpoint}
     for spec in args.ablation:
         name, sep, path = spec.partition("=")

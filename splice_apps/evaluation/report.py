@@ -80,6 +80,9 @@ class ReportConfig:
         figure_shapes: real test shapes in the qualitative figure.
         ops: the edits evaluated (a subset of ``EVAL_OPS``).
         floors: also compute the metric floors (they do not depend on the model).
+        fit_seconds: also evaluate every shape after fitting its codes for this long
+            (:mod:`splice_neural.fitting`; 0 = feed-forward only); the report shows the
+            fitted rows beside the feed-forward ones, with the fitting time.
         seed: every random choice.
     """
 
@@ -93,6 +96,7 @@ class ReportConfig:
     figure_shapes: int = 2
     ops: tuple[str, ...] = EVAL_OPS
     floors: bool = True
+    fit_seconds: float = 0.0
     seed: int = 0
 
 
@@ -303,13 +307,29 @@ def mean(rows: Sequence[dict[str, float]], key: str) -> float:
 
 
 def evaluate_model(
-    backend: Any, dataset: Any, cfg: ReportConfig, progress: Callable[[str], None] | None = None
+    backend: Any,
+    dataset: Any,
+    cfg: ReportConfig,
+    progress: Callable[[str], None] | None = None,
+    fit_seconds: float = 0.0,
 ) -> dict[str, Any]:
-    """All numbers of the report for one backend (JSON-ready)."""
+    """All numbers of the report for one backend (JSON-ready); with ``fit_seconds`` every
+    shape (and donor) is fitted to its record first and the reconstruction rows get
+    ``fit_seconds``."""
     from splice_core.plugins import PluginRegistry
     from splice_neural.encoding import encode_record
+    from splice_neural.fitting import FitConfig, fit_shape
 
     model = backend.model
+    timings: dict[int, float] = {}
+
+    def encode(index: int) -> Any:
+        record = dataset[index]
+        shape = encode_record(model, record)
+        if fit_seconds > 0:
+            result = fit_shape(model, shape, record, FitConfig(seconds=fit_seconds, seed=cfg.seed))
+            shape, timings[index] = result.shape, result.seconds
+        return shape
     registry = PluginRegistry()
     groups = select_records(dataset, cfg)
     recon: dict[str, list[dict[str, float]]] = {}
@@ -320,12 +340,14 @@ def evaluate_model(
         kind = group.split("/")[0]
         for k, index in enumerate(indices):
             record = dataset[index]
-            shape = encode_record(model, record)
+            shape = encode(index)
             encoded[index] = (shape, record)
             before = decode(backend, shape, cfg.resolution)
             recon[group].append(reconstruction_row(record, cfg, before))
+            if index in timings:
+                recon[group][-1]["fit_seconds"] = timings[index]
             donor_index = indices[(k + 1) % len(indices)] if len(indices) > 1 else index
-            donor = encoded.get(donor_index) or (encode_record(model, dataset[donor_index]), dataset[donor_index])
+            donor = encoded.get(donor_index) or (encode(donor_index), dataset[donor_index])
             for op in cfg.ops:
                 edits[kind][op].append(edit_row(backend, shape, record, op, cfg, before, donor, registry))
             if progress:
@@ -409,6 +431,40 @@ def _fmt(value: float, digits: int = 3) -> str:
     return "–" if value is None or not np.isfinite(value) else f"{value:.{digits}f}"
 
 
+def fitted_name(name: str, cfg: ReportConfig) -> str:
+    """The results key of the fitted evaluation of model ``name``."""
+    return f"{name}, fitted {cfg.fit_seconds:g} s"
+
+
+def fitted_lines(feed_forward: dict[str, Any], fitted: dict[str, Any], cfg: ReportConfig) -> list[str]:
+    """The report section comparing feed-forward and fitted shapes, group by group and op by op."""
+    lines = [
+        f"## Fitted shapes (codes optimised {cfg.fit_seconds:g} s per shape against the shape itself)",
+        "",
+        "Each cell: feed-forward → fitted. Same shapes, protocol and edits as above; the donors of `mix` are "
+        "fitted too.",
+        "",
+        "| group | shapes | IoU | CD | fit seconds (mean) |",
+        "|---|---|---|---|---|",
+    ]
+    for group, before in feed_forward["reconstruction"].items():
+        after = fitted["reconstruction"].get(group, {})
+        lines.append(
+            f"| {group} | {before['shapes']} | {_fmt(before['iou'])} → {_fmt(after.get('iou', float('nan')))} | "
+            f"{_fmt(before['cd'], 2)} → {_fmt(after.get('cd', float('nan')), 2)} | "
+            f"{_fmt(after.get('fit_seconds', float('nan')), 1)} |"
+        )
+    lines += ["", "| kind | op | IoU | leakage | ghost |", "|---|---|---|---|---|"]
+    for kind, per_op in feed_forward["editing"].items():
+        for op, before in per_op.items():
+            after = fitted["editing"].get(kind, {}).get(op, {})
+            cells = [
+                f"{_fmt(before[k])} → {_fmt(after.get(k, float('nan')))}" for k in ("iou", "leakage", "ghost")
+            ]
+            lines.append(f"| {kind} | {op} | " + " | ".join(cells) + " |")
+    return [*lines, ""]
+
+
 def markdown(results: dict[str, dict[str, Any]], cfg: ReportConfig, meta: dict[str, Any]) -> str:
     """The report text; ``results`` maps a model name (the first is the main one) to its numbers."""
     main_name = next(iter(results))
@@ -459,6 +515,9 @@ def markdown(results: dict[str, dict[str, Any]], cfg: ReportConfig, meta: dict[s
                 f"{_fmt(row['leakage'])} | {_fmt(row['ghost'])} |"
             )
         lines.append("")
+    fitted = results.get(fitted_name(main_name, cfg)) if cfg.fit_seconds > 0 else None
+    if fitted is not None:
+        lines += fitted_lines(main, fitted, cfg)
     lines += ["## Sequential robustness", "", "![sequential robustness](sequence.png)", ""]
     for name, res in {**results, **(meta.get("ablations") or {})}.items():
         if res["sequence"]:
@@ -520,6 +579,8 @@ def write_report(
     start = time.perf_counter()
     main_name, main_backend = next(iter(backends.items()))
     results = {main_name: evaluate_model(main_backend, dataset, cfg, progress)}
+    if cfg.fit_seconds > 0:
+        results[fitted_name(main_name, cfg)] = evaluate_model(main_backend, dataset, cfg, progress, cfg.fit_seconds)
     acfg = ablation_config(cfg)
     ablations = {name: evaluate_model(b, dataset, acfg, progress) for name, b in (ablation_backends or {}).items()}
     qualitative_figure(main_backend, dataset, cfg, out / "qualitative.png")

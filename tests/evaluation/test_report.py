@@ -138,3 +138,17 @@ def test_eval_cli_with_the_rotation_check(tiny_dataset, tmp_path, capsys) -> Non
     row = rotation["rows"][0]
     assert set(row["errors"]) == {f"{a}{d}" for a in "xyz" for d in (30, 60, 90)}
     assert all(v != v or 0.0 <= v <= 90.0 for v in row["errors"].values())  # NaN or an angle
+
+
+def test_report_with_fitted_rows(tiny_dataset, tmp_path) -> None:
+    from splice_backends.eager import EagerBackend
+
+    cfg = attrs.evolve(quick_config(), fit_seconds=0.3)
+    path = write_report(tmp_path / "report", tiny_dataset, {"tiny": EagerBackend(tiny_model(seed=1))}, cfg)
+    text = path.read_text()
+    assert "## Fitted shapes (codes optimised 0.3 s per shape" in text and " → " in text
+    results = json.loads((tmp_path / "report" / "results.json").read_text())["results"]
+    assert set(results) == {"tiny", "tiny, fitted 0.3 s"}
+    fitted = results["tiny, fitted 0.3 s"]["reconstruction"]
+    assert all(0.2 < row["fit_seconds"] < 5.0 for row in fitted.values())
+    assert "fit_seconds" not in next(iter(results["tiny"]["reconstruction"].values()))
