@@ -353,7 +353,8 @@ def evaluate_model(
             if progress:
                 progress(f"{group} {record.source}: iou {recon[group][-1]['iou']:.3f}")
     sequences = []
-    real = [i for g, idx in groups.items() if g.startswith("real") for i in idx][: cfg.sequence_shapes]
+    real = [i for g, idx in groups.items() if g.startswith("real") for i in idx]
+    real = (real or [i for idx in groups.values() for i in idx])[: cfg.sequence_shapes]
     for n, index in enumerate(real):
         shape, record = encoded[index]
         sequences.append(sequence_run(backend, shape, record, cfg, seed=cfg.seed + n, registry=registry))
@@ -368,7 +369,7 @@ def evaluate_model(
 
 
 def qualitative_figure(backend: Any, dataset: Any, cfg: ReportConfig, path: Path) -> Path:
-    """Rows of real test shapes; columns: reconstruction, then after each op."""
+    """Rows of real test shapes (the first shapes of a procedural-only cache); columns: reconstruction, then each op."""
     from PIL import Image, ImageDraw
 
     from splice_core.plugins import PluginRegistry
@@ -377,7 +378,9 @@ def qualitative_figure(backend: Any, dataset: Any, cfg: ReportConfig, path: Path
     from splice_neural.render.picture import render_mesh, save_png
 
     registry = PluginRegistry()
+    # real test shapes when the cache has them, else whatever it has (a procedural-only cache)
     real = [i for i, e in enumerate(dataset.entries) if not is_procedural(e["source"])]
+    real = real or list(range(len(dataset)))
     chosen = real[: cfg.figure_shapes]
     tile = 192
     rows = []

@@ -152,3 +152,16 @@ def test_report_with_fitted_rows(tiny_dataset, tmp_path) -> None:
     fitted = results["tiny, fitted 0.3 s"]["reconstruction"]
     assert all(0.2 < row["fit_seconds"] < 5.0 for row in fitted.values())
     assert "fit_seconds" not in next(iter(results["tiny"]["reconstruction"].values()))
+
+
+def test_report_on_a_procedural_only_cache(tmp_path) -> None:
+    from splice_backends.eager import EagerBackend
+
+    items = procedural_items(1, categories=["chair"], seed=100_000, split="test")
+    prepare_dataset(
+        items, tmp_path / "data", voxel_resolution=8, occupancy_resolution=24, n_surface=1024, progress=False
+    )
+    dataset = RecordDataset(tmp_path / "data", split="test")
+    path = write_report(tmp_path / "report", dataset, {"tiny": EagerBackend(tiny_model(seed=1))}, quick_config())
+    assert "procedural/chair" in path.read_text()
+    assert (tmp_path / "report" / "qualitative.png").stat().st_size > 0
