@@ -127,6 +127,20 @@ def decode_record(
     return np.concatenate(out)
 
 
+def _measurement_grid(
+    record: Any, resolution: int, grid_sample: int | None, seed: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Box (2, 3), part grids (P, G, G, G), the measured points (N, 3) (the ``resolution``³
+    cell centres, or ``grid_sample`` of them drawn with ``seed``) and every part's
+    untransformed occupancy there (P, N)."""
+    bounds = record_bounds(record)
+    points = grid_points(bounds, resolution)
+    if grid_sample is not None and grid_sample < len(points):
+        points = points[np.random.default_rng(seed).choice(len(points), grid_sample, replace=False)]
+    grids = np.asarray(record.occupancy_grids)
+    return bounds, grids, points, occupancy_under_transforms(grids, bounds, points)
+
+
 def evaluate_record(
     model: Any,
     record: Any,
@@ -142,12 +156,7 @@ def evaluate_record(
     With ``grid_sample`` the metrics are computed on that many points drawn uniformly
     (seeded) from the ``resolution``³ grid: an unbiased estimate at a fraction of the cost.
     """
-    bounds = record_bounds(record)
-    points = grid_points(bounds, resolution)
-    if grid_sample is not None and grid_sample < len(points):
-        points = points[np.random.default_rng(seed).choice(len(points), grid_sample, replace=False)]
-    grids = np.asarray(record.occupancy_grids)
-    truth_parts = occupancy_under_transforms(grids, bounds, points)
+    bounds, grids, points, truth_parts = _measurement_grid(record, resolution, grid_sample, seed)
     row = {"iou": iou(decode_record(model, record, points, bf16=bf16) > 0, truth_parts.any(axis=0))}
     part, transforms = edit_transforms(record, edits)
     for name, t in transforms.items():
@@ -176,12 +185,7 @@ def evaluate_shape(
     """
     from splice_core.editor import Editor
 
-    bounds = record_bounds(record)
-    points = grid_points(bounds, resolution)
-    if grid_sample is not None and grid_sample < len(points):
-        points = points[np.random.default_rng(seed).choice(len(points), grid_sample, replace=False)]
-    grids = np.asarray(record.occupancy_grids)
-    truth_parts = occupancy_under_transforms(grids, bounds, points)
+    bounds, grids, points, truth_parts = _measurement_grid(record, resolution, grid_sample, seed)
 
     def occupied(state: Any) -> np.ndarray:
         return backend.field(state, with_attention=False)(points)[0] > 0
