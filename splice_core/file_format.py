@@ -25,7 +25,7 @@ from splice_core.atomic import write_atomic
 from splice_core.errors import FileVersionError, InvalidValueError, ShapeFileError
 from splice_core.gaussian import Gaussian
 from splice_core.part import Part
-from splice_core.shape import PartShape
+from splice_core.shape import MAX_PARTS, PartShape
 
 FORMAT_VERSION = 1
 
@@ -52,6 +52,8 @@ def shape_from_record(arrays: dict[str, np.ndarray], meta: dict[str, Any], prefi
     z, g, valid = arrays[f"{prefix}z"], arrays[f"{prefix}g"], arrays[f"{prefix}valid"]
     labels, sources = meta["labels"], meta["sources"]
     n = len(z)
+    if n > MAX_PARTS:  # refuse before building any part
+        raise InvalidValueError(f"shape record {prefix!r}: {n} parts, more than the {MAX_PARTS} a shape may hold")
     if not (len(g) == len(valid) == len(labels) == len(sources) == n) or g.shape[1:] != (15,):
         raise InvalidValueError(f"shape record {prefix!r}: inconsistent part counts or layout")
     parts = [

@@ -14,9 +14,16 @@ from splice_core.gaussian import Gaussian
 from splice_core.geometry import PACKED_SIZE
 from splice_core.part import Part
 
+#: Most parts a shape may hold (valid or deleted). Real shapes have tens; the cap keeps a
+#: repeated ``copy parts=*`` or a forged file from growing a session without bound
+#: (a part is ~1 KB in memory; decoding cost grows with the part count).
+MAX_PARTS = 1024
+
 
 def _parts(value: Iterable[Part]) -> tuple[Part, ...]:
     parts = tuple(value)
+    if len(parts) > MAX_PARTS:
+        raise InvalidValueError(f"PartShape.parts: {len(parts)} parts, more than the {MAX_PARTS} a shape may hold")
     for index, part in enumerate(parts):
         if not isinstance(part, Part):
             raise InvalidValueError(f"PartShape.parts[{index}]: expected a Part, got {type(part).__name__}")

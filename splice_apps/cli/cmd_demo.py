@@ -13,6 +13,7 @@ import json
 import time
 from pathlib import Path
 
+from splice_apps.cli.arguments import resolution
 from splice_core.editor import Editor
 from splice_core.samples import sample_shape
 from splice_core.shape import PartShape
@@ -39,7 +40,7 @@ def demo_edits(shape: PartShape) -> tuple[tuple[str, dict], ...]:
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser("demo", help="edit the bundled sample chair, write meshes and a before/after PNG")
     parser.add_argument("--out", type=Path, default=Path("splice-demo"), help="output folder (default: splice-demo)")
-    parser.add_argument("--resolution", type=int, default=128, help="meshing grid (64, 128, 256)")
+    parser.add_argument("--resolution", type=resolution, default=128, help="meshing grid (64, 128, 256)")
     parser.add_argument("--no-mesh", action="store_true", help="only edit and save the shapes; skip decoding")
     parser.set_defaults(func=run)
 

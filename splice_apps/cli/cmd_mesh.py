@@ -7,6 +7,7 @@ import json
 import time
 from pathlib import Path
 
+from splice_apps.cli.arguments import resolution
 from splice_core.editor import Editor
 
 #: Default fitting budget of ``splice import`` (seconds of latent optimisation).
@@ -20,7 +21,7 @@ def _add_model_options(parser: argparse.ArgumentParser) -> None:
 
 
 def _add_mesh_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--resolution", type=int, default=128, help="grid cells per axis (64, 128, 256)")
+    parser.add_argument("--resolution", type=resolution, default=128, help="grid cells per axis (64, 128, 256)")
     parser.add_argument("--method", choices=("coarse_to_fine", "dense"), default="coarse_to_fine")
 
 

@@ -13,6 +13,7 @@ import threading
 import time
 from pathlib import Path
 
+from splice_apps.cli.arguments import resolution
 from splice_core.editor import Editor
 from splice_core.errors import InvalidValueError
 from splice_core.file_format import peek_format
@@ -37,7 +38,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--host", default="127.0.0.1", help="address to bind (default: 127.0.0.1, this machine only)")
     parser.add_argument("--port", type=int, default=8080, help="port (default: 8080; 0 picks a free one)")
-    parser.add_argument("--resolution", type=int, default=64, help="meshing grid resolution (default: 64)")
+    parser.add_argument("--resolution", type=resolution, default=64, help="meshing grid resolution (default: 64)")
     parser.add_argument(
         "--method", choices=("coarse_to_fine", "dense"), default="coarse_to_fine", help="meshing method"
     )

@@ -37,6 +37,7 @@ from splice_core.shape import PartShape
 from splice_neural.decoding import decode_mesh
 from splice_neural.meshing import MeshResult, export_mesh
 from splice_neural.meshing.coarse_to_fine import DEFAULT_COARSE_RESOLUTION
+from splice_neural.meshing.corner_grid import MAX_RESOLUTION
 from splice_neural.meshing.export import EXPORTERS
 from splice_neural.meshing.palette import part_colors
 from splice_ops.copy import CopyOp
@@ -98,8 +99,8 @@ class EditorState:
         export_path: str | os.PathLike[str] | None = None,
         backend_label: str | None = None,
     ) -> None:
-        if int(resolution) != resolution or resolution < 8:
-            raise InvalidValueError(f"resolution must be an integer >= 8, got {resolution!r}")
+        if int(resolution) != resolution or not 8 <= resolution <= MAX_RESOLUTION:
+            raise InvalidValueError(f"resolution must be an integer from 8 to {MAX_RESOLUTION}, got {resolution!r}")
         ratio = resolution / DEFAULT_COARSE_RESOLUTION
         if method == "coarse_to_fine" and ratio > 1 and not (ratio.is_integer() and int(ratio) & (int(ratio) - 1) == 0):
             raise InvalidValueError(

@@ -24,6 +24,16 @@ DEFAULT_BOUNDS: tuple[float, float] = DECODING_BOX
 
 BoundsLike = tuple[float, float] | Sequence[Sequence[float]] | np.ndarray
 
+#: Most cells per axis a mesh may be decoded at. A grid of R cells holds (R + 1)³ float32
+#: logits plus int16 part labels: 512 → 0.8 GB (and, dense, 135 M decoder queries), so
+#: anything larger is a typo rather than a request.
+MAX_RESOLUTION = 512
+
+
+def _grid_megabytes(resolution: int) -> float:
+    """Memory of a corner grid's logits (float32) and labels (int16), in MB."""
+    return (resolution + 1) ** 3 * 6 / 1e6
+
 
 def as_bounds(bounds: BoundsLike) -> np.ndarray:
     """Normalise bounds to a (2, 3) float64 array ``[[xmin, ymin, zmin], [xmax, ymax, zmax]]``.
@@ -59,8 +69,13 @@ class GridSpec:
 
     @resolution.validator
     def _check_resolution(self, _attribute: attrs.Attribute, value: int) -> None:
-        if int(value) != value or value < 1:
+        if isinstance(value, bool) or int(value) != value or value < 1:
             raise InvalidValueError(f"resolution must be a positive integer, got {value!r}")
+        if value > MAX_RESOLUTION:
+            raise InvalidValueError(
+                f"resolution {value} is above the cap of {MAX_RESOLUTION} cells per axis "
+                f"(a dense {MAX_RESOLUTION}³ grid already takes ~{_grid_megabytes(MAX_RESOLUTION):.0f} MB of logits)"
+            )
 
     @property
     def shape(self) -> tuple[int, int, int]:

@@ -11,6 +11,7 @@ import trimesh
 from PIL import Image
 
 from splice_apps.cli.main import main
+from splice_core.errors import InvalidValueError
 from splice_core.file_format import load_shape
 from splice_neural.model.checkpoint import save_checkpoint
 from splice_neural.train.config import TrainConfig
@@ -99,3 +100,14 @@ def test_bad_inputs_exit_2_with_one_line(checkpoint, tmp_path, capsys) -> None:
     err = capsys.readouterr()
     assert "Traceback" not in err.out + err.err
     assert main(["decode", str(missing), "--out", str(tmp_path / "x.glb"), "--checkpoint", str(tmp_path)]) == 2
+
+
+def test_resolution_is_capped(checkpoint, tmp_path, capsys) -> None:
+    from splice_neural.meshing.corner_grid import MAX_RESOLUTION, GridSpec
+
+    assert main(["new", str(tmp_path / "s.npz")]) == 0
+    with pytest.raises(SystemExit):  # argparse refuses it before anything is allocated
+        main(["decode", str(tmp_path / "s.npz"), "--out", str(tmp_path / "x.glb"), "--resolution", "100000"])
+    assert f"8 to {MAX_RESOLUTION}" in capsys.readouterr().err
+    with pytest.raises(InvalidValueError, match="above the cap"):
+        GridSpec(bounds=(-0.55, 0.55), resolution=MAX_RESOLUTION + 1)

@@ -108,3 +108,34 @@ def test_compact_drops_invalid_parts():
     shape = shape.replace_parts({1: attrs.evolve(shape.parts[1], valid=False)})
     assert shape.n_valid == 3 and len(shape.compact()) == 3
     assert shape.compact().labels == ("seat", "leg", "leg")
+
+
+def test_a_shape_holds_at_most_max_parts_and_copy_stops_there():
+    from splice_core import Editor
+    from splice_core.samples import geometric_chair
+    from splice_core.shape import MAX_PARTS
+
+    editor = Editor(geometric_chair(dim_z=4))
+    with pytest.raises(InvalidValueError, match=f"more than the {MAX_PARTS}"):
+        for _ in range(12):  # 6 parts doubling: 6 * 2**8 = 1536 > 1024
+            editor.apply("copy", parts="*", offset=(0.01, 0, 0))
+    assert len(editor.shape) <= MAX_PARTS and len(editor.shape) == 6 * 2 ** len(editor.history.entries)
+
+
+def test_a_file_with_too_many_parts_is_refused_before_parts_are_built(tmp_path):
+    import numpy as np
+
+    from splice_core.errors import ShapeFileError
+    from splice_core.file_format import load_shape, shape_to_record
+    from splice_core.samples import geometric_chair
+    from splice_core.shape import MAX_PARTS
+
+    arrays, meta = shape_to_record(geometric_chair(dim_z=4), "")
+    n = MAX_PARTS + 1
+    arrays = {"z": np.zeros((n, 4), np.float32), "g": np.tile(arrays["g"][:1], (n, 1)), "valid": np.ones(n, bool)}
+    meta = {**meta, "labels": [None] * n, "sources": [None] * n}
+    from splice_core.file_format import write_container
+
+    write_container(tmp_path / "big.shape.npz", {"format": "splice-shape", "shape": meta}, arrays)
+    with pytest.raises(ShapeFileError, match=f"big.shape.npz.*{MAX_PARTS + 1} parts"):
+        load_shape(tmp_path / "big.shape.npz")
