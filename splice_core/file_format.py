@@ -63,6 +63,12 @@ def shape_from_record(arrays: dict[str, np.ndarray], meta: dict[str, Any], prefi
     return PartShape(parts=parts, metadata=meta.get("metadata") or {})
 
 
+#: Most memory the arrays of one shape or session file may claim (checked from their
+#: headers before loading): 1024 parts × 4096-number codes × 4 bytes is 16 MB per shape,
+#: so this leaves room for long histories while a forged header cannot exhaust memory.
+MAX_ARRAY_BYTES = 512 * 2**20
+
+
 def write_container(path: str | os.PathLike[str], header: dict[str, Any], arrays: dict[str, np.ndarray]) -> Path:
     """Atomically write ``header`` + ``arrays`` as an ``.npz`` file."""
     payload = {"header": np.array(json.dumps({**header, "version": FORMAT_VERSION}))}
@@ -72,20 +78,46 @@ def write_container(path: str | os.PathLike[str], header: dict[str, Any], arrays
     return write_atomic(path, lambda file: file.write(buffer.getvalue()))
 
 
+def _check_members(path: Path) -> None:
+    """Read every array's ``.npy`` header and refuse the file before anything is allocated
+    when an array is not plain numbers (object, complex, structured) or the arrays would
+    take more than :data:`MAX_ARRAY_BYTES` in memory."""
+    total = 0
+    with zipfile.ZipFile(path) as archive:
+        for member in archive.infolist():
+            with archive.open(member) as stream:
+                version = np.lib.format.read_magic(stream)
+                if version == (1, 0):
+                    shape, _, dtype = np.lib.format.read_array_header_1_0(stream)
+                else:
+                    shape, _, dtype = np.lib.format.read_array_header_2_0(stream)
+            if dtype.hasobject or dtype.kind not in "biufU" or dtype.names is not None:
+                raise ShapeFileError(f"{path}: array {member.filename!r} has dtype {dtype}, not plain numbers")
+            total += int(np.prod(shape, dtype=object)) * dtype.itemsize
+            if total > MAX_ARRAY_BYTES:
+                raise ShapeFileError(
+                    f"{path}: its arrays would take more than {MAX_ARRAY_BYTES // 2**20} MB in memory "
+                    f"({member.filename!r} claims shape {shape}); refusing to load it"
+                )
+
+
 def _read_raw(path: Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     if not path.is_file():
         raise ShapeFileError(f"{path}: no such file")
     try:
+        _check_members(path)
         with np.load(path, allow_pickle=False) as archive:
             arrays = {name: archive[name] for name in archive.files}
-    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as error:
-        raise ShapeFileError(f"{path}: not a readable SPLICE file ({error})") from error
+    except ShapeFileError:
+        raise
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError, MemoryError) as error:
+        raise ShapeFileError(f"{path}: not a readable SPLICE file ({type(error).__name__}: {error})") from error
     if "header" not in arrays:
         raise ShapeFileError(f"{path}: no header; not a SPLICE file")
     try:
         header = json.loads(str(arrays.pop("header")))
-    except json.JSONDecodeError as error:
-        raise ShapeFileError(f"{path}: header is not valid JSON ({error})") from error
+    except (json.JSONDecodeError, RecursionError) as error:
+        raise ShapeFileError(f"{path}: header is not valid JSON ({type(error).__name__})") from error
     if not isinstance(header, dict):
         raise ShapeFileError(f"{path}: header is not a JSON object")
     return header, arrays
@@ -131,5 +163,5 @@ def load_shape(path: str | os.PathLike[str]) -> PartShape:
     header, arrays = read_container(path, "splice-shape")
     try:
         return shape_from_record(arrays, header["shape"], "")
-    except (KeyError, TypeError, IndexError, InvalidValueError) as error:
+    except (KeyError, TypeError, IndexError, InvalidValueError, OverflowError, RecursionError, ValueError) as error:
         raise ShapeFileError(f"{path}: malformed shape data ({error})") from error

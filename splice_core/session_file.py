@@ -74,6 +74,11 @@ def load_session(path: str | os.PathLike[str]) -> tuple[History, dict[str, Any]]
                 )
             )
         history = History(original, entries, cursor=int(header["cursor"]), max_length=header.get("max_length"))
-    except (KeyError, TypeError, IndexError, AttributeError, InvalidValueError) as error:
+        extra = header.get("extra") or {}
+        if not isinstance(extra, dict):
+            raise InvalidValueError(f"extra: expected a JSON object, got {type(extra).__name__}")
+    except (
+        KeyError, TypeError, IndexError, AttributeError, InvalidValueError, OverflowError, RecursionError, ValueError,
+    ) as error:
         raise ShapeFileError(f"{path}: malformed session data ({type(error).__name__}: {error})") from error
-    return history, dict(header.get("extra") or {})
+    return history, dict(extra)
