@@ -1,5 +1,6 @@
 """Forged shape and session files: a clear ShapeFileError naming the file, never another exception."""
 
+import contextlib
 import io
 import json
 import zipfile
@@ -105,7 +106,5 @@ def test_any_forged_header_field_is_a_splice_error_or_loads(tmp_path, key, value
     header[key] = value
     path = tmp_path / "fuzz.session.npz"
     path.write_bytes(_rewrite(good, {"header.npy": _header(header)}))
-    try:
+    with contextlib.suppress(SpliceError):
         load_session(path)
-    except SpliceError:
-        pass
