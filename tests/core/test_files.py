@@ -72,7 +72,7 @@ def test_bad_files_raise_specific_errors(tmp_path):
 def test_pickled_arrays_are_refused(tmp_path):
     path = tmp_path / "pickle.npz"
     np.savez(path, header=np.array(json.dumps({"format": "splice-shape", "version": 1})), z=np.array([object()]))
-    with pytest.raises(ShapeFileError, match="not a readable SPLICE file"):
+    with pytest.raises(ShapeFileError, match="pickle.npz: array .z.npy. has dtype object, not plain numbers"):
         load_shape(path)
 
 
