@@ -118,8 +118,13 @@ def _plain(value: Any) -> Any:
 # --- parameter converters shared by the built-in ops ---------------------------------
 
 
+#: Largest magnitude an offset or a point may have. Shapes live in [-0.5, 0.5]³; beyond
+#: this a value is a typo, and float32 codes and poses would lose precision silently.
+MAX_COORDINATE = 100.0
+
+
 def vector3(name: str) -> Any:
-    """Converter: three finite floats as a tuple (a scalar is broadcast when allowed)."""
+    """Converter: three finite floats as a tuple, each within ±:data:`MAX_COORDINATE`."""
 
     def convert(value: Any) -> tuple[float, float, float]:
         try:
@@ -130,6 +135,8 @@ def vector3(name: str) -> Any:
             raise InvalidValueError(f"{name}: expected 3 numbers, got {value!r}")
         if not np.all(np.isfinite(array)):
             raise InvalidValueError(f"{name}: must be finite, got {array.tolist()}")
+        if np.any(np.abs(array) > MAX_COORDINATE):
+            raise InvalidValueError(f"{name}: each number must lie within ±{MAX_COORDINATE:g}, got {array.tolist()}")
         return tuple(float(v) for v in array)  # type: ignore[return-value]
 
     return convert

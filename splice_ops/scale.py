@@ -19,6 +19,11 @@ WORLD = "world"
 PART = "part"
 
 
+#: Range of one scale edit's factors: a part can shrink to a thousandth or grow a thousandfold
+#: per edit (repeatable); beyond that radii under- or overflow the float32 the networks use.
+MIN_FACTOR, MAX_FACTOR = 1e-3, 1e3
+
+
 def _factors(value: Any) -> tuple[float, float, float]:
     try:
         array = np.asarray(value, dtype=np.float64).reshape(-1)
@@ -30,6 +35,10 @@ def _factors(value: Any) -> tuple[float, float, float]:
         raise InvalidValueError(f"factors: expected 1 or 3 finite numbers, got {value!r}")
     if np.any(array <= 0):
         raise InvalidValueError(f"factors: must be positive (use rotate to mirror), got {array.tolist()}")
+    if np.any(array < MIN_FACTOR) or np.any(array > MAX_FACTOR):
+        raise InvalidValueError(
+            f"factors: each must lie in [{MIN_FACTOR:g}, {MAX_FACTOR:g}] for one edit, got {array.tolist()}"
+        )
     return tuple(float(v) for v in array)  # type: ignore[return-value]
 
 

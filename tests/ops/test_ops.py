@@ -186,3 +186,24 @@ def test_unknown_parameter_is_rejected():
         MoveOp.from_params({"parts": 0, "ofset": (1, 0, 0)})
     with pytest.raises(InvalidValueError, match="missing"):
         MoveOp.from_params({"parts": 0})
+
+
+@pytest.mark.parametrize(
+    ("op", "params", "message"),
+    [
+        ("move", {"parts": 0, "offset": (1e300, 0, 0)}, "within ±100"),
+        ("scale", {"parts": 0, "factors": 1e-9}, r"\[0.001, 1000\]"),
+        ("scale", {"parts": 0, "factors": (1, 1, 1e6)}, r"\[0.001, 1000\]"),
+        ("rotate", {"parts": 0, "axis": (0, 1, 0), "degrees": 10, "pivot": (0, 1e9, 0)}, "within ±100"),
+        ("copy", {"parts": 0, "offset": (0, -500, 0)}, "within ±100"),
+    ],
+)
+def test_insane_amounts_are_clear_errors_and_the_shape_survives(op, params, message):
+    from splice_core import Editor
+    from splice_core.samples import geometric_chair
+
+    editor = Editor(geometric_chair(dim_z=4))
+    before = editor.shape
+    with pytest.raises(InvalidValueError, match=message):
+        editor.apply(op, **params)
+    assert editor.shape is before and editor.history.entries == ()
