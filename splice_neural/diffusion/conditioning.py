@@ -12,6 +12,7 @@ import numpy as np
 import torch
 
 from splice_core.gaussian import Gaussian
+from splice_core.shape import PartShape
 from splice_neural.diffusion.model import DiffusionModel
 from splice_neural.diffusion.rescale import token_layout
 from splice_neural.diffusion.tokens import parts_from_slots
@@ -41,3 +42,18 @@ def decode_tokens(model: DiffusionModel, tokens: torch.Tensor) -> list[tuple[np.
     """Clean tokens (P, D) -> per slot ``(z float32 (Z,), Gaussian, valid)``, all rescaling reverted."""
     z, g, valid = model.scaling.from_tokens(tokens.detach().to(torch.float64).numpy())
     return parts_from_slots(z, g, valid, model.config.min_radius)
+
+
+def category_rows(model: DiffusionModel, category: str | None, n: int) -> torch.Tensor | None:
+    """(n,) int64 category embedding rows for ``category`` (None: "any category" -> None).
+
+    Raises:
+        InvalidValueError: a category the model does not know.
+    """
+    return model.category_tensor(category, n)
+
+
+def shape_category(model: DiffusionModel, shape: PartShape, n: int = 1) -> torch.Tensor | None:
+    """The rows of ``shape``'s ``category`` metadata when the model knows it, else None."""
+    name = shape.metadata.get("category")
+    return category_rows(model, name, n) if name in model.config.categories else None

@@ -16,6 +16,9 @@ from attrs import validators as v
 from splice_core.errors import InvalidValueError
 from splice_core.known_fields import from_known_fields
 
+#: Denoiser output parameterisations (see :attr:`DiffusionConfig.prediction`).
+PREDICTIONS = ("epsilon", "x0", "v")
+
 
 def _positive(instance: Any, attribute: attrs.Attribute, value: float) -> None:
     if not value > 0:
@@ -65,6 +68,10 @@ class DiffusionConfig:
     dropout: float = attrs.field(default=0.0, validator=[v.ge(0.0), v.lt(1.0)])
     """Dropout in attention and feed-forward layers during training."""
 
+    categories: tuple[str, ...] = attrs.field(default=(), converter=tuple)
+    """Shape categories the denoiser can be conditioned on (e.g. ``chair``); empty for an
+    unconditional model. A learned embedding per category (plus one for "any") is added
+    to the timestep embedding."""
     # --- DDPM schedule ---------------------------------------------------------------
     train_steps: int = attrs.field(default=1000, validator=v.ge(1))
     """Number of diffusion steps ``T`` of the forward process."""
@@ -73,6 +80,9 @@ class DiffusionConfig:
     beta_end: float = attrs.field(default=0.02, validator=_positive)
     """``beta_T`` of the linear schedule."""
 
+    prediction: str = attrs.field(default="epsilon", validator=v.in_(PREDICTIONS))
+    """What the denoiser outputs: ``epsilon`` (the added noise, the paper's choice), ``x0``
+    (the clean tokens) or ``v`` (``sqrt(ab) noise - sqrt(1 - ab) x0``, Salimans & Ho)."""
     # --- token rescaling (paper, supplementary "Diffusion model") ------------------
     validity_scale: float = attrs.field(default=0.01, validator=_positive)
     """A valid part's flag is ``+validity_scale``, an invalid one's ``-validity_scale``,
@@ -97,6 +107,24 @@ class DiffusionConfig:
             raise InvalidValueError(f"heads ({self.heads}) must divide width ({self.width})")
         if not self.beta_start < self.beta_end < 1:
             raise InvalidValueError(f"need beta_start < beta_end < 1, got {self.beta_start}, {self.beta_end}")
+        if len(set(self.categories)) != len(self.categories) or not all(
+            isinstance(name, str) and name for name in self.categories
+        ):
+            raise InvalidValueError(f"categories must be distinct non-empty names, got {list(self.categories)}")
+
+    def category_index(self, category: str | None) -> int:
+        """Embedding row of ``category``: its position in :attr:`categories`, or
+        ``len(categories)`` ("any") for None.
+
+        Raises:
+            InvalidValueError: an unknown category, or any category for an unconditional model.
+        """
+        if category is None:
+            return len(self.categories)
+        if category not in self.categories:
+            known = ", ".join(self.categories) or "none: the model is unconditional"
+            raise InvalidValueError(f"unknown category {category!r} (the diffusion model knows: {known})")
+        return self.categories.index(category)
 
     @property
     def token_dim(self) -> int:
@@ -107,7 +135,9 @@ class DiffusionConfig:
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-JSON dictionary of all fields."""
-        return attrs.asdict(self)
+        data = attrs.asdict(self)
+        data["categories"] = list(self.categories)
+        return data
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> DiffusionConfig:
@@ -135,6 +165,11 @@ class DiffusionTrainConfig:
     scale_range: tuple[float, float] = attrs.field(default=(0.8, 1.2), converter=_pair, validator=_scale_range)
     """Each training shape is scaled about the origin by a factor drawn uniformly from
     this range (centres and radii; the paper's robustness augmentation)."""
+    padding_weight: float = attrs.field(default=1.0, validator=v.ge(0.0))
+    """Weight of a padding token's loss relative to a part token's."""
+    category_dropout: float = attrs.field(default=0.15, validator=[v.ge(0.0), v.le(1.0)])
+    """With a category-conditioned model: share of training sets shown as "any category",
+    so that unconditional generation keeps working."""
     log_every: int = attrs.field(default=25, validator=v.ge(1))
     """Steps between JSONL log lines."""
     checkpoint_every: int = attrs.field(default=500, validator=v.ge(1))

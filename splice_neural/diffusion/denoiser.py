@@ -86,7 +86,8 @@ class DenoiserBlock(nn.Module):
 
 
 class PartSetDenoiser(nn.Module):
-    """epsilon-prediction network: ``forward(x_t (B, P, D), t (B,) int64) -> eps (B, P, D)``.
+    """The denoising network: ``forward(x_t (B, P, D), t (B,) int64, category) -> (B, P, D)``,
+    the noise, the clean tokens or v (``DiffusionConfig.prediction``).
 
     ``D = config.token_dim`` (validity flag + packed Gaussian + ``z``, rescaled).
     """
@@ -96,6 +97,12 @@ class PartSetDenoiser(nn.Module):
         width, dim = config.width, config.token_dim
         self.token_in = nn.Sequential(nn.Linear(dim, width), nn.SiLU(), nn.Linear(width, width))
         self.time = TimestepEmbedding(config.time_frequencies, width)
+        # One row per category plus a last "any category" row, zero-initialised so that
+        # conditioning starts as a no-op; unconditional models have none (and load
+        # checkpoints written before conditioning existed).
+        self.category = nn.Embedding(len(config.categories) + 1, width) if config.categories else None
+        if self.category is not None:
+            nn.init.zeros_(self.category.weight)
         self.blocks = nn.ModuleList(
             DenoiserBlock(width, config.heads, config.ffn_multiplier, config.dropout) for _ in range(config.layers)
         )
@@ -106,8 +113,14 @@ class PartSetDenoiser(nn.Module):
             nn.init.zeros_(layer.weight)
             nn.init.zeros_(layer.bias)
 
-    def forward(self, x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+    def forward(self, x: torch.Tensor, t: torch.Tensor, category: torch.Tensor | None = None) -> torch.Tensor:
+        """x (B, P, D), t (B,) int64, category (B,) int64 rows of the category embedding
+        (None: "any category") -> (B, P, D)."""
         c = self.time(t)
+        if self.category is not None:
+            if category is None:
+                category = torch.full_like(t, self.category.num_embeddings - 1)
+            c = c + self.category(category)
         h = self.token_in(x)
         for block in self.blocks:
             h = block(h, c)

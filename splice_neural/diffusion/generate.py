@@ -22,7 +22,14 @@ import torch
 from splice_core.errors import InvalidValueError
 from splice_core.part import Part
 from splice_core.shape import PartShape
-from splice_neural.diffusion.conditioning import column_mask, decode_tokens, generator_for, slot_tensor
+from splice_neural.diffusion.conditioning import (
+    category_rows,
+    column_mask,
+    decode_tokens,
+    generator_for,
+    shape_category,
+    slot_tensor,
+)
 from splice_neural.diffusion.model import DiffusionModel
 from splice_neural.diffusion.rescale import token_layout
 from splice_neural.diffusion.sampler import Known, ddim_sample
@@ -46,13 +53,22 @@ def _check_dim(model: DiffusionModel, shape: PartShape) -> None:
 
 
 def _sample(
-    model: DiffusionModel, n: int, seed: int, steps: int, eta: float, known: Known | None, resample: int = 1
+    model: DiffusionModel,
+    n: int,
+    seed: int,
+    steps: int,
+    eta: float,
+    known: Known | None,
+    resample: int = 1,
+    category: torch.Tensor | None = None,
 ) -> torch.Tensor:
     """Denoise ``n`` sets from pure noise at ``t = T`` -> clean tokens (n, P, D)."""
     generator = generator_for(seed)
     config = model.config
     x_T = torch.randn((n, config.max_parts, config.token_dim), generator=generator, dtype=torch.float32)
-    return ddim_sample(model, x_T, model.schedule.steps, steps, generator, eta=eta, known=known, resample=resample)
+    return ddim_sample(
+        model, x_T, model.schedule.steps, steps, generator, eta=eta, known=known, resample=resample, category=category
+    )
 
 
 def _new_parts(slots: list, start: int = 0) -> list[Part]:
@@ -60,7 +76,12 @@ def _new_parts(slots: list, start: int = 0) -> list[Part]:
 
 
 def generate_shapes(
-    model: DiffusionModel, n: int = 1, seed: int = 0, steps: int = 100, eta: float = 1.0
+    model: DiffusionModel,
+    n: int = 1,
+    seed: int = 0,
+    steps: int = 100,
+    eta: float = 1.0,
+    category: str | None = None,
 ) -> list[PartShape]:
     """Sample ``n`` random shapes.
 
@@ -71,13 +92,17 @@ def generate_shapes(
         steps: DDIM steps from ``T`` (the paper uses all 1000 DDPM steps).
         eta: DDIM stochasticity (1 by default: on a briefly trained model it gave far fewer
             broken parts than deterministic DDIM, see the diffusion issue note).
+        category: generate shapes of this category (a category-conditioned model only);
+            None samples any category.
     Returns:
         ``n`` shapes with unlabelled parts. A set whose flags all come out invalid keeps
         its most confident slot, so every shape has at least one part.
     """
     n = _check_n(n)
     flag = token_layout(model.config.latent_dim)["valid"]
-    x = _sample(model, n, seed, steps, eta, known=None)
+    rows = category_rows(model, category, n)
+    x = _sample(model, n, seed, steps, eta, known=None, category=rows)
+    metadata = {GENERATOR_KEY: "random", "seed": seed} | ({"category": category} if category else {})
     shapes = []
     for index in range(n):
         slots = decode_tokens(model, x[index])
@@ -85,7 +110,7 @@ def generate_shapes(
         if not parts:
             z, g, _ = slots[int(x[index, :, flag].argmax())]
             parts = [Part(z=z, g=g)]
-        shapes.append(PartShape(parts=parts, metadata={GENERATOR_KEY: "random", "seed": seed, "index": index}))
+        shapes.append(PartShape(parts=parts, metadata={**metadata, "index": index}))
     return shapes
 
 
@@ -127,7 +152,7 @@ def complete_shapes(
     mask = torch.zeros(n, config.max_parts, config.token_dim, dtype=torch.bool)
     mask[:, : len(held)] = True
     results = []
-    x = _sample(model, n, seed, steps, eta, Known(values, mask), resample)
+    x = _sample(model, n, seed, steps, eta, Known(values, mask), resample, shape_category(model, shape, n))
     for index in range(n):
         slots = decode_tokens(model, x[index])
         metadata = {**shape.metadata, GENERATOR_KEY: "completion", "seed": seed, "index": index}
@@ -158,7 +183,7 @@ def generate_with_structure(
     mask = column_mask(model, ["valid", "gaussian"]).expand(n, config.max_parts, -1).clone()
     mask[:, len(indices) :] = True
     results = []
-    x = _sample(model, n, seed, steps, eta, Known(values, mask))
+    x = _sample(model, n, seed, steps, eta, Known(values, mask), category=shape_category(model, shape, n))
     for index in range(n):
         slots = decode_tokens(model, x[index])
         replacements = {i: attrs.evolve(shape.parts[i], z=slots[slot][0]) for slot, i in enumerate(indices)}
@@ -189,6 +214,7 @@ def vary_parts(
     for slot, index in enumerate(indices):
         if index not in chosen:
             mask[0, slot, z_columns] = True
-    slots = decode_tokens(model, _sample(model, 1, seed, steps, eta, Known(values, mask))[0])
+    known = Known(values, mask)
+    slots = decode_tokens(model, _sample(model, 1, seed, steps, eta, known, category=shape_category(model, shape))[0])
     replacements = {i: attrs.evolve(shape.parts[i], z=slots[slot][0]) for slot, i in enumerate(indices) if i in chosen}
     return shape.replace_parts(replacements)

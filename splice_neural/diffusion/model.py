@@ -15,7 +15,7 @@ from splice_core.shape import PartShape
 from splice_neural.diffusion.config import DiffusionConfig
 from splice_neural.diffusion.denoiser import PartSetDenoiser
 from splice_neural.diffusion.rescale import TokenScaling
-from splice_neural.diffusion.schedule import NoiseSchedule
+from splice_neural.diffusion.schedule import NoiseSchedule, clean_and_noise
 
 
 class DiffusionModel(nn.Module):
@@ -39,9 +39,24 @@ class DiffusionModel(nn.Module):
     def device(self) -> torch.device:
         return next(self.parameters()).device
 
-    def forward(self, x_t: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
-        """Predicted noise: x_t (B, P, D) float32, t (B,) int64 -> (B, P, D)."""
-        return self.denoiser(x_t, t)
+    def forward(self, x_t: torch.Tensor, t: torch.Tensor, category: torch.Tensor | None = None) -> torch.Tensor:
+        """The denoiser's raw output (noise, clean tokens or v, see ``config.prediction``):
+        x_t (B, P, D) float32, t (B,) int64, category (B,) int64 embedding rows or None -> (B, P, D)."""
+        return self.denoiser(x_t, t, category)
+
+    def predict(
+        self, x_t: torch.Tensor, t: torch.Tensor, category: torch.Tensor | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """``(x0_hat, eps_hat)``, both (B, P, D), for x_t (B, P, D) at steps t (B,) int64,
+        whatever the denoiser's parameterisation (``config.prediction``)."""
+        ab = self.schedule.alpha_bar.to(x_t.device)[t].to(x_t.dtype)[:, None, None]
+        return clean_and_noise(self.config.prediction, self(x_t, t, category), x_t, ab)
+
+    def category_tensor(self, category: str | None, n: int) -> torch.Tensor | None:
+        """(n,) int64 embedding rows for ``category`` (None -> None: "any category")."""
+        if category is None:
+            return None
+        return torch.full((n,), self.config.category_index(category), dtype=torch.long)
 
     # --- the core's DiffusionService protocol (what the refine and vary ops call) ----------
 

@@ -17,7 +17,13 @@ import attrs
 from splice_core.errors import InvalidValueError
 from splice_core.gaussian import Gaussian
 from splice_core.shape import PartShape
-from splice_neural.diffusion.conditioning import column_mask, decode_tokens, generator_for, slot_tensor
+from splice_neural.diffusion.conditioning import (
+    column_mask,
+    decode_tokens,
+    generator_for,
+    shape_category,
+    slot_tensor,
+)
 from splice_neural.diffusion.model import DiffusionModel
 from splice_neural.diffusion.sampler import Known, ddim_sample, noise_tokens
 from splice_neural.diffusion.tokens import shape_slots
@@ -82,7 +88,8 @@ def refine_shape(
 
     generator = generator_for(seed)
     x_t = noise_tokens(model, x0, t, generator)
-    x = ddim_sample(model, x_t, t, steps or t, generator, eta=eta, known=known)
+    category = shape_category(model, shape)
+    x = ddim_sample(model, x_t, t, steps or t, generator, eta=eta, known=known, category=category)
     decoded = decode_tokens(model, x[0])
 
     replacements = {}

@@ -74,6 +74,7 @@ def ddim_sample(
     eta: float = 0.0,
     known: Known | None = None,
     resample: int = 1,
+    category: torch.Tensor | None = None,
 ) -> torch.Tensor:
     """Denoise ``x_t`` from step ``t_start`` to clean tokens.
 
@@ -86,6 +87,7 @@ def ddim_sample(
         eta: DDIM stochasticity (0 deterministic, 1 DDPM-like).
         known: entries to keep (RePaint replacement at every step).
         resample: RePaint repeats per step (1 = none): after a step, jump back up and redo it.
+        category: (B,) int64 category embedding rows (None: "any category").
     Returns:
         (B, P, D) float32 clean tokens.
     """
@@ -106,8 +108,7 @@ def ddim_sample(
             for repeat in range(resample):
                 if known is not None:
                     x = known.impose(x, tau, model, generator)
-                eps = model(x, torch.full((x.shape[0],), tau, dtype=torch.long))
-                x0_hat = (x - (1.0 - ab_t) ** 0.5 * eps) / ab_t**0.5
+                x0_hat, eps = model.predict(x, torch.full((x.shape[0],), tau, dtype=torch.long), category)
                 sigma = eta * ((1.0 - ab_prev) / (1.0 - ab_t) * (1.0 - ab_t / ab_prev)) ** 0.5
                 direction = max(1.0 - ab_prev - sigma**2, 0.0) ** 0.5 * eps
                 x_prev = ab_prev**0.5 * x0_hat + direction

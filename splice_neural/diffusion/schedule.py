@@ -73,3 +73,33 @@ class NoiseSchedule:
         count = min(int(steps), t_start)
         grid = torch.linspace(t_start, 1, count, dtype=torch.float64).round().long().tolist()
         return sorted(set(grid), reverse=True)
+
+
+def clean_and_noise(prediction: str, output: torch.Tensor, x_t: torch.Tensor, ab: torch.Tensor | float):
+    """The denoiser's ``output`` turned into ``(x0_hat, eps_hat)``, both (B, P, D).
+
+    Args:
+        prediction: the model's parameterisation (``epsilon``, ``x0`` or ``v``).
+        output: (B, P, D) what the denoiser returned for ``x_t``.
+        x_t: (B, P, D) the noised tokens it saw.
+        ab: ``alpha_bar[t]``, a float or a tensor broadcastable to (B, P, D).
+    """
+    signal, noise = ab**0.5, (1.0 - ab) ** 0.5
+    if prediction == "epsilon":
+        return (x_t - noise * output) / signal, output
+    if prediction == "x0":
+        return output, (x_t - signal * output) / noise
+    if prediction == "v":
+        return signal * x_t - noise * output, noise * x_t + signal * output
+    raise InvalidValueError(f"unknown prediction {prediction!r} (epsilon, x0 or v)")
+
+
+def training_target(prediction: str, x0: torch.Tensor, noise: torch.Tensor, ab: torch.Tensor) -> torch.Tensor:
+    """What the denoiser should output for ``x_t = sqrt(ab) x0 + sqrt(1 - ab) noise``: (B, P, D)."""
+    if prediction == "epsilon":
+        return noise
+    if prediction == "x0":
+        return x0
+    if prediction == "v":
+        return ab.sqrt() * noise - (1.0 - ab).sqrt() * x0
+    raise InvalidValueError(f"unknown prediction {prediction!r} (epsilon, x0 or v)")

@@ -28,11 +28,14 @@ from splice_neural.diffusion.conditioning import generator_for
 from splice_neural.diffusion.config import DiffusionConfig, DiffusionTrainConfig
 from splice_neural.diffusion.model import DiffusionModel
 from splice_neural.diffusion.rescale import random_shape_scale
+from splice_neural.diffusion.schedule import training_target
 from splice_neural.diffusion.tokens import shape_slots
 from splice_neural.diffusion.train_state import TrainState, has_train_state, load_train_state, save_train_state
 from splice_neural.torch_state import torch_run_state
 
 LOG_FILE = "train_log.jsonl"
+#: Shape metadata key naming the category (written by ``splice data encode``).
+CATEGORY_KEY = "category"
 
 
 @attrs.frozen
@@ -70,13 +73,26 @@ def fit_z_std(shapes: Sequence[PartShape]) -> float:
     return std if math.isfinite(std) and std > 1e-8 else 1.0
 
 
-def training_tokens(model: DiffusionModel, shapes: Sequence[PartShape]) -> tuple[torch.Tensor, torch.Tensor]:
-    """Rescaled clean tokens (N, P, D) float32 and validity (N, P) bool of the training set."""
+def training_tokens(
+    model: DiffusionModel, shapes: Sequence[PartShape]
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Rescaled clean tokens (N, P, D) float32, validity (N, P) bool and category
+    embedding rows (N,) int64 of the training set (a shape whose category the model does
+    not know, or an unconditional model: the "any category" row)."""
     config = model.config
     slots = [shape_slots(shape, config.max_parts, config.latent_dim) for shape in shapes]
     z, g, valid = (np.stack(arrays) for arrays in zip(*slots, strict=True))
     tokens = torch.from_numpy(model.scaling.to_tokens(z, g, valid)).to(torch.float32)
-    return tokens, torch.from_numpy(valid)
+    rows = [shape.metadata.get(CATEGORY_KEY) for shape in shapes]
+    categories = torch.tensor(
+        [config.category_index(row if row in config.categories else None) for row in rows], dtype=torch.long
+    )
+    return tokens, torch.from_numpy(valid), categories
+
+
+def shape_categories(shapes: Sequence[PartShape]) -> tuple[str, ...]:
+    """Sorted distinct ``category`` metadata values of ``shapes`` (what a conditioned model learns)."""
+    return tuple(sorted({str(s.metadata[CATEGORY_KEY]) for s in shapes if s.metadata.get(CATEGORY_KEY)}))
 
 
 def diffusion_loss(
@@ -85,6 +101,8 @@ def diffusion_loss(
     valid: torch.Tensor,
     generator: torch.Generator,
     scale_range: tuple[float, float] = (1.0, 1.0),
+    padding_weight: float = 1.0,
+    category: torch.Tensor | None = None,
 ) -> torch.Tensor:
     """One batch's epsilon-prediction MSE.
 
@@ -93,8 +111,12 @@ def diffusion_loss(
         x0: (B, P, D) clean rescaled tokens. valid: (B, P) bool.
         generator: source of t, noise and the random shape scale.
         scale_range: each shape's valid parts are scaled by ``U(low, high)`` first.
+        padding_weight: weight of a padding token's error relative to a part's (the
+            padding is one fixed token, easy to learn; the parts are what matters).
+        category: (B,) int64 category embedding rows (None: unconditional).
     Returns:
-        scalar loss.
+        scalar loss: the weighted mean over tokens of the per-token mean squared error
+        of the denoiser's output against its target (noise, clean tokens or v).
     """
     batch = x0.shape[0]
     low, high = scale_range
@@ -103,7 +125,11 @@ def diffusion_loss(
     t = torch.randint(1, model.schedule.steps + 1, (batch,), generator=generator)
     noise = torch.randn(x0.shape, generator=generator)
     x_t = model.schedule.q_sample(x0, t, noise)
-    return torch.mean((model(x_t, t) - noise) ** 2)
+    ab = model.schedule.alpha_bar[t].to(x0.dtype)[:, None, None]
+    target = training_target(model.config.prediction, x0, noise, ab)
+    per_token = ((model(x_t, t, category) - target) ** 2).mean(dim=-1)
+    weight = torch.where(valid, 1.0, padding_weight)
+    return (per_token * weight).sum() / weight.sum()
 
 
 def _float_state(model: torch.nn.Module) -> dict[str, torch.Tensor]:
@@ -188,7 +214,8 @@ def train_diffusion(
     ema = state.ema if state is not None else _float_state(model)
     model.train()
 
-    tokens, valid = training_tokens(model, data)
+    tokens, valid, categories = training_tokens(model, data)
+    any_category = config.category_index(None)
     log_path = out / LOG_FILE
     info = {"train": train_config.to_dict(), "shapes_used": len(data), "shapes_skipped": skipped, "seed": seed}
     _append_log(log_path, {"event": "resume" if resumed else "start", "step": step, **info})
@@ -219,7 +246,19 @@ def train_diffusion(
             for group in optimizer.param_groups:
                 group["lr"] = lr
             index = torch.randint(len(tokens), (min(train_config.batch_size, len(tokens)),), generator=generator)
-            loss = diffusion_loss(model, tokens[index], valid[index], generator, train_config.scale_range)
+            category = None
+            if config.categories:
+                dropped = torch.rand(len(index), generator=generator) < train_config.category_dropout
+                category = torch.where(dropped, any_category, categories[index])
+            loss = diffusion_loss(
+                model,
+                tokens[index],
+                valid[index],
+                generator,
+                train_config.scale_range,
+                train_config.padding_weight,
+                category,
+            )
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
             torch.nn.utils.clip_grad_norm_(model.parameters(), train_config.grad_clip)

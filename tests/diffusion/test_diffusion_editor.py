@@ -51,7 +51,6 @@ def test_vary_regenerates_only_the_chosen_codes(tmp_path, model, chairs):
 def test_vary_without_a_model_or_with_a_deleted_part_fails_cleanly(model, chairs):
     import pytest
 
-
     editor = Editor(chairs[0], registry=PluginRegistry(autoload=False))
     with pytest.raises(MissingServiceError, match="diffusion model"):
         editor.apply("vary", parts=[0])

@@ -1,6 +1,9 @@
+import pytest
 import torch
 
 from splice_neural.diffusion import Known, ddim_sample, noise_tokens
+from splice_neural.diffusion.config import PREDICTIONS
+from splice_neural.diffusion.schedule import clean_and_noise, training_target
 
 
 def test_ddim_from_t0_returns_the_input(model):
@@ -36,21 +39,28 @@ def test_deterministic_given_the_generator(model):
 
 
 class _Oracle(torch.nn.Module):
-    """The exact noise predictor for a data set of one point ``x0``."""
+    """The exact denoiser, in a given parameterisation, for a data set of one point ``x0``."""
 
-    def __init__(self, model, x0):
+    def __init__(self, model, x0, prediction="epsilon"):
         super().__init__()
         self.schedule = model.schedule
         self.x0 = x0
+        self.prediction = prediction
 
-    def forward(self, x, t):
+    def forward(self, x, t, category=None):
         ab = self.schedule.alpha_bar[t].to(x.dtype)[:, None, None]
-        return (x - ab.sqrt() * self.x0) / (1.0 - ab).sqrt()
+        eps = (x - ab.sqrt() * self.x0) / (1.0 - ab).sqrt()
+        return training_target(self.prediction, self.x0.expand_as(x), eps, ab)
+
+    def predict(self, x, t, category=None):
+        ab = self.schedule.alpha_bar[t].to(x.dtype)[:, None, None]
+        return clean_and_noise(self.prediction, self(x, t), x, ab)
 
 
-def test_sampler_update_recovers_the_data_with_an_exact_denoiser(model):
+@pytest.mark.parametrize("prediction", PREDICTIONS)
+def test_sampler_update_recovers_the_data_with_an_exact_denoiser(model, prediction):
     x0 = torch.randn(1, model.config.max_parts, model.config.token_dim)
-    oracle = _Oracle(model, x0)
+    oracle = _Oracle(model, x0, prediction)
     generator = torch.Generator().manual_seed(0)
     for t_start, steps, eta in ((1000, 20, 0.0), (1000, 50, 1.0), (100, 100, 1.0), (30, 7, 0.3)):
         x_t = noise_tokens(oracle, x0, t_start, generator)
