@@ -17,7 +17,9 @@ from splice_core.errors import InvalidValueError
 from splice_core.known_fields import from_known_fields
 
 #: Denoiser output parameterisations (see :attr:`DiffusionConfig.prediction`).
-PREDICTIONS = ("epsilon", "x0", "v")
+PREDICTIONS = ("epsilon", "x0", "v", "preconditioned")
+#: Token column groups that :attr:`DiffusionConfig.token_rms` gives a scale for.
+TOKEN_GROUPS = ("valid", "center", "radii", "rotation", "z")
 
 
 def _positive(instance: Any, attribute: attrs.Attribute, value: float) -> None:
@@ -82,7 +84,15 @@ class DiffusionConfig:
 
     prediction: str = attrs.field(default="epsilon", validator=v.in_(PREDICTIONS))
     """What the denoiser outputs: ``epsilon`` (the added noise, the paper's choice), ``x0``
-    (the clean tokens) or ``v`` (``sqrt(ab) noise - sqrt(1 - ab) x0``, Salimans & Ho)."""
+    (the clean tokens), ``v`` (``sqrt(ab) noise - sqrt(1 - ab) x0``, Salimans & Ho) or
+    ``preconditioned`` (Karras et al.'s preconditioning written for this VP schedule: the
+    network sees unit-variance inputs and predicts a unit-variance correction to the
+    linear estimate of ``x0``, so at small ``t`` the clean tokens pass through almost
+    untouched; needs :attr:`token_rms`)."""
+    token_rms: dict[str, float] | None = attrs.field(default=None)
+    """Root mean square of the training tokens per column group (``valid``, ``center``,
+    ``radii``, ``rotation``, ``z``; padding included), the data scale the
+    ``preconditioned`` parameterisation uses. None until training measures it."""
     # --- token rescaling (paper, supplementary "Diffusion model") ------------------
     validity_scale: float = attrs.field(default=0.01, validator=_positive)
     """A valid part's flag is ``+validity_scale``, an invalid one's ``-validity_scale``,
@@ -107,6 +117,10 @@ class DiffusionConfig:
             raise InvalidValueError(f"heads ({self.heads}) must divide width ({self.width})")
         if not self.beta_start < self.beta_end < 1:
             raise InvalidValueError(f"need beta_start < beta_end < 1, got {self.beta_start}, {self.beta_end}")
+        if self.token_rms is not None and (
+            set(self.token_rms) != set(TOKEN_GROUPS) or not all(float(x) > 0 for x in self.token_rms.values())
+        ):
+            raise InvalidValueError(f"token_rms needs positive values for {TOKEN_GROUPS}, got {self.token_rms}")
         if len(set(self.categories)) != len(self.categories) or not all(
             isinstance(name, str) and name for name in self.categories
         ):

@@ -11,11 +11,12 @@ from collections.abc import Sequence
 import torch
 from torch import nn
 
+from splice_core.errors import InvalidValueError
 from splice_core.shape import PartShape
 from splice_neural.diffusion.config import DiffusionConfig
 from splice_neural.diffusion.denoiser import PartSetDenoiser
 from splice_neural.diffusion.rescale import TokenScaling
-from splice_neural.diffusion.schedule import NoiseSchedule, clean_and_noise
+from splice_neural.diffusion.schedule import NoiseSchedule, clean_and_noise, network_input
 
 
 class DiffusionModel(nn.Module):
@@ -34,6 +35,10 @@ class DiffusionModel(nn.Module):
         self.denoiser = PartSetDenoiser(config)
         self.schedule = NoiseSchedule.from_config(config)
         self.scaling = TokenScaling.from_config(config)
+        if config.prediction == "preconditioned" and config.token_rms is None:
+            raise InvalidValueError("the preconditioned parameterisation needs DiffusionConfig.token_rms")
+        # Per-column data scale (D,); derived from the config, so not part of the weights.
+        self.register_buffer("token_rms", self.scaling.column_values(config.token_rms), persistent=False)
 
     @property
     def device(self) -> torch.device:
@@ -42,7 +47,8 @@ class DiffusionModel(nn.Module):
     def forward(self, x_t: torch.Tensor, t: torch.Tensor, category: torch.Tensor | None = None) -> torch.Tensor:
         """The denoiser's raw output (noise, clean tokens or v, see ``config.prediction``):
         x_t (B, P, D) float32, t (B,) int64, category (B,) int64 embedding rows or None -> (B, P, D)."""
-        return self.denoiser(x_t, t, category)
+        ab = self.schedule.alpha_bar.to(x_t.device)[t].to(x_t.dtype)[:, None, None]
+        return self.denoiser(network_input(self.config.prediction, x_t, ab, self.token_rms), t, category)
 
     def predict(
         self, x_t: torch.Tensor, t: torch.Tensor, category: torch.Tensor | None = None
@@ -50,7 +56,7 @@ class DiffusionModel(nn.Module):
         """``(x0_hat, eps_hat)``, both (B, P, D), for x_t (B, P, D) at steps t (B,) int64,
         whatever the denoiser's parameterisation (``config.prediction``)."""
         ab = self.schedule.alpha_bar.to(x_t.device)[t].to(x_t.dtype)[:, None, None]
-        return clean_and_noise(self.config.prediction, self(x_t, t, category), x_t, ab)
+        return clean_and_noise(self.config.prediction, self(x_t, t, category), x_t, ab, self.token_rms)
 
     def category_tensor(self, category: str | None, n: int) -> torch.Tensor | None:
         """(n,) int64 embedding rows for ``category`` (None -> None: "any category")."""

@@ -19,10 +19,11 @@ from typing import Any
 
 import attrs
 import numpy as np
+import torch
 
 from splice_core.errors import InvalidValueError
 from splice_core.geometry import PACKED_LAYOUT, PACKED_SIZE
-from splice_neural.diffusion.config import DiffusionConfig
+from splice_neural.diffusion.config import TOKEN_GROUPS, DiffusionConfig
 
 FLAG = "valid"
 
@@ -68,6 +69,20 @@ class TokenScaling:
     @property
     def layout(self) -> dict[str, slice]:
         return token_layout(self.latent_dim)
+
+    def column_values(self, groups: dict[str, float] | None) -> torch.Tensor:
+        """(D,) float32 tensor holding ``groups[name]`` on every column of group ``name``
+        (ones when ``groups`` is None)."""
+        values = torch.ones(len(self.column_scale), dtype=torch.float32)
+        for name, value in (groups or {}).items():
+            values[self.layout[name]] = float(value)
+        return values
+
+    def group_rms(self, tokens: np.ndarray) -> dict[str, float]:
+        """Root mean square of ``tokens`` (..., D) over each column group of :data:`TOKEN_GROUPS`."""
+        tokens = np.asarray(tokens, dtype=np.float64)
+        layout = self.layout
+        return {name: float(np.sqrt(np.mean(tokens[..., layout[name]] ** 2))) for name in TOKEN_GROUPS}
 
     def to_tokens(self, z: np.ndarray, g: np.ndarray, valid: np.ndarray) -> np.ndarray:
         """Rescale part arrays into tokens.

@@ -12,7 +12,7 @@ import attrs
 import torch
 
 from splice_core.errors import InvalidValueError
-from splice_neural.diffusion.config import DiffusionConfig
+from splice_neural.diffusion.config import PREDICTIONS, DiffusionConfig
 
 
 @attrs.frozen(eq=False)
@@ -75,14 +75,40 @@ class NoiseSchedule:
         return sorted(set(grid), reverse=True)
 
 
-def clean_and_noise(prediction: str, output: torch.Tensor, x_t: torch.Tensor, ab: torch.Tensor | float):
+def _preconditioning(ab: torch.Tensor | float, rms: torch.Tensor):
+    """``(c_in, c_skip, c_out)`` for data of scale ``rms`` (D,) at ``alpha_bar = ab``.
+
+    With ``x_t = a x0 + b eps`` (``a = sqrt(ab)``, ``b = sqrt(1 - ab)``) and data of RMS
+    ``s``: ``c_skip x_t`` is the linear least-squares estimate of ``x0``, ``c_out`` the RMS
+    of its error and ``c_in`` makes the network's input unit-variance.
+    """
+    a, b = ab**0.5, (1.0 - ab) ** 0.5
+    spread = (a * a * rms * rms + b * b) ** 0.5
+    return 1.0 / spread, a * rms * rms / (spread * spread), rms * b / spread
+
+
+def network_input(prediction: str, x_t: torch.Tensor, ab: torch.Tensor | float, rms: torch.Tensor | None):
+    """What the network is fed for ``x_t`` (B, P, D): ``x_t`` itself, or ``c_in x_t`` when preconditioned."""
+    if prediction != "preconditioned":
+        return x_t
+    return _preconditioning(ab, rms)[0] * x_t
+
+
+def clean_and_noise(
+    prediction: str,
+    output: torch.Tensor,
+    x_t: torch.Tensor,
+    ab: torch.Tensor | float,
+    rms: torch.Tensor | None = None,
+):
     """The denoiser's ``output`` turned into ``(x0_hat, eps_hat)``, both (B, P, D).
 
     Args:
-        prediction: the model's parameterisation (``epsilon``, ``x0`` or ``v``).
+        prediction: the model's parameterisation (``epsilon``, ``x0``, ``v`` or ``preconditioned``).
         output: (B, P, D) what the denoiser returned for ``x_t``.
         x_t: (B, P, D) the noised tokens it saw.
         ab: ``alpha_bar[t]``, a float or a tensor broadcastable to (B, P, D).
+        rms: (D,) data scale per column (``preconditioned`` only).
     """
     signal, noise = ab**0.5, (1.0 - ab) ** 0.5
     if prediction == "epsilon":
@@ -91,10 +117,16 @@ def clean_and_noise(prediction: str, output: torch.Tensor, x_t: torch.Tensor, ab
         return output, (x_t - signal * output) / noise
     if prediction == "v":
         return signal * x_t - noise * output, noise * x_t + signal * output
-    raise InvalidValueError(f"unknown prediction {prediction!r} (epsilon, x0 or v)")
+    if prediction == "preconditioned":
+        _, skip, out = _preconditioning(ab, rms)
+        x0 = skip * x_t + out * output
+        return x0, (x_t - signal * x0) / noise
+    raise InvalidValueError(f"unknown prediction {prediction!r} ({', '.join(PREDICTIONS)})")
 
 
-def training_target(prediction: str, x0: torch.Tensor, noise: torch.Tensor, ab: torch.Tensor) -> torch.Tensor:
+def training_target(
+    prediction: str, x0: torch.Tensor, noise: torch.Tensor, ab: torch.Tensor, rms: torch.Tensor | None = None
+) -> torch.Tensor:
     """What the denoiser should output for ``x_t = sqrt(ab) x0 + sqrt(1 - ab) noise``: (B, P, D)."""
     if prediction == "epsilon":
         return noise
@@ -102,4 +134,8 @@ def training_target(prediction: str, x0: torch.Tensor, noise: torch.Tensor, ab: 
         return x0
     if prediction == "v":
         return ab.sqrt() * noise - (1.0 - ab).sqrt() * x0
-    raise InvalidValueError(f"unknown prediction {prediction!r} (epsilon, x0 or v)")
+    if prediction == "preconditioned":
+        _, skip, out = _preconditioning(ab, rms)
+        x_t = ab.sqrt() * x0 + (1.0 - ab).sqrt() * noise
+        return (x0 - skip * x_t) / out
+    raise InvalidValueError(f"unknown prediction {prediction!r} ({', '.join(PREDICTIONS)})")

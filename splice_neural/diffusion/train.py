@@ -27,7 +27,7 @@ from splice_neural.diffusion.checkpoint import read_diffusion_config, save_diffu
 from splice_neural.diffusion.conditioning import generator_for
 from splice_neural.diffusion.config import DiffusionConfig, DiffusionTrainConfig
 from splice_neural.diffusion.model import DiffusionModel
-from splice_neural.diffusion.rescale import random_shape_scale
+from splice_neural.diffusion.rescale import TokenScaling, random_shape_scale
 from splice_neural.diffusion.schedule import training_target
 from splice_neural.diffusion.tokens import shape_slots
 from splice_neural.diffusion.train_state import TrainState, has_train_state, load_train_state, save_train_state
@@ -126,10 +126,18 @@ def diffusion_loss(
     noise = torch.randn(x0.shape, generator=generator)
     x_t = model.schedule.q_sample(x0, t, noise)
     ab = model.schedule.alpha_bar[t].to(x0.dtype)[:, None, None]
-    target = training_target(model.config.prediction, x0, noise, ab)
+    target = training_target(model.config.prediction, x0, noise, ab, model.token_rms)
     per_token = ((model(x_t, t, category) - target) ** 2).mean(dim=-1)
     weight = torch.where(valid, 1.0, padding_weight)
     return (per_token * weight).sum() / weight.sum()
+
+
+def fit_token_rms(config: DiffusionConfig, shapes: Sequence[PartShape]) -> dict[str, float]:
+    """Per column group RMS of the training tokens under ``config``'s rescaling (padding included)."""
+    scaling = TokenScaling.from_config(config)
+    slots = [shape_slots(shape, config.max_parts, config.latent_dim) for shape in shapes]
+    z, g, valid = (np.stack(arrays) for arrays in zip(*slots, strict=True))
+    return scaling.group_rms(scaling.to_tokens(z, g, valid))
 
 
 def _float_state(model: torch.nn.Module) -> dict[str, torch.Tensor]:
@@ -138,7 +146,10 @@ def _float_state(model: torch.nn.Module) -> dict[str, torch.Tensor]:
 
 def _config_mismatch(given: DiffusionConfig, saved: DiffusionConfig) -> list[str]:
     names = [f.name for f in attrs.fields(DiffusionConfig)]
-    return [n for n in names if getattr(given, n) != getattr(saved, n) and not (n == "z_std" and given.z_std is None)]
+    measured = {"z_std", "token_rms"}  # filled in from the data when left None
+    return [
+        n for n in names if getattr(given, n) != getattr(saved, n) and not (n in measured and getattr(given, n) is None)
+    ]
 
 
 def _append_log(path: Path, row: dict) -> None:
@@ -196,8 +207,11 @@ def train_diffusion(
             raise InvalidValueError(f"train_diffusion: {out} holds a run with a different config ({mismatch})")
         config = saved
         state = load_train_state(out)
-    elif config.z_std is None:
-        config = attrs.evolve(config, z_std=fit_z_std(data))
+    else:
+        if config.z_std is None:
+            config = attrs.evolve(config, z_std=fit_z_std(data))
+        if config.prediction == "preconditioned" and config.token_rms is None:
+            config = attrs.evolve(config, token_rms=fit_token_rms(config, data))
 
     with torch_run_state(seed=seed):
         model = DiffusionModel(config)
