@@ -46,15 +46,16 @@ class _Oracle(torch.nn.Module):
         self.schedule = model.schedule
         self.x0 = x0
         self.prediction = prediction
+        self.rms = torch.full((x0.shape[-1],), 0.5)
 
     def forward(self, x, t, category=None):
         ab = self.schedule.alpha_bar[t].to(x.dtype)[:, None, None]
         eps = (x - ab.sqrt() * self.x0) / (1.0 - ab).sqrt()
-        return training_target(self.prediction, self.x0.expand_as(x), eps, ab)
+        return training_target(self.prediction, self.x0.expand_as(x), eps, ab, self.rms)
 
     def predict(self, x, t, category=None):
         ab = self.schedule.alpha_bar[t].to(x.dtype)[:, None, None]
-        return clean_and_noise(self.prediction, self(x, t), x, ab)
+        return clean_and_noise(self.prediction, self(x, t), x, ab, self.rms)
 
 
 @pytest.mark.parametrize("prediction", PREDICTIONS)
