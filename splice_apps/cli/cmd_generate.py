@@ -33,6 +33,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     gen.add_argument("--steps", type=int, default=100, help="DDIM steps (default 100)")
     gen.add_argument("--eta", type=float, default=1.0, help="sampling noise: 1 stochastic (default), 0 DDIM")
+    gen.add_argument(
+        "--category", help="random shapes of this category (e.g. chair; a category-conditioned checkpoint)"
+    )
     mode = gen.add_mutually_exclusive_group()
     mode.add_argument(
         "--complete", type=Path, metavar="SHAPE", help="complete this shape: hold --keep, inpaint the rest"
@@ -57,6 +60,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     train.add_argument("--layers", type=int, help="override DiffusionConfig.layers")
     train.add_argument("--heads", type=int, help="override DiffusionConfig.heads")
     train.add_argument("--max-parts", type=int, help="override DiffusionConfig.max_parts")
+    train.add_argument(
+        "--prediction",
+        choices=("epsilon", "x0", "v", "preconditioned"),
+        help="override DiffusionConfig.prediction (what the denoiser outputs)",
+    )
+    train.add_argument(
+        "--conditioned",
+        action="store_true",
+        help="condition on the shapes' categories (their 'category' metadata); generate with --category",
+    )
     train.add_argument("--batch-size", type=int, help="override DiffusionTrainConfig.batch_size")
     train.add_argument("--lr", type=float, help="override DiffusionTrainConfig.learning_rate")
     train.add_argument("--threads", type=int, help="torch threads for training")
@@ -92,6 +105,8 @@ def run_generate(args: argparse.Namespace) -> int:
         raise InvalidValueError(f"--n must be >= 1, got {args.n}")
     if args.keep is not None and args.complete is None:
         raise InvalidValueError("--keep needs --complete SHAPE")
+    if args.category is not None and (args.complete is not None or args.structure is not None):
+        raise InvalidValueError("--category is for random shapes (completion uses the shape's own category)")
     model = _load_model(args.checkpoint)
     if args.complete is not None:
         shape = load_shape(args.complete)
@@ -103,7 +118,9 @@ def run_generate(args: argparse.Namespace) -> int:
         shape = load_shape(args.structure)
         shapes = generate_with_structure(model, shape, n=args.n, seed=args.seed, steps=args.steps, eta=args.eta)
     else:
-        shapes = generate_shapes(model, n=args.n, seed=args.seed, steps=args.steps, eta=args.eta)
+        shapes = generate_shapes(
+            model, n=args.n, seed=args.seed, steps=args.steps, eta=args.eta, category=args.category
+        )
     for index, shape in enumerate(shapes):
         path = save_shape(shape, numbered_path(args.out, index, len(shapes)))
         print(f"{path}  ({shape.n_valid} parts)")
@@ -149,13 +166,14 @@ def _json_file(path: Path | None) -> dict:
 def run_train(args: argparse.Namespace) -> int:
     from splice_neural.diffusion import DiffusionConfig, DiffusionTrainConfig, train_diffusion
     from splice_neural.diffusion.synthetic_part_sets import random_box_chairs
+    from splice_neural.diffusion.train import shape_categories
 
     if args.minutes is None and args.steps is None:
         raise InvalidValueError("give --minutes and/or --steps")
     if (args.data is None) == (args.synthetic is None):
         raise InvalidValueError("give exactly one of --data and --synthetic")
     model_fields = _json_file(args.config)
-    for name in ("width", "layers", "heads", "max_parts"):
+    for name in ("width", "layers", "heads", "max_parts", "prediction"):
         if getattr(args, name) is not None:
             model_fields[name] = getattr(args, name)
     train_fields = _json_file(args.train_config)
@@ -168,6 +186,10 @@ def run_train(args: argparse.Namespace) -> int:
     else:
         shapes = load_training_shapes(args.data)
     model_fields["latent_dim"] = shapes[0].dim_z
+    if args.conditioned:
+        model_fields["categories"] = list(shape_categories(shapes))
+        if not model_fields["categories"]:
+            raise InvalidValueError("--conditioned: no training shape has 'category' metadata")
     try:
         config = DiffusionConfig.from_dict(model_fields)
         train_config = DiffusionTrainConfig.from_dict(train_fields)

@@ -1,5 +1,6 @@
 import argparse
 
+import attrs
 import pytest
 
 from splice_apps.cli import cmd_generate
@@ -36,6 +37,23 @@ def test_train_then_generate(tmp_path, chairs):
     assert completed.parts[:2] == chairs[0].parts[:2]
     _run(["generate", "--checkpoint", str(ckpt), "--out", str(done), "--structure", str(source), "--steps", "3"])
     assert [p.g for p in load_shape(done).parts] == [p.g for p in chairs[0].parts]
+
+
+def test_conditioned_training_and_generation_by_category(tmp_path, chairs):
+    shapes = [c.with_metadata(category=("chair", "table")[i % 2]) for i, c in enumerate(chairs)]
+    data = save_shape_set(shapes, tmp_path / "encoded.npz")
+    ckpt = tmp_path / "ckpt"
+    tiny = ["--width", "32", "--layers", "1", "--heads", "4", "--max-parts", "12", "--threads", "1"]
+    train = ["diffusion-train", "--data", str(data), "--out", str(ckpt), "--steps", "3", "--no-progress", *tiny]
+    assert _run([*train, "--conditioned", "--prediction", "preconditioned"]) == 0
+    out = tmp_path / "table.shape.npz"
+    assert _run(["generate", "--checkpoint", str(ckpt), "--out", str(out), "--steps", "3", "--category", "table"]) == 0
+    assert load_shape(out).metadata["category"] == "table"
+    with pytest.raises(InvalidValueError, match="unknown category 'lamp'"):
+        _run(["generate", "--checkpoint", str(ckpt), "--out", str(out), "--category", "lamp"])
+    bare = save_shape_set([attrs.evolve(c, metadata={}) for c in chairs], tmp_path / "bare.npz")
+    with pytest.raises(InvalidValueError, match="no training shape has 'category'"):
+        _run(["diffusion-train", "--data", str(bare), "--out", str(tmp_path / "c2"), "--steps", "1", "--conditioned"])
 
 
 def test_clear_errors(tmp_path):
