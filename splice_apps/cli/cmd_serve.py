@@ -1,7 +1,10 @@
 """``splice serve``: the interactive browser editor.
 
 Opens a session file, a shape file or a bundled sample, decodes it and serves the
-editor page on http://127.0.0.1:8080/ (loopback only unless ``--host`` says otherwise).
+editor page on http://127.0.0.1:8080/?token=... (loopback only unless ``--host`` says
+otherwise; the API needs the per-run token in that URL). Save, export and mix sources
+from the page are confined to the workspace: ``--workspace DIR``, or else the folder
+the session file is saved in.
 """
 
 from __future__ import annotations
@@ -12,6 +15,7 @@ import sys
 import threading
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from splice_apps.cli.arguments import resolution
 from splice_core.editor import Editor
@@ -19,6 +23,9 @@ from splice_core.errors import InvalidValueError
 from splice_core.file_format import peek_format
 from splice_core.samples import BUNDLED, sample_shape
 from splice_core.session_file import SESSION_FORMAT
+
+if TYPE_CHECKING:
+    from splice_apps.server.workspace import Workspace
 
 DEFAULT_TARGET = "chair"
 
@@ -58,7 +65,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--session", type=Path, default=None, help="where Save writes the session")
     parser.add_argument(
-        "--diffusion", type=Path, default=None,
+        "--workspace",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="the only folder the page may save, export and load mix sources in "
+        "(default: the session file's folder); it must exist",
+    )
+    parser.add_argument(
+        "--diffusion",
+        type=Path,
+        default=None,
         help="diffusion checkpoint for the refine op (default: the bundled one, when present)",
     )
     parser.add_argument("--no-diffusion", action="store_true", help="do not load a diffusion model (faster start)")
@@ -109,12 +126,31 @@ def open_target(target: str) -> tuple[Editor, Path]:
     raise InvalidValueError(f"{target!r}: no such file, and not a bundled sample ({', '.join(BUNDLED)})")
 
 
+def choose_workspace(workspace: Path | None, session_path: Path, explicit_session: bool) -> tuple[Workspace, Path]:
+    """The workspace and the session path inside it.
+
+    Without ``--workspace`` the workspace is the session file's folder. With it, a
+    default session path outside moves into the workspace (same name); an explicit
+    ``--session`` outside it is an error.
+    """
+    from splice_apps.server.workspace import Workspace
+
+    if workspace is None:
+        return Workspace(session_path.resolve().parent), session_path
+    chosen = Workspace(workspace)
+    if not chosen.contains(session_path.resolve()):
+        if explicit_session:
+            raise InvalidValueError(f"--session {session_path} is outside --workspace {workspace}")
+        session_path = chosen.root / session_path.name
+    return chosen, session_path
+
+
 def run(args: argparse.Namespace) -> int:
     from splice_apps.server import EditorApp, EditorServer, EditorState, build_backend
     from splice_apps.server.server import is_loopback
 
     editor, session_path = open_target(args.target)
-    session_path = args.session or session_path
+    workspace, session_path = choose_workspace(args.workspace, args.session or session_path, args.session is not None)
     shape = editor.shape
     diffusion, diffusion_line = (
         (None, "refine off (--no-diffusion)") if args.no_diffusion else load_diffusion_service(args.diffusion)
@@ -152,14 +188,16 @@ def run(args: argparse.Namespace) -> int:
         f"in {time.perf_counter() - start:.2f} s ({choice.label})",
         flush=True,
     )
-    server = EditorServer(EditorApp(state), host=args.host, port=args.port)
+    server = EditorServer(EditorApp(state, workspace=workspace), host=args.host, port=args.port)
     if not is_loopback(args.host):
         print(
-            f"splice serve: WARNING: listening on {args.host}: anyone who can reach it can read and write "
-            "files as this user (save, export, mix sources)",
+            f"splice serve: WARNING: listening on {args.host}: anyone who can reach it and has the URL's "
+            "token can read and write files in the workspace as this user (save, export, mix sources), "
+            "over plain HTTP",
             file=sys.stderr,
             flush=True,
         )
+    print(f"workspace (save, export, mix sources): {workspace.root}", flush=True)
     print(f"SPLICE editor on {server.url}  (Ctrl-C stops it)", flush=True)
     _stop_on_interrupt()
     try:

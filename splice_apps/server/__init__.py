@@ -2,7 +2,11 @@
 
 * :mod:`.state` — :class:`EditorState`: editor, backend, selection and decode cache, no UI;
 * :mod:`.gizmo` — one finished gizmo drag as one edit;
-* :mod:`.app` — the HTTP API as plain functions; :mod:`.server` — serving it;
+* :mod:`.app` — the HTTP API as plain functions (:mod:`.fields` reads requests,
+  :mod:`.errors` maps errors to statuses, :mod:`.workspace` confines file paths);
+* :mod:`.server` — serving it with uvicorn and Starlette (:mod:`.asgi`): :mod:`.guard`
+  (Host, Origin, token), :mod:`.limits` (body size, timeouts, connection cap),
+  :mod:`.headers` (security headers), :mod:`.protocol` (the request-head deadline);
 * :mod:`.backends` — checkpoint / random stand-in / the registry's ``proxy`` box backend;
 * ``static/`` — the page (plain ES modules) and a bundled, offline copy of three.js.
 
@@ -14,13 +18,15 @@ Embedding it::
     backend = PluginRegistry().create_backend("proxy")  # part boxes, no network
     state = EditorState(Editor(sample_shape("chair")), backend, resolution=64)
     with EditorServer(EditorApp(state), port=0) as server:
-        print(server.url)
+        print(server.url)  # http://127.0.0.1:PORT/?token=...
 """
 
 from splice_apps.server.app import EditorApp, Response
 from splice_apps.server.backends import BackendChoice, build_backend
+from splice_apps.server.limits import ServerLimits
 from splice_apps.server.server import EditorServer
 from splice_apps.server.state import Decoded, EditorState
+from splice_apps.server.workspace import Workspace
 
 __all__ = [
     "BackendChoice",
@@ -29,5 +35,7 @@ __all__ = [
     "EditorServer",
     "EditorState",
     "Response",
+    "ServerLimits",
+    "Workspace",
     "build_backend",
 ]

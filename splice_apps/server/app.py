@@ -25,9 +25,11 @@ POST     ``/api/save``         ``{"path"?}``: save the session
 POST     ``/api/export``       ``{"path"?}``: write the mesh (``.glb .obj .ply``)
 =======  ====================  ==================================================
 
-Errors are ``{"error": message, "kind": exception class}`` with status 400 for bad
-input (anything a :class:`~splice_core.SpliceError` or a file error reports) and 500
-otherwise.
+Paths in ``/api/save``, ``/api/export`` and ``/api/sources`` are relative to the
+:class:`~splice_apps.server.workspace.Workspace` (default: the session file's folder)
+and must stay inside it. Errors are ``{"error": message, "kind": exception class}``
+with the status :func:`~splice_apps.server.errors.status_for` gives: a 4xx for anything
+a request can cause, 500 only for an unexpected failure.
 """
 
 from __future__ import annotations
@@ -35,15 +37,22 @@ from __future__ import annotations
 import json
 import logging
 import mimetypes
+import os
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import attrs
 
+from splice_apps.server import fields
+from splice_apps.server.errors import BadRequest, error_body, status_for
+from splice_apps.server.mix_sources import SAMPLE_PREFIX
 from splice_apps.server.payload import mesh_payload
 from splice_apps.server.state import EditorState
-from splice_core.errors import SpliceError
+from splice_apps.server.workspace import Workspace
+from splice_core.samples import BUNDLED
+
+__all__ = ["JSON_TYPE", "STATIC_DIR", "BadRequest", "EditorApp", "Response", "error_response", "json_response"]
 
 #: The page and its assets.
 STATIC_DIR = Path(__file__).resolve().parent / "static"
@@ -73,11 +82,8 @@ def json_response(data: Any, status: int = 200) -> Response:
 
 
 def error_response(error: BaseException, status: int) -> Response:
-    return json_response({"error": str(error), "kind": type(error).__name__}, status=status)
-
-
-class BadRequest(SpliceError):
-    """The request itself is malformed (not JSON, wrong field types)."""
+    """``error`` as a JSON error response with ``status``."""
+    return json_response(error_body(error), status=status)
 
 
 Handler = Callable[[dict[str, Any]], Any]
@@ -89,11 +95,14 @@ class EditorApp:
     Args:
         state: the editing session.
         static_dir: folder served under ``/static/`` (``index.html`` is ``/``).
+        workspace: the folder save, export and mix sources are confined to (default:
+            the folder of the state's session file).
     """
 
-    def __init__(self, state: EditorState, static_dir: Path = STATIC_DIR) -> None:
+    def __init__(self, state: EditorState, static_dir: Path = STATIC_DIR, workspace: Workspace | None = None) -> None:
         self.state = state
         self.static_dir = Path(static_dir).resolve()
+        self.workspace = workspace if workspace is not None else Workspace(Path(state.session_path).resolve().parent)
         self._posts: dict[str, Handler] = {
             "/api/select": self._select,
             "/api/transform": self._transform,
@@ -104,9 +113,9 @@ class EditorApp:
             "/api/sources": self._add_source,
             "/api/undo": lambda body: self.state.undo(),
             "/api/redo": lambda body: self.state.redo(),
-            "/api/goto": lambda body: self.state.goto(_field(body, "cursor", int)),
-            "/api/save": lambda body: {"saved": str(self.state.save(_optional_text(body, "path")))},
-            "/api/export": lambda body: {"exported": str(self.state.export(_optional_text(body, "path")))},
+            "/api/goto": lambda body: self.state.goto(fields.index(body, "cursor")),
+            "/api/save": self._save,
+            "/api/export": self._export,
         }
 
     # --- dispatch --------------------------------------------------------------------
@@ -119,20 +128,20 @@ class EditorApp:
             if method == "POST":
                 handler = self._posts.get(path)
                 if handler is None:
-                    return json_response({"error": f"no such endpoint: POST {path}"}, status=404)
+                    return json_response(error_body(f"no such endpoint: POST {path}", "NotFound"), status=404)
                 if content_type.split(";")[0].strip().lower() != JSON_TYPE:
-                    return json_response({"error": f"POST needs Content-Type {JSON_TYPE}"}, status=415)
-                extra = handler(_json_object(body))
+                    return json_response(error_body(f"POST needs Content-Type {JSON_TYPE}"), status=415)
+                extra = handler(fields.json_object(body))
                 reply = {"state": self.state.snapshot()}
                 if isinstance(extra, dict):
                     reply.update(extra)
                 return json_response(reply)
-            return json_response({"error": f"method {method} not allowed"}, status=405)
-        except (SpliceError, OSError, ValueError) as error:
-            return error_response(error, status=400)
-        except Exception as error:  # an unexpected failure: report it, keep serving
-            _log.exception("editor request %s %s failed", method, path)
-            return error_response(error, status=500)
+            return json_response(error_body(f"method {method} not allowed"), status=405)
+        except Exception as error:
+            status = status_for(error)
+            if status >= 500:  # a bug, not the request's fault: keep the traceback, keep serving
+                _log.exception("editor request %s %s failed", method, path)
+            return error_response(error, status=status)
 
     def _get(self, path: str) -> Response:
         if path == "/api/state":
@@ -151,12 +160,12 @@ class EditorApp:
             return self._static("index.html")
         if path.startswith("/static/"):
             return self._static(path[len("/static/") :])
-        return json_response({"error": f"not found: {path}"}, status=404)
+        return json_response(error_body(f"not found: {path}", "NotFound"), status=404)
 
     def _static(self, relative: str) -> Response:
         target = (self.static_dir / relative).resolve()
         if not target.is_relative_to(self.static_dir) or not target.is_file():
-            return json_response({"error": f"not found: {relative}"}, status=404)
+            return json_response(error_body(f"not found: {relative}", "NotFound"), status=404)
         content_type = mimetypes.guess_type(target.name)[0] or "application/octet-stream"
         if target.suffix in (".js", ".mjs"):
             content_type = "text/javascript"
@@ -166,68 +175,54 @@ class EditorApp:
 
     def _select(self, body: dict[str, Any]) -> Any:
         if "face" in body:
-            version = body.get("version")
-            return self.state.select_face(_field(body, "face", int), None if version is None else int(version))
+            version = fields.optional(body, "version", int)
+            return self.state.select_face(fields.index(body, "face"), version)
         if "part" not in body:
             raise BadRequest("select: give 'part' (an index or null) or 'face'")
-        return self.state.select(None if body["part"] is None else _field(body, "part", int))
+        return self.state.select(None if body["part"] is None else fields.index(body, "part"))
 
     def _transform(self, body: dict[str, Any]) -> Any:
-        delta = _field(body, "delta", dict)
-        return {"applied": self.state.transform(_field(body, "mode", str), _field(body, "part", int), delta)}
+        mode = fields.field(body, "mode", str)
+        part = fields.index(body, "part")
+        delta = fields.field(body, "delta", dict)
+        return {"applied": self.state.transform(mode, part, delta)}
 
     def _apply(self, body: dict[str, Any]) -> Any:
-        params = body.get("params") or {}
-        if not isinstance(params, dict):
-            raise BadRequest("apply: 'params' must be an object")
-        self.state.apply(_field(body, "op", str), params, raw=bool(body.get("raw", False)))
+        op = fields.field(body, "op", str)
+        params = fields.optional(body, "params", dict, default={})
+        raw = fields.optional(body, "raw", bool, default=False)
+        self.state.apply(op, params, raw=raw)
 
     def _copy(self, body: dict[str, Any]) -> Any:
-        offset = body.get("offset")
-        return self.state.copy() if offset is None else self.state.copy(tuple(offset))
+        if body.get("offset") is None:
+            return self.state.copy()
+        return self.state.copy(fields.numbers(body, "offset", 3))
 
     def _mix(self, body: dict[str, Any]) -> Any:
         take = body.get("take")
         if take is None or take == "":
             raise BadRequest("mix: say which parts of the source to take ('take')")
         return self.state.mix(
-            _field(body, "source", str),
-            take,
-            replace_selected=bool(body.get("replace_selected", False)),
-            fit=str(body.get("fit", "auto")),
+            fields.field(body, "source", str),
+            fields.part_selector(body, "take"),
+            replace_selected=fields.optional(body, "replace_selected", bool, default=False),
+            fit=fields.optional(body, "fit", str, default="auto"),
         )
 
     def _add_source(self, body: dict[str, Any]) -> Any:
-        return {"source": self.state.add_source(_field(body, "spec", str), _optional_text(body, "name"))}
+        spec = fields.field(body, "spec", str).strip()
+        if not spec:
+            raise BadRequest("sources: give a bundled sample (e.g. 'sample:chair') or a shape/session file path")
+        if spec in BUNDLED and not (self.workspace.root / spec).exists():
+            spec = SAMPLE_PREFIX + spec
+        elif not spec.startswith(SAMPLE_PREFIX):
+            spec = str(self.workspace.source_file(spec))
+        return {"source": self.state.add_source(spec, fields.optional_text(body, "name"))}
 
+    def _save(self, body: dict[str, Any]) -> Any:
+        path = fields.optional_text(body, "path") or os.path.abspath(self.state.session_path)
+        return {"saved": str(self.state.save(self.workspace.session_target(path)))}
 
-def _json_object(body: bytes) -> dict[str, Any]:
-    if not body.strip():
-        return {}
-    try:
-        data = json.loads(body)
-    except (UnicodeDecodeError, json.JSONDecodeError) as error:
-        raise BadRequest(f"request body is not JSON: {error}") from error
-    if not isinstance(data, dict):
-        raise BadRequest("request body must be a JSON object")
-    return data
-
-
-def _field(body: dict[str, Any], name: str, kind: type) -> Any:
-    if name not in body:
-        raise BadRequest(f"missing field {name!r}")
-    value = body[name]
-    if kind is int and isinstance(value, float) and value.is_integer():
-        value = int(value)
-    if not isinstance(value, kind) or (kind is int and isinstance(value, bool)):
-        raise BadRequest(f"field {name!r} must be {kind.__name__}, got {type(value).__name__}")
-    return value
-
-
-def _optional_text(body: dict[str, Any], name: str) -> str | None:
-    value = body.get(name)
-    if value is None or (isinstance(value, str) and not value.strip()):
-        return None
-    if not isinstance(value, str):
-        raise BadRequest(f"field {name!r} must be text")
-    return value.strip()
+    def _export(self, body: dict[str, Any]) -> Any:
+        path = fields.optional_text(body, "path") or os.path.abspath(self.state.export_path)
+        return {"exported": str(self.state.export(self.workspace.export_target(path)))}

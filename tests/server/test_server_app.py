@@ -69,7 +69,7 @@ def test_mix_sources_save_and_export(app, state, tmp_path):
     assert len(reply["state"]["parts"]) == 7
     saved = post(app, "/api/save", {"path": str(tmp_path / "s.session.npz")}).json()["saved"]
     assert saved.endswith("s.session.npz") and (tmp_path / "s.session.npz").is_file()
-    assert post(app, "/api/export", {}).json()["exported"] == str(tmp_path / "edit.glb")
+    assert post(app, "/api/export", {}).json()["exported"] == str((tmp_path / "edit.glb").resolve())
     download = app.handle("GET", "/api/export.glb")
     assert download.status == 200 and download.body[:4] == b"glTF"
     assert ("Content-Disposition", 'attachment; filename="splice-shape.glb"') in download.headers
@@ -84,10 +84,12 @@ def test_mix_sources_save_and_export(app, state, tmp_path):
         ("/api/transform", {"mode": "warp", "part": 0, "delta": {}}, 400),
         ("/api/apply", {"op": "explode"}, 400),
         ("/api/apply", {"op": "move", "params": {"parts": 0, "offset": "nan,0,0"}, "raw": True}, 400),
-        ("/api/undo", {}, 400),
+        ("/api/undo", {}, 409),
         ("/api/mix", {"source": "nowhere", "take": 0}, 400),
-        ("/api/sources", {"spec": "/no/such/file.npz"}, 400),
-        ("/api/save", {"path": "/proc/no/such/dir/x.npz"}, 400),
+        ("/api/sources", {"spec": "/no/such/file.npz"}, 403),
+        ("/api/sources", {"spec": "missing.npz"}, 400),
+        ("/api/save", {"path": "/proc/no/such/dir/x.npz"}, 403),
+        ("/api/save", {"path": "no/such/dir/x.session.npz"}, 400),
         ("/api/goto", {"cursor": "1"}, 400),
         ("/api/teleport", {}, 404),
     ],
@@ -116,16 +118,40 @@ def test_the_real_server_binds_loopback_and_checks_the_host_header(app):
     assert is_loopback("127.0.0.1") and is_loopback("localhost") and is_loopback("::1")
     assert not is_loopback("0.0.0.0") and not is_loopback("example.org")
     with EditorServer(app, port=0) as server:
-        assert server.url == f"http://127.0.0.1:{server.port}/"
+        assert server.url == f"http://127.0.0.1:{server.port}/?token={server.token}"
+        token = {"X-Splice-Token": server.token}
         connection = http.client.HTTPConnection("127.0.0.1", server.port, timeout=10)
-        connection.request("GET", "/api/state?x=1")
+        connection.request("GET", "/api/state?x=1", headers=token)
         response = connection.getresponse()
         assert response.status == 200 and json.loads(response.read())["version"] == 0
-        connection.request("POST", "/api/select", body=b'{"part": 1}', headers={"Content-Type": "application/json"})
+        connection.request(
+            "POST", "/api/select", body=b'{"part": 1}', headers={**token, "Content-Type": "application/json"}
+        )
         response = connection.getresponse()
         assert json.loads(response.read())["state"]["selection"] == 1
-        connection.request("GET", "/api/state", headers={"Host": "evil.example:80"})
+        connection.request("GET", "/api/state", headers={**token, "Host": "evil.example:80"})
         response = connection.getresponse()
         response.read()
         assert response.status == 421
         connection.close()
+
+
+#: Values of every JSON type and the edges of each (huge, tiny, empty, nested, wrong shape).
+ODD_VALUES = [None, True, -1, 0, 2**70, 1e308, -1e308, 1e-320, "x", "", "*", "nan", "inf", "1,2,3", [], [1], [[1]],
+              [1, 2, 3], [1e308, 1e308, 1e308], [1, 0, 0, 0], {}, {"a": 1}, ["*"], "original", "center"]  # fmt: skip
+
+
+@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")  # NumPy on 1e308 values, not the server
+def test_no_parameter_value_of_any_op_gives_a_500(app, state):
+    # As JSON values, and (scalars only) as typed text the way the page's op form sends them.
+    cases = [(v, False) for v in ODD_VALUES] + [(v, True) for v in ODD_VALUES if not isinstance(v, list | dict)]
+    for name, op in sorted(state.editor.ops.items()):
+        for param in (p["name"] for p in op.describe()):
+            for value, raw in cases:
+                params = {param: value} if param == "parts" else {"parts": [1], param: value}
+                response = post(app, "/api/apply", {"op": name, "params": params, "raw": raw})
+                assert response.status < 500, (name, params, raw, response.body)
+                if response.status == 200:
+                    post(app, "/api/goto", {"cursor": 0})
+                else:
+                    assert response.json()["error"]

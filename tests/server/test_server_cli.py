@@ -66,7 +66,8 @@ def test_without_a_checkpoint_the_backend_is_random_and_says_so_loudly(tmp_path)
 def test_splice_serve_runs_until_interrupted(tmp_path):
     env = {**os.environ, "SPLICE_DISABLE_PLUGIN_AUTOLOAD": "1", "PYTHONUNBUFFERED": "1"}
     command = [sys.executable, "-c", SERVE, "serve", "--port", "0", "--backend", "proxy", "--resolution", "16",
-               "--session", str(tmp_path / "s.session.npz"), "--reference", "again=sample:chair", "--no-diffusion"]
+               "--session", str(tmp_path / "s.session.npz"), "--reference", "again=sample:chair",
+               "--no-diffusion"]  # fmt: skip
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     try:
         url = None
@@ -75,11 +76,10 @@ def test_splice_serve_runs_until_interrupted(tmp_path):
             line = process.stdout.readline()
             if not line:
                 break
-            match = re.search(r"http://127\.0\.0\.1:(\d+)/", line)
-            url = match and int(match.group(1))
+            url = re.search(r"http://127\.0\.0\.1:(\d+)/\?token=([\w-]+)", line)
         assert url, f"no URL printed; stderr: {process.stderr.read() if process.poll() is not None else ''}"
-        connection = http.client.HTTPConnection("127.0.0.1", url, timeout=10)
-        connection.request("GET", "/api/state")
+        connection = http.client.HTTPConnection("127.0.0.1", int(url.group(1)), timeout=10)
+        connection.request("GET", "/api/state", headers={"X-Splice-Token": url.group(2)})
         state = json.loads(connection.getresponse().read())
         connection.close()
         assert state["backend"].startswith("proxy") and state["resolution"] == 16
@@ -92,4 +92,3 @@ def test_splice_serve_runs_until_interrupted(tmp_path):
         if process.poll() is None:
             process.kill()
             process.communicate(timeout=10)
-

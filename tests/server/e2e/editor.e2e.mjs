@@ -1,6 +1,6 @@
 // End-to-end test of the SPLICE browser editor in real headless Chromium.
 //
-//   node editor.e2e.mjs --url http://127.0.0.1:PORT/ --out DIR [--timeout 90000] [--showcase]
+//   node editor.e2e.mjs --url 'http://127.0.0.1:PORT/?token=TOKEN' --out DIR [--timeout 90000] [--showcase]
 //
 // Loads the editor, clicks a part on the canvas (the page maps the clicked face to its
 // part), drags the gizmo's X arrow (one drag must make exactly one history entry),
@@ -125,7 +125,10 @@ try {
   const undone = await page.evaluate(() => window.splice.state);
   check(undone.history.cursor === 0 && undone.history.can_redo, 'undo went back to the original and can redo');
   check(JSON.stringify(undone.parts[target].center) === JSON.stringify(initial.parts[target].center), 'the part is back where it was');
-  const server = await page.evaluate(async () => (await fetch('/api/state')).json());
+  const server = await page.evaluate(async () => {
+    const token = new URLSearchParams(window.location.search).get('token');
+    return (await fetch('/api/state', { headers: { 'X-Splice-Token': token } })).json();
+  });
   check(server.history.cursor === 0 && server.version === 2, 'the server agrees');
   check((await page.getAttribute('#history', 'data-cursor')) === '0', 'the history list shows cursor 0');
   step('undone');

@@ -1,6 +1,23 @@
 // The editor server's JSON API (see splice_apps/server/app.py for the routes).
+//
+// Every API call carries the per-run token from the page's own URL (the one
+// `splice serve` prints ends in ?token=...) as the X-Splice-Token header; the server
+// refuses /api requests without it. `referrerPolicy: 'same-origin'` makes the browser
+// send this page's Origin on POSTs: under the page's no-referrer policy the Fetch
+// standard has it send "null", which the server's Origin check refuses.
 
 export class ApiError extends Error {}
+
+const TOKEN = new URLSearchParams(window.location.search).get('token') || '';
+
+function options(extra = {}) {
+  return {
+    cache: 'no-store',
+    referrerPolicy: 'same-origin',
+    ...extra,
+    headers: { 'X-Splice-Token': TOKEN, ...(extra.headers || {}) },
+  };
+}
 
 async function parse(response) {
   const data = await response.json().catch(() => ({ error: `HTTP ${response.status}` }));
@@ -10,16 +27,28 @@ async function parse(response) {
 
 /** GET a JSON route. */
 export async function get(path) {
-  return parse(await fetch(path, { cache: 'no-store' }));
+  return parse(await fetch(path, options()));
 }
 
 /** POST a JSON body; resolves to the reply (which carries the new `state`). */
 export async function post(path, body = {}) {
-  return parse(await fetch(path, {
+  return parse(await fetch(path, options({
     method: 'POST',
     headers: { 'Content-Type': 'application/json' },
     body: JSON.stringify(body),
-  }));
+  })));
+}
+
+/** Download a file route (a plain link cannot send the token header) as `filename`. */
+export async function download(path, filename) {
+  const response = await fetch(path, options());
+  if (!response.ok) await parse(response);
+  const url = URL.createObjectURL(await response.blob());
+  const link = Object.assign(document.createElement('a'), { href: url, download: filename });
+  document.body.append(link);
+  link.click();
+  link.remove();
+  setTimeout(() => URL.revokeObjectURL(url), 10000);
 }
 
 function bytes(base64) {

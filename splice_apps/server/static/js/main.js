@@ -4,7 +4,7 @@
 // and redraws from it. The mesh is fetched whenever the state's version moves past the
 // mesh on screen (one request at a time; the newest version wins).
 
-import { decodeMesh, get, post } from './api.js';
+import { decodeMesh, download, get, post } from './api.js';
 import { Panels } from './panels.js';
 import { Viewer } from './viewer.js';
 
@@ -34,6 +34,7 @@ class EditorPage {
       vary: () => this.#post('/api/apply', { op: 'vary', params: {} }),
       save: (path) => this.#post('/api/save', { path }).then((r) => r && this.#note(`saved ${r.saved}`)),
       exportMesh: (path) => this.#post('/api/export', { path }).then((r) => r && this.#note(`exported ${r.exported}`)),
+      download: () => download('/api/export.glb', 'splice-shape.glb').then(() => this.#error(null), (error) => this.#error(error)),
       setMode: (mode) => this.setMode(mode),
     });
     this.setMode('translate');

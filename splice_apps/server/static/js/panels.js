@@ -159,5 +159,6 @@ export class Panels {
     });
     $('save').addEventListener('click', () => this.actions.save($('save-path').value));
     $('export').addEventListener('click', () => this.actions.exportMesh($('export-path').value));
+    $('download').addEventListener('click', (event) => { event.preventDefault(); this.actions.download(); });
   }
 }
