@@ -7,7 +7,8 @@ A file is an uncompressed ``.npz`` (a zip of ``.npy`` arrays) read with
 
 Every other array is numeric or boolean. Shapes are stored under a prefix as
 ``<prefix>z`` (P, dim_z) float32, ``<prefix>g`` (P, 15) float64 packed Gaussians and
-``<prefix>valid`` (P,) bool, with labels, sources and metadata in the header.
+``<prefix>valid`` (P,) bool, with labels, sources, names and metadata in the header.
+Files written before parts had names carry no ``names`` list; they read as all None.
 """
 
 from __future__ import annotations
@@ -42,6 +43,7 @@ def shape_to_record(shape: PartShape, prefix: str) -> tuple[dict[str, np.ndarray
     meta = {
         "labels": [p.label for p in shape.parts],
         "sources": [p.source for p in shape.parts],
+        "names": [p.name for p in shape.parts],
         "metadata": dict(shape.metadata),
     }
     return arrays, meta
@@ -54,10 +56,20 @@ def shape_from_record(arrays: dict[str, np.ndarray], meta: dict[str, Any], prefi
     n = len(z)
     if n > MAX_PARTS:  # refuse before building any part
         raise InvalidValueError(f"shape record {prefix!r}: {n} parts, more than the {MAX_PARTS} a shape may hold")
-    if not (len(g) == len(valid) == len(labels) == len(sources) == n) or g.shape[1:] != (15,):
+    names = meta.get("names")
+    if names is None:  # written before parts had names
+        names = [None] * n
+    if not (len(g) == len(valid) == len(labels) == len(sources) == len(names) == n) or g.shape[1:] != (15,):
         raise InvalidValueError(f"shape record {prefix!r}: inconsistent part counts or layout")
     parts = [
-        Part(z=z[i], g=Gaussian.from_packed(g[i]), valid=bool(valid[i]), label=labels[i], source=sources[i])
+        Part(
+            z=z[i],
+            g=Gaussian.from_packed(g[i]),
+            valid=bool(valid[i]),
+            label=labels[i],
+            source=sources[i],
+            name=names[i],
+        )
         for i in range(n)
     ]
     return PartShape(parts=parts, metadata=meta.get("metadata") or {})

@@ -143,6 +143,32 @@ def matrix_to_quaternion(matrix: np.ndarray) -> np.ndarray:
     return -q if q[0] < 0 else q
 
 
+def slerp_quaternion(q0: np.ndarray, q1: np.ndarray, t: float) -> np.ndarray:
+    """Spherical linear interpolation of unit quaternions ``(w, x, y, z)`` along the shorter arc.
+
+    Args:
+        q0, q1: (4,) quaternions (any non-zero norm; normalised here).
+        t: fraction of the way from ``q0`` (0) to ``q1`` (1).
+    Returns:
+        (4,) unit quaternion with ``w >= 0``. ``q`` and ``-q`` are one rotation, so the
+        arc is taken to whichever of ``q1``, ``-q1`` is nearer ``q0``: the rotation
+        turns at constant speed about one axis through the smaller angle.
+    """
+    a = np.asarray(q0, dtype=np.float64)
+    b = np.asarray(q1, dtype=np.float64)
+    a, b = a / np.linalg.norm(a), b / np.linalg.norm(b)
+    dot = float(a @ b)
+    if dot < 0.0:
+        b, dot = -b, -dot
+    if dot > 1.0 - 1e-12:  # (nearly) the same rotation: sin(angle) vanishes, lerp is exact enough
+        q = a + t * (b - a)
+    else:
+        angle = np.arccos(dot)
+        q = (np.sin((1.0 - t) * angle) * a + np.sin(t * angle) * b) / np.sin(angle)
+    q /= np.linalg.norm(q)
+    return -q if q[0] < 0 else q
+
+
 def axis_angle_to_matrix(axis: np.ndarray, angle: float) -> np.ndarray:
     """Rotation of ``angle`` radians about ``axis`` (3,) (any non-zero length) -> (3, 3)."""
     axis = np.asarray(axis, dtype=np.float64)

@@ -45,6 +45,9 @@ class Part:
             stable and undo is cheap) but never decoded. See ``PartShape.compact``.
         label: semantic label such as ``"leg"``, or None.
         source: id of the shape the part came from (e.g. after a ``mix``), or None.
+        name: the part's name as the imported file wrote it (``"Leg.001"``, ``"leg_4"``)
+            when ``label`` was normalised from it, or None. Informational: selection
+            goes by ``label``.
     """
 
     z: np.ndarray = attrs.field(converter=_latent, eq=attrs.cmp_using(eq=np.array_equal))
@@ -52,6 +55,7 @@ class Part:
     valid: bool = attrs.field(default=True, converter=bool)
     label: str | None = attrs.field(default=None, converter=_optional_str)
     source: str | None = attrs.field(default=None, converter=_optional_str)
+    name: str | None = attrs.field(default=None, converter=_optional_str)
 
     def with_pose(self, g: Gaussian) -> Part:
         """The same part at a new pose."""

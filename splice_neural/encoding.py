@@ -6,6 +6,7 @@ import os
 from pathlib import Path
 from typing import Any
 
+import attrs
 import numpy as np
 import torch
 
@@ -39,9 +40,7 @@ def encode_record(model: Any, record: Any, name: str = "") -> PartShape:
     )
 
 
-def encode_mesh(
-    model: Any, mesh: Any, seed: int = 0, fit: Any | None = None, progress: bool = False
-) -> PartShape:
+def encode_mesh(model: Any, mesh: Any, seed: int = 0, fit: Any | None = None, progress: bool = False) -> PartShape:
     """Voxelize a canonical-frame :class:`~splice_neural.data.SegmentedMesh` and encode it.
 
     Args:
@@ -53,6 +52,9 @@ def encode_mesh(
 
     record = build_record(mesh, voxel_resolution=model.config.voxel_resolution, rng=np.random.default_rng(seed))
     shape = encode_record(model, record)
+    if mesh.part_names:  # before fitting, which keeps everything but the codes
+        named = zip(shape, mesh.part_names, strict=True)
+        shape = shape.replace_parts({i: attrs.evolve(part, name=name) for i, (part, name) in enumerate(named)})
     if fit is None:
         return shape
     from splice_neural.fitting import fit_shape
@@ -61,12 +63,29 @@ def encode_mesh(
 
 
 def encode_file(
-    model: Any, path: str | os.PathLike[str], fit: Any | None = None, progress: bool = False
+    model: Any,
+    path: str | os.PathLike[str],
+    fit: Any | None = None,
+    progress: bool = False,
+    *,
+    segment: str | None = None,
+    split_components: bool = False,
 ) -> PartShape:
     """Load any supported segmented mesh (``.npz`` of the real set, a PartNet folder,
     GLB/GLTF scene, OBJ with groups), bring it to the canonical frame, encode it, and
-    fit the codes to it when ``fit`` (a :class:`~splice_neural.fitting.FitConfig`) is given."""
-    from splice_neural.data import load_canonical
+    fit the codes to it when ``fit`` (a :class:`~splice_neural.fitting.FitConfig`) is given.
 
-    shape = encode_mesh(model, load_canonical(path), fit=fit, progress=progress)
+    ``segment`` and ``split_components`` re-segment the mesh first
+    (:func:`~splice_neural.data.import_mesh.load_import_mesh`)."""
+    from splice_neural.data.import_mesh import load_import_mesh
+
+    mesh = load_import_mesh(path, segment=segment, split=split_components)
+    return encode_imported(model, mesh, path, fit=fit, progress=progress)
+
+
+def encode_imported(
+    model: Any, mesh: Any, path: str | os.PathLike[str], fit: Any | None = None, progress: bool = False
+) -> PartShape:
+    """:func:`encode_mesh` of a canonical mesh loaded from ``path``, named after the file."""
+    shape = encode_mesh(model, mesh, fit=fit, progress=progress)
     return shape.with_metadata(name=Path(path).stem, source=str(path))

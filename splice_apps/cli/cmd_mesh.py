@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from pathlib import Path
 
@@ -25,6 +26,31 @@ def _add_mesh_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--method", choices=("coarse_to_fine", "dense"), default="coarse_to_fine")
 
 
+def _add_segment_options(parser: argparse.ArgumentParser) -> None:
+    from splice_neural.data.components import MIN_PIECE_FRACTION
+    from splice_neural.data.import_mesh import SEGMENT_METHODS
+
+    parser.add_argument(
+        "--segment",
+        choices=SEGMENT_METHODS,
+        default=None,
+        help="find the parts instead of taking the file's: 'components' makes each connected component a part",
+    )
+    parser.add_argument(
+        "--split-components",
+        action="store_true",
+        help="split each of the file's parts into its connected components (e.g. five legs in one group)",
+    )
+    parser.add_argument(
+        "--min-piece",
+        type=float,
+        default=MIN_PIECE_FRACTION,
+        metavar="FRACTION",
+        help=f"with --segment/--split-components: pieces below this share of their part's area merge into "
+        f"the nearest piece (default {MIN_PIECE_FRACTION:g})",
+    )
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
     for name in ("import", "encode"):
         command = subparsers.add_parser(
@@ -43,6 +69,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "the encoder alone draws a typical shape)",
         )
         fit.add_argument("--no-fit", dest="fit", action="store_const", const=None, help="keep the encoder's codes")
+        _add_segment_options(command)
         _add_model_options(command)
         command.set_defaults(func=run_encode)
 
@@ -75,16 +102,30 @@ def run_encode(args: argparse.Namespace) -> int:
     from splice_core.errors import ShapeFileError
     from splice_core.file_format import save_shape
     from splice_neural.data import ShapeDataError
+    from splice_neural.data.import_mesh import load_import_mesh
     from splice_neural.decoding import load_model
-    from splice_neural.encoding import encode_file
+    from splice_neural.encoding import encode_imported
     from splice_neural.fitting import FitConfig
 
     fit = None if args.fit is None else FitConfig(seconds=args.fit)
+    try:
+        mesh = load_import_mesh(
+            args.mesh, segment=args.segment, split=args.split_components, min_piece_fraction=args.min_piece
+        )
+    except ShapeDataError as error:
+        raise ShapeFileError(str(error)) from error
+    if mesh.n_parts == 1 and args.segment is None and not args.split_components:
+        print(
+            f"note: {args.mesh} has only one part ({mesh.part_labels[0]!r}); "
+            "to import its connected components as parts, pass --segment components",
+            file=sys.stderr,
+            flush=True,
+        )
     model = load_model(args.checkpoint, device=args.device)
     if fit is not None:
         print(f"fitting the part codes to the mesh for up to {fit.seconds:g} s (--no-fit to skip)", flush=True)
     try:
-        shape = encode_file(model, args.mesh, fit=fit, progress=True)
+        shape = encode_imported(model, mesh, args.mesh, fit=fit, progress=True)
     except ShapeDataError as error:
         raise ShapeFileError(str(error)) from error
     save_shape(shape, args.out)

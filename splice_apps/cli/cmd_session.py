@@ -80,7 +80,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     replay = subparsers.add_parser("replay", help="re-run a session's edits from its original shape and check them")
     replay.add_argument("session", type=Path)
     replay.add_argument(
-        "--diffusion", type=Path, default=None, metavar="DIR",
+        "--diffusion",
+        type=Path,
+        default=None,
+        metavar="DIR",
         help="diffusion checkpoint for refine/vary steps (default: the bundled one)",
     )
     replay.set_defaults(func=run_replay)
@@ -175,6 +178,7 @@ def run_show(args: argparse.Namespace) -> int:
         {
             "index": i,
             "label": p.label,
+            "name": p.name,
             "valid": p.valid,
             "center": [round(v, 4) for v in p.g.center.tolist()],
             "radii": [round(v, 4) for v in p.g.radii.tolist()],
@@ -187,7 +191,10 @@ def run_show(args: argparse.Namespace) -> int:
     print(f"{len(shape)} parts ({shape.n_valid} valid), latent size {shape.dim_z}")
     for row in rows:
         state = "" if row["valid"] else "  (deleted)"
-        print(f"  [{row['index']:>2}] {str(row['label']):<12} center {row['center']} radii {row['radii']}{state}")
+        named = f"  (named {row['name']!r})" if row["name"] not in (None, row["label"]) else ""
+        print(
+            f"  [{row['index']:>2}] {str(row['label']):<12} center {row['center']} radii {row['radii']}{state}{named}"
+        )
     return 0
 
 

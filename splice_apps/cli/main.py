@@ -16,6 +16,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "splice_apps.cli.cmd_demo",
     "splice_apps.cli.cmd_eval",
     "splice_apps.cli.cmd_generate",
+    "splice_apps.cli.cmd_interpolate",
     "splice_apps.cli.cmd_mesh",
     "splice_apps.cli.cmd_ops",
     "splice_apps.cli.cmd_serve",

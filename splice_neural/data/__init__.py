@@ -22,6 +22,10 @@ _EXPORTS = {
     "load_boxes_json": ".load_boxes",
     "load_mesh_with_boxes": ".load_boxes",
     "segment_by_boxes": ".load_boxes",
+    "load_import_mesh": ".import_mesh",
+    "normalize_label": ".part_names",
+    "split_components": ".components",
+    "segment_components": ".components",
     # canonical frame
     "canonicalize": ".canonical",
     "canonical_matrix": ".canonical",
@@ -67,12 +71,14 @@ __all__ = [
     "grid_centers",
     "load_boxes_json",
     "load_canonical",
+    "load_import_mesh",
     "load_mesh_with_boxes",
     "load_npz",
     "load_partnet_dir",
     "load_record",
     "load_segmented",
     "load_trimesh_parts",
+    "normalize_label",
     "occupancy_at",
     "part_occupancy",
     "part_voxel_grid",
@@ -87,7 +93,9 @@ __all__ = [
     "sample_training_points",
     "save_record",
     "segment_by_boxes",
+    "segment_components",
     "shape_occupancy",
+    "split_components",
     "winding_numbers",
     "winding_numbers_exact",
 ]
@@ -95,13 +103,16 @@ __all__ = [
 if TYPE_CHECKING:
     from splice_neural.data.canonical import canonical_matrix, canonicalize, load_canonical, real_set_rotation
     from splice_neural.data.cell_grid import OCCUPANCY_BOUNDS, grid_centers
+    from splice_neural.data.components import segment_components, split_components
     from splice_neural.data.errors import ShapeDataError
+    from splice_neural.data.import_mesh import load_import_mesh
     from splice_neural.data.load_any import load_segmented
     from splice_neural.data.load_boxes import load_boxes_json, load_mesh_with_boxes, segment_by_boxes
     from splice_neural.data.load_npz import load_npz, read_npz_meta
     from splice_neural.data.load_partnet import load_partnet_dir
     from splice_neural.data.load_trimesh import load_trimesh_parts
     from splice_neural.data.occupancy import part_occupancy, shape_occupancy
+    from splice_neural.data.part_names import normalize_label
     from splice_neural.data.part_voxels import part_voxel_grid
     from splice_neural.data.prepare import prepare_dataset, read_manifest
     from splice_neural.data.psb_orientation import psb_rotation

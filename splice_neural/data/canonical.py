@@ -80,11 +80,18 @@ def load_canonical(path: str | Path) -> SegmentedMesh:
     """
     from splice_neural.data.load_any import load_segmented
 
-    path = Path(path)
-    mesh = load_segmented(path)
-    rotation = None
-    if path.suffix.lower() == ".npz":
-        from splice_neural.data.load_npz import read_npz_meta
+    return canonicalize(load_segmented(path), file_rotation(path))
 
-        rotation = real_set_rotation(read_npz_meta(path), path)
-    return canonicalize(mesh, rotation)
+
+def file_rotation(path: str | Path) -> np.ndarray | None:
+    """(3, 3) rotation into the canonical frame for the file at ``path``, or None (identity).
+
+    Real-set ``.npz`` files name theirs in their meta; every other format is assumed to
+    be y-up / front +z already.
+    """
+    path = Path(path)
+    if path.suffix.lower() != ".npz":
+        return None
+    from splice_neural.data.load_npz import read_npz_meta
+
+    return real_set_rotation(read_npz_meta(path), path)

@@ -35,6 +35,8 @@ class SegmentedMesh:
             source has no names). ``len(part_labels) == n_parts``.
         category: e.g. ``"chair"``.
         source: where the shape came from (file path, ``"procedural:chair:17"``, ...).
+        part_names: the raw name of each part as its file wrote it (``"Leg.001"``) where
+            the label was normalised from one, else empty. ``len`` is 0 or ``n_parts``.
 
     Construction validates everything and raises :class:`ShapeDataError` (a
     ``ValueError``) whose message starts with ``source``.
@@ -46,6 +48,7 @@ class SegmentedMesh:
     part_labels: tuple[str, ...] = attrs.field(converter=lambda v: tuple(str(s) for s in v))
     category: str = "unknown"
     source: str = ""
+    part_names: tuple[str, ...] = attrs.field(default=(), converter=lambda v: tuple(str(s) for s in v))
 
     def __attrs_post_init__(self) -> None:
         at = f"{self.source}: " if self.source else ""
@@ -65,12 +68,12 @@ class SegmentedMesh:
                 f"but there are {len(self.vertices)} vertices"
             )
         if self.face_part.shape != (len(self.faces),):
-            raise ShapeDataError(
-                f"{at}face_part must be ({len(self.faces)},), got {self.face_part.shape}"
-            )
+            raise ShapeDataError(f"{at}face_part must be ({len(self.faces)},), got {self.face_part.shape}")
         n_parts = len(self.part_labels)
         if n_parts == 0:
             raise ShapeDataError(f"{at}mesh has no parts")
+        if len(self.part_names) not in (0, n_parts):
+            raise ShapeDataError(f"{at}{len(self.part_names)} part names for {n_parts} parts")
         if self.face_part.min() < 0 or self.face_part.max() >= n_parts:
             raise ShapeDataError(
                 f"{at}face_part ids must lie in 0..{n_parts - 1}, got "
@@ -80,9 +83,7 @@ class SegmentedMesh:
         empty = np.flatnonzero(counts == 0)
         if len(empty):
             names = [self.part_labels[i] for i in empty[:5]]
-            raise ShapeDataError(
-                f"{at}parts {empty.tolist()} {names} have no faces (empty part)"
-            )
+            raise ShapeDataError(f"{at}parts {empty.tolist()} {names} have no faces (empty part)")
 
     @property
     def n_parts(self) -> int:

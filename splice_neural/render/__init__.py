@@ -6,6 +6,8 @@ from splice_neural.render.picture import (
     render_mesh_png,
     render_pair,
     render_pair_png,
+    render_strip,
+    render_strip_png,
     save_png,
 )
 from splice_neural.render.rasterize import rasterize
@@ -17,6 +19,8 @@ __all__ = [
     "render_mesh_png",
     "render_pair",
     "render_pair_png",
+    "render_strip",
+    "render_strip_png",
     "save_png",
     "three_quarter_camera",
 ]

@@ -1,4 +1,4 @@
-"""Headless pictures of face-coloured meshes: one view, or a before/after pair.
+"""Headless pictures of face-coloured meshes: one view, a before/after pair, or a strip.
 
 Pure NumPy rendering (see :mod:`.rasterize`) with flat Lambert shading, written to
 PNG by Pillow (already required by scikit-image). Works with no display, no GPU and
@@ -93,6 +93,56 @@ def render_mesh(
     return np.round(image * 255.0).astype(np.uint8)
 
 
+def render_strip(
+    meshes: Sequence[trimesh.Trimesh],
+    *,
+    size: Sequence[int] = (512, 512),
+    labels: Sequence[str] | None = None,
+    gap: int = 8,
+    background: Sequence[int] = BACKGROUND,
+    supersample: int = 2,
+) -> np.ndarray:
+    """Render meshes side by side from one camera (same scale and framing), left to right.
+
+    Args:
+        meshes: N >= 1 meshes as for :func:`render_mesh`.
+        size: (width, height) of each frame.
+        labels: N captions drawn top-left of each frame, or None.
+        gap: background pixels between frames.
+        background: RGB 0..255.
+        supersample: as for :func:`render_mesh`.
+    Returns:
+        (height, N * width + (N - 1) * gap, 3) uint8 RGB image.
+    """
+    width, height = _check_size(size)
+    if not meshes:
+        raise InvalidValueError("render_strip: no meshes given")
+    if labels is not None and len(labels) != len(meshes):
+        raise InvalidValueError(f"render_strip: {len(labels)} labels for {len(meshes)} meshes")
+    boxes = [m.bounds for m in meshes if len(m.faces)]
+    camera = None
+    if boxes:
+        stacked = np.concatenate(boxes, axis=0)
+        camera = three_quarter_camera(np.stack([stacked.min(axis=0), stacked.max(axis=0)]))
+    frames = [
+        render_mesh(m, size=(width, height), camera=camera, background=background, supersample=supersample)
+        for m in meshes
+    ]
+    spacer = np.empty((height, max(0, int(gap)), 3), dtype=np.uint8)
+    spacer[:] = np.asarray(background, dtype=np.uint8)[:3]
+    pieces = [frames[0]]
+    for frame in frames[1:]:
+        pieces += [spacer, frame]
+    image = np.concatenate(pieces, axis=1)
+    if labels is not None:
+        canvas = Image.fromarray(image)
+        draw = ImageDraw.Draw(canvas)
+        for k, text in enumerate(labels):
+            draw.text((k * (width + spacer.shape[1]) + 8, 6), text, fill=(60, 60, 60))
+        image = np.asarray(canvas)
+    return image
+
+
 def render_pair(
     before: trimesh.Trimesh,
     after: trimesh.Trimesh,
@@ -103,7 +153,7 @@ def render_pair(
     background: Sequence[int] = BACKGROUND,
     supersample: int = 2,
 ) -> np.ndarray:
-    """Render two meshes side by side from the same camera (same scale and framing).
+    """Render two meshes side by side from the same camera (:func:`render_strip` of two).
 
     Args:
         before, after: meshes as for :func:`render_mesh`.
@@ -115,28 +165,9 @@ def render_pair(
     Returns:
         (height, 2 * width + gap, 3) uint8 RGB image.
     """
-    width, height = _check_size(size)
-    boxes = [m.bounds for m in (before, after) if len(m.faces)]
-    camera = None
-    if boxes:
-        stacked = np.concatenate(boxes, axis=0)
-        camera = three_quarter_camera(np.stack([stacked.min(axis=0), stacked.max(axis=0)]))
-    halves = [
-        render_mesh(
-            m, size=(width, height), camera=camera, background=background, supersample=supersample
-        )
-        for m in (before, after)
-    ]
-    spacer = np.empty((height, max(0, int(gap)), 3), dtype=np.uint8)
-    spacer[:] = np.asarray(background, dtype=np.uint8)[:3]
-    image = np.concatenate([halves[0], spacer, halves[1]], axis=1)
-    if labels is not None:
-        canvas = Image.fromarray(image)
-        draw = ImageDraw.Draw(canvas)
-        for offset, text in zip((0, width + spacer.shape[1]), labels, strict=True):
-            draw.text((offset + 8, 6), text, fill=(60, 60, 60))
-        image = np.asarray(canvas)
-    return image
+    return render_strip(
+        [before, after], size=size, labels=labels, gap=gap, background=background, supersample=supersample
+    )
 
 
 def save_png(image: np.ndarray, path: str | os.PathLike[str]) -> Path:
@@ -164,3 +195,8 @@ def render_pair_png(
 ) -> Path:
     """:func:`render_pair` then :func:`save_png`; ``options`` go to :func:`render_pair`."""
     return save_png(render_pair(before, after, **options), path)  # type: ignore[arg-type]
+
+
+def render_strip_png(meshes: Sequence[trimesh.Trimesh], path: str | os.PathLike[str], **options: object) -> Path:
+    """:func:`render_strip` then :func:`save_png`; ``options`` go to :func:`render_strip`."""
+    return save_png(render_strip(meshes, **options), path)  # type: ignore[arg-type]

@@ -49,7 +49,7 @@ class FlattenPlugin:
         ("move", {"parts": 0, "offset": (0, float("inf"), 0)}, InvalidValueError, "offset: must be finite"),
         ("move", {"parts": 12, "offset": (0, 1, 0)}, PartIndexError, "part index 12 out of range"),
         ("move", {"parts": "wing", "offset": (0, 1, 0)}, UnknownLabelError, "no valid part is labelled 'wing'"),
-        ("teleport", {}, UnknownOpError, "unknown op 'teleport'; registered ops: copy, delete, mix, move, refine"),
+        ("teleport", {}, UnknownOpError, "unknown op 'teleport'; registered ops: copy, delete, interpolate, mix, move"),
         ("rotate", {"parts": 0, "quaternion": (0, 0, 0, 0)}, InvalidValueError, "quaternion: must not be all zeros"),
         ("mix", {"source": "nobody", "take": 0}, InvalidValueError, "no reference shape named 'nobody'"),
     ],

@@ -14,7 +14,7 @@ from splice_core.plugins import DISABLE_AUTOLOAD_ENV
 from splice_ops import MoveOp
 from tests.strategies import small_chair
 
-BUILTIN_OPS = {"move", "rotate", "scale", "copy", "delete", "mix", "refine", "vary"}
+BUILTIN_OPS = {"move", "rotate", "scale", "copy", "delete", "mix", "interpolate", "refine", "vary"}
 
 PLUGIN_SOURCE = textwrap.dedent(
     '''

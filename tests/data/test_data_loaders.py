@@ -20,17 +20,14 @@ from splice_neural.data.segmented_mesh import SegmentedMesh
 
 
 def _obj_text(v: np.ndarray, f: np.ndarray) -> str:
-    return "".join(f"v {x} {y} {z}\n" for x, y, z in v) + "".join(
-        f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in f
-    )
+    return "".join(f"v {x} {y} {z}\n" for x, y, z in v) + "".join(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in f)
 
 
 # --------------------------------------------------------------------------- SegmentedMesh
 def test_segmented_mesh_validation_names_source():
     v, f = box((0, 0, 0), (1, 1, 1))
     with pytest.raises(ShapeDataError, match="src.obj: .*non-finite"):
-        SegmentedMesh(np.where(np.arange(24).reshape(8, 3) == 4, np.nan, v), f,
-                      np.zeros(12), ["a"], source="src.obj")
+        SegmentedMesh(np.where(np.arange(24).reshape(8, 3) == 4, np.nan, v), f, np.zeros(12), ["a"], source="src.obj")
     with pytest.raises(ShapeDataError, match="out of range"):
         SegmentedMesh(v, f + 1, np.zeros(12), ["a"], source="x")
     with pytest.raises(ShapeDataError, match="empty part"):
@@ -87,18 +84,32 @@ def test_npz_missing_and_not_npz(tmp_path):
 
 
 # --------------------------------------------------------------------------- PartNet folders
-def _partnet_fixture(root: Path, *, leaf_objs=(["new-0"], ["new-1", "new-2"]),
-                     hierarchy: str | None = None) -> Path:
+def _partnet_fixture(root: Path, *, leaf_objs=(["new-0"], ["new-1", "new-2"]), hierarchy: str | None = None) -> Path:
     (root / "objs").mkdir(parents=True)
     for k in range(3):
         v, f = box((k, 0, 0), (k + 0.5, 1, 1))
         (root / "objs" / f"new-{k}.obj").write_text(_obj_text(v, f))
-    tree = [{"id": 0, "name": "chair", "objs": ["new-0", "new-1", "new-2"], "children": [
-        {"id": 1, "name": "chair_back", "objs": ["new-0"], "children": [
-            {"id": 2, "name": "back_surface", "objs": list(leaf_objs[0])}]},
-        {"id": 3, "name": "chair_base", "objs": ["new-1", "new-2"], "children": [
-            {"id": 4, "name": "leg", "objs": list(leaf_objs[1])}]},
-    ]}]
+    tree = [
+        {
+            "id": 0,
+            "name": "chair",
+            "objs": ["new-0", "new-1", "new-2"],
+            "children": [
+                {
+                    "id": 1,
+                    "name": "chair_back",
+                    "objs": ["new-0"],
+                    "children": [{"id": 2, "name": "back_surface", "objs": list(leaf_objs[0])}],
+                },
+                {
+                    "id": 3,
+                    "name": "chair_base",
+                    "objs": ["new-1", "new-2"],
+                    "children": [{"id": 4, "name": "leg", "objs": list(leaf_objs[1])}],
+                },
+            ],
+        }
+    ]
     (root / "result_after_merging.json").write_text(hierarchy or json.dumps(tree))
     (root / "meta.json").write_text(json.dumps({"model_cat": "Chair", "anno_id": "7"}))
     return root
@@ -160,10 +171,12 @@ def test_glb_scene_nodes_are_parts(tmp_path):
     scene = trimesh.Scene()
     scene.add_geometry(trimesh.creation.box((1, 0.1, 1)), node_name="seat", geom_name="slab")
     leg = trimesh.creation.box((0.1, 1, 0.1))
-    scene.add_geometry(leg, node_name="leg_a", geom_name="leg",
-                       transform=trimesh.transformations.translation_matrix([0.4, -0.5, 0.4]))
-    scene.add_geometry(leg, node_name="leg_b", geom_name="leg",
-                       transform=trimesh.transformations.translation_matrix([-0.4, -0.5, 0.4]))
+    scene.add_geometry(
+        leg, node_name="leg_a", geom_name="leg", transform=trimesh.transformations.translation_matrix([0.4, -0.5, 0.4])
+    )
+    scene.add_geometry(
+        leg, node_name="leg_b", geom_name="leg", transform=trimesh.transformations.translation_matrix([-0.4, -0.5, 0.4])
+    )
     path = tmp_path / "s.glb"
     scene.export(path)
     mesh = load_segmented(path)
@@ -202,7 +215,7 @@ def test_trimesh_bad_files(tmp_path):
     with pytest.raises(ShapeDataError, match="non-finite"):
         load_trimesh_parts(tmp_path / "nan.obj")
     (tmp_path / "idx.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\no a\nf 1 2 9\n")
-    with pytest.raises(ShapeDataError, match="idx.obj: face index out of range"):
+    with pytest.raises(ShapeDataError, match="idx.obj: face index 9 out of range"):
         load_trimesh_parts(tmp_path / "idx.obj")
 
 
@@ -234,9 +247,14 @@ def test_boxes_smallest_containing_box_wins(table_mesh):
 def test_boxes_json_and_bad_cases(tmp_path, table_mesh):
     mesh_path = tmp_path / "t.obj"
     mesh_path.write_text(_obj_text(table_mesh.vertices, table_mesh.faces))
-    spec = {"mesh": "t.obj", "category": "table", "parts": [
-        {"min": [-0.6, 0.05, -0.4], "max": [0.6, 0.25, 0.4], "label": "top"},
-        {"min": [-0.6, -0.6, -0.4], "max": [0.6, 0.05, 0.4], "label": "legs"}]}
+    spec = {
+        "mesh": "t.obj",
+        "category": "table",
+        "parts": [
+            {"min": [-0.6, 0.05, -0.4], "max": [0.6, 0.25, 0.4], "label": "top"},
+            {"min": [-0.6, -0.6, -0.4], "max": [0.6, 0.05, 0.4], "label": "legs"},
+        ],
+    }
     path = tmp_path / "t.boxes.json"
     path.write_text(json.dumps(spec))
     mesh = load_segmented(path)

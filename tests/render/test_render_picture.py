@@ -63,3 +63,22 @@ def test_empty_mesh_is_background() -> None:
 def test_bad_size_raises() -> None:
     with pytest.raises(ValueError, match="size"):
         render_mesh(box(ORANGE), size=(0, 10))
+
+
+def test_strip_frames_share_one_camera_and_take_captions() -> None:
+    from splice_core.errors import InvalidValueError
+    from splice_neural.render.picture import render_strip
+
+    meshes = [box(ORANGE), box(BLUE, offset=(0.0, 0.15, 0.0)), box(ORANGE, offset=(0.0, 0.3, 0.0))]
+    image = render_strip(meshes, size=(64, 56), gap=2, labels=None)
+    assert image.shape == (56, 3 * 64 + 2 * 2, 3)
+    frames = [image[:, k * 66 : k * 66 + 64] for k in range(3)]
+    assert has_shade_of(frames[1], BLUE) and not has_shade_of(frames[0], BLUE)
+    tops = [np.nonzero(np.any(frame < 200, axis=(1, 2)))[0].min() for frame in frames]
+    assert tops[0] > tops[1] > tops[2]  # rising boxes, drawn rising: one camera
+    captioned = render_strip(meshes, size=(64, 56), gap=2, labels=["a", "b", "c"])
+    assert not np.array_equal(captioned, image)
+    with pytest.raises(InvalidValueError, match="2 labels for 3 meshes"):
+        render_strip(meshes, labels=["a", "b"])
+    with pytest.raises(InvalidValueError, match="no meshes"):
+        render_strip([])
