@@ -140,6 +140,21 @@ def fit_token_rms(config: DiffusionConfig, shapes: Sequence[PartShape]) -> dict[
     return scaling.group_rms(scaling.to_tokens(z, g, valid))
 
 
+def code_ranges(shapes: Sequence[PartShape]) -> dict[str, list[float]]:
+    """Ranges of the training codes, stored with the checkpoint so that generated shapes
+    can be checked against them: ``[min, max]`` of the valid-part count, the radii, the
+    centre coordinates and ``|z|`` (the norm of a part's code)."""
+    parts = [part for shape in shapes for part in shape.parts if part.valid]
+    radii = np.stack([part.g.radii for part in parts])
+    centers = np.stack([part.g.center for part in parts])
+    norms = np.array([np.linalg.norm(part.z) for part in parts])
+    counts = np.array([shape.n_valid for shape in shapes])
+    return {
+        name: [float(values.min()), float(values.max())]
+        for name, values in (("parts", counts), ("radius", radii), ("center", centers), ("z_norm", norms))
+    }
+
+
 def _float_state(model: torch.nn.Module) -> dict[str, torch.Tensor]:
     return {k: v.detach().clone() for k, v in model.state_dict().items()}
 
@@ -229,6 +244,7 @@ def train_diffusion(
     model.train()
 
     tokens, valid, categories = training_tokens(model, data)
+    ranges = code_ranges(data)
     any_category = config.category_index(None)
     log_path = out / LOG_FILE
     info = {"train": train_config.to_dict(), "shapes_used": len(data), "shapes_skipped": skipped, "seed": seed}
@@ -246,7 +262,7 @@ def train_diffusion(
         return elapsed_before + time.monotonic() - started
 
     def checkpoint() -> None:
-        metadata = {"step": step, "loss": last_loss, "elapsed_s": elapsed()}
+        metadata = {"step": step, "loss": last_loss, "elapsed_s": elapsed(), "training_codes": ranges}
         save_diffusion(model, out, metadata=metadata, state=ema)
         save_train_state(
             TrainState(step, elapsed(), _float_state(model), ema, optimizer.state_dict(), generator.get_state(), info),
