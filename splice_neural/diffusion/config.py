@@ -101,6 +101,14 @@ class DiffusionConfig:
     """Multiplier of the Gaussian centres."""
     radii_scale: float = attrs.field(default=5.0, validator=_positive)
     """Multiplier of the Gaussian radii (standard deviations)."""
+    radii_encoding: str = attrs.field(default="linear", validator=v.in_(("linear", "log")))
+    """``linear``: the radius column is ``radius × radii_scale`` (the paper). ``log``: it is
+    the standardised log radius ``(log r - log_radius_mean) / log_radius_std × radii_scale``,
+    so that thin parts (radii of a few thousandths) are not drowned by the noise first."""
+    log_radius_mean: float | None = attrs.field(default=None)
+    """Mean log radius of the training parts (``log`` encoding; measured at training)."""
+    log_radius_std: float | None = attrs.field(default=None, validator=_optional_positive)
+    """Standard deviation of the training parts' log radii (``log`` encoding)."""
     rotation_scale: float = attrs.field(default=1.0, validator=_positive)
     """Multiplier of the rotation matrix entries (the paper keeps them unchanged)."""
     z_scale: float = attrs.field(default=0.1, validator=_positive)

@@ -54,6 +54,9 @@ class TokenScaling:
     latent_dim: int
     validity_scale: float
     column_scale: np.ndarray = attrs.field(eq=attrs.cmp_using(eq=np.array_equal))
+    column_offset: np.ndarray | None = attrs.field(default=None, eq=attrs.cmp_using(eq=np.array_equal))
+    """(D,) subtracted before scaling (the mean log radius in ``log`` mode), or None."""
+    log_radii: bool = False
 
     @classmethod
     def from_config(cls, config: DiffusionConfig) -> TokenScaling:
@@ -63,8 +66,40 @@ class TokenScaling:
         scale[layout["radii"]] = config.radii_scale
         scale[layout["rotation"]] = config.rotation_scale
         scale[layout["z"]] = config.z_scale / (config.z_std if config.z_std is not None else 1.0)
+        offset = None
+        log_radii = config.radii_encoding == "log"
+        if log_radii:
+            offset = np.zeros(config.token_dim, dtype=np.float64)
+            offset[layout["radii"]] = config.log_radius_mean or 0.0
+            offset.setflags(write=False)
+            scale[layout["radii"]] = config.radii_scale / (config.log_radius_std or 1.0)
         scale.setflags(write=False)
-        return cls(latent_dim=config.latent_dim, validity_scale=config.validity_scale, column_scale=scale)
+        return cls(
+            latent_dim=config.latent_dim,
+            validity_scale=config.validity_scale,
+            column_scale=scale,
+            column_offset=offset,
+            log_radii=log_radii,
+        )
+
+    def scale_shapes(self, tokens: torch.Tensor, factors: torch.Tensor) -> torch.Tensor:
+        """Scale whole shapes about the origin in token space (the training augmentation).
+
+        Args:
+            tokens: (B, P, D) tokens (not modified).
+            factors: (B, P) scale per token (1 for padding, so it keeps its canonical value).
+        Returns:
+            (B, P, D): centres and radii of each token scaled by its factor (in ``log``
+            mode the radius columns shift by the scaled ``log factor`` instead).
+        """
+        if not self.log_radii:
+            return random_shape_scale(tokens, factors, self.latent_dim)
+        layout = self.layout
+        out = tokens.clone()
+        out[..., layout["center"]] = out[..., layout["center"]] * factors[..., None]
+        radii_scale = torch.as_tensor(self.column_scale[layout["radii"]], dtype=tokens.dtype)
+        out[..., layout["radii"]] = out[..., layout["radii"]] + factors.log()[..., None] * radii_scale
+        return out
 
     @property
     def layout(self) -> dict[str, slice]:
@@ -103,7 +138,13 @@ class TokenScaling:
                 f"got {z.shape}, {g.shape}, {valid.shape}"
             )
         flag = np.where(valid, self.validity_scale, -self.validity_scale)[..., None]
-        return np.concatenate([flag, g, z], axis=-1) * self.column_scale
+        raw = np.concatenate([flag, g, z], axis=-1)
+        if self.log_radii:
+            radii = self.layout["radii"]
+            raw[..., radii] = np.log(np.maximum(raw[..., radii], 1e-12))
+        if self.column_offset is not None:
+            raw = raw - self.column_offset
+        return raw * self.column_scale
 
     def from_tokens(self, tokens: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Revert :meth:`to_tokens`.
@@ -119,6 +160,10 @@ class TokenScaling:
             raise InvalidValueError(f"from_tokens: expected tokens (..., {len(self.column_scale)}), got {tokens.shape}")
         raw = tokens / self.column_scale
         layout = self.layout
+        if self.column_offset is not None:
+            raw = raw + self.column_offset
+        if self.log_radii:
+            raw[..., layout["radii"]] = np.exp(np.minimum(raw[..., layout["radii"]], 50.0))
         valid = raw[..., layout[FLAG]][..., 0] > 0
         return raw[..., layout["z"]].astype(np.float32), raw[..., layout["gaussian"]], valid
 

@@ -27,7 +27,7 @@ from splice_neural.diffusion.checkpoint import read_diffusion_config, save_diffu
 from splice_neural.diffusion.conditioning import generator_for
 from splice_neural.diffusion.config import DiffusionConfig, DiffusionTrainConfig
 from splice_neural.diffusion.model import DiffusionModel
-from splice_neural.diffusion.rescale import TokenScaling, random_shape_scale
+from splice_neural.diffusion.rescale import TokenScaling
 from splice_neural.diffusion.schedule import training_target
 from splice_neural.diffusion.tokens import shape_slots
 from splice_neural.diffusion.train_state import TrainState, has_train_state, load_train_state, save_train_state
@@ -121,7 +121,7 @@ def diffusion_loss(
     batch = x0.shape[0]
     low, high = scale_range
     factors = low + (high - low) * torch.rand(batch, generator=generator)
-    x0 = random_shape_scale(x0, torch.where(valid, factors[:, None], 1.0), model.config.latent_dim)
+    x0 = model.scaling.scale_shapes(x0, torch.where(valid, factors[:, None], 1.0))
     t = torch.randint(1, model.schedule.steps + 1, (batch,), generator=generator)
     noise = torch.randn(x0.shape, generator=generator)
     x_t = model.schedule.q_sample(x0, t, noise)
@@ -130,6 +130,13 @@ def diffusion_loss(
     per_token = ((model(x_t, t, category) - target) ** 2).mean(dim=-1)
     weight = torch.where(valid, 1.0, padding_weight)
     return (per_token * weight).sum() / weight.sum()
+
+
+def fit_log_radius(shapes: Sequence[PartShape]) -> dict[str, float]:
+    """``log_radius_mean`` and ``log_radius_std`` of the valid parts' radii."""
+    logs = np.log(np.concatenate([np.stack([p.g.radii for p in s.parts if p.valid]) for s in shapes]))
+    std = float(logs.std())
+    return {"log_radius_mean": float(logs.mean()), "log_radius_std": std if std > 1e-6 else 1.0}
 
 
 def fit_token_rms(config: DiffusionConfig, shapes: Sequence[PartShape]) -> dict[str, float]:
@@ -161,7 +168,8 @@ def _float_state(model: torch.nn.Module) -> dict[str, torch.Tensor]:
 
 def _config_mismatch(given: DiffusionConfig, saved: DiffusionConfig) -> list[str]:
     names = [f.name for f in attrs.fields(DiffusionConfig)]
-    measured = {"z_std", "token_rms"}  # filled in from the data when left None
+    # filled in from the data when left None
+    measured = {"z_std", "token_rms", "log_radius_mean", "log_radius_std"}
     return [
         n for n in names if getattr(given, n) != getattr(saved, n) and not (n in measured and getattr(given, n) is None)
     ]
@@ -225,6 +233,8 @@ def train_diffusion(
     else:
         if config.z_std is None:
             config = attrs.evolve(config, z_std=fit_z_std(data))
+        if config.radii_encoding == "log" and config.log_radius_mean is None:
+            config = attrs.evolve(config, **fit_log_radius(data))
         if config.prediction == "preconditioned" and config.token_rms is None:
             config = attrs.evolve(config, token_rms=fit_token_rms(config, data))
 

@@ -64,6 +64,7 @@ class _FixedOutput(torch.nn.Module):
     def __init__(self, model, shape):
         super().__init__()
         self.config, self.schedule, self.token_rms = model.config, model.schedule, model.token_rms
+        self.scaling = model.scaling
         self.output = torch.nn.Parameter(torch.zeros(shape))
 
     def forward(self, x_t, t, category=None):

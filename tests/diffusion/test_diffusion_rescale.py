@@ -65,3 +65,39 @@ def test_random_shape_scale_touches_only_centres_and_radii_of_chosen_tokens():
         assert torch.allclose(out[..., layout[name]], tokens[..., layout[name]] * factors[..., None])
     per_shape = random_shape_scale(tokens.numpy(), np.array([2.0, 3.0]), LATENT)
     assert np.allclose(per_shape[1][:, layout["center"]], 3.0 * tokens.numpy()[1][:, layout["center"]])
+
+
+def _positive_radii(g, rng):
+    g = g.astype(np.float64).copy()
+    g[..., PACKED_LAYOUT["radii"]] = np.exp(rng.uniform(-6.0, -0.5, g[..., PACKED_LAYOUT["radii"]].shape))
+    return g
+
+
+def test_log_radii_round_trip():
+    scaling = TokenScaling.from_config(
+        tiny_config(radii_encoding="log", log_radius_mean=-3.2, log_radius_std=0.9, radii_scale=1.0)
+    )
+    rng = np.random.default_rng(2)
+    z, g, valid = _arrays(rng)
+    g = _positive_radii(g, rng)
+    z2, g2, valid2 = scaling.from_tokens(scaling.to_tokens(z, g, valid))
+    np.testing.assert_allclose(g2, g, rtol=1e-12, atol=1e-15)
+    assert np.array_equal(z2, z) and np.array_equal(valid2, valid)
+    radii = scaling.to_tokens(z, g, valid)[..., token_layout(LATENT)["radii"]]
+    np.testing.assert_allclose(radii, (np.log(g[..., PACKED_LAYOUT["radii"]]) + 3.2) / 0.9, rtol=1e-12)
+
+
+def test_scale_shapes_matches_scaling_the_shape_in_both_encodings():
+    rng = np.random.default_rng(3)
+    z, g, valid = _arrays(rng, n=2)
+    g = _positive_radii(g, rng)
+    factors = np.array([0.8, 1.25])
+    scaled = g.copy()
+    for key in ("center", "radii"):
+        scaled[..., PACKED_LAYOUT[key]] *= factors[:, None, None]
+    for overrides in ({}, {"radii_encoding": "log", "log_radius_mean": -3.0, "log_radius_std": 1.1}):
+        scaling = TokenScaling.from_config(tiny_config(**overrides))
+        tokens = torch.from_numpy(scaling.to_tokens(z, g, valid))
+        per_token = torch.from_numpy(factors)[:, None].expand(-1, g.shape[1])
+        out = scaling.scale_shapes(tokens, per_token).numpy()
+        np.testing.assert_allclose(out, scaling.to_tokens(z, scaled, valid), rtol=1e-9, atol=1e-12)
