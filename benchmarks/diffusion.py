@@ -19,7 +19,10 @@ have a scale: the real *train* split (what a perfect generator of the data would
 and the test shapes encoded and decoded by the autoencoder (the decoder's own floor).
 The extreme edit on the real test shapes also counts connected components of the
 meshes (floating fragments) and the IoU of the decoded occupancy to the un-stretched
-shape's, before and after refinement.
+shape's, before and after refinement. The real measurements, the set metrics and the
+stretch edit live in :mod:`splice_apps.evaluation.diffusion_eval`; ``splice eval
+--diffusion DIR --data DATA --out OUTDIR`` runs all of them (plus refine of unedited
+shapes, completion and a picture) and writes JSON, markdown and PNG.
 
     python benchmarks/diffusion.py [--checkpoint DIR] [--tiny] [--repeats 3] [--threads N] [--quality]
     python benchmarks/diffusion.py --checkpoint DIR --real cache/data [--decoder DIR] [--generate 16]
@@ -38,6 +41,15 @@ from typing import Any
 import numpy as np
 import torch
 
+from splice_apps.evaluation.decoded_shapes import ShapeDecoder
+from splice_apps.evaluation.diffusion_eval import (
+    DiffusionEvalConfig,
+    extreme_edit_metrics,
+    generation_metrics,
+    load_real_shapes,
+    stretch_edit,
+)
+from splice_apps.evaluation.set_metrics import mmd_cov_cd, pairwise_chamfer_x1000
 from splice_core.geometry import ENDPOINT_RADIUS
 from splice_core.shape import PartShape
 from splice_neural.diffusion import (
@@ -48,9 +60,6 @@ from splice_neural.diffusion import (
     refine_shape,
 )
 from splice_neural.diffusion.synthetic_part_sets import random_box_chairs
-from splice_neural.metrics import chamfer_distance_x1000, normalize_points
-from splice_neural.metrics.iou import iou
-from splice_ops.scale import scale_gaussian_world
 
 #: Turns a shape into a point cloud (N, 3), e.g. decode + mesh + sample surface.
 PointCloudFn = Callable[[PartShape], np.ndarray]
@@ -80,48 +89,7 @@ def ellipsoid_point_cloud(shape: PartShape, n_points: int = 2048, seed: int = 0)
     return points
 
 
-# --- metrics -----------------------------------------------------------------------------
-
-
-def pairwise_chamfer_x1000(a: Sequence[np.ndarray], b: Sequence[np.ndarray], normalize: bool = True) -> np.ndarray:
-    """(len(a), len(b)) Chamfer distances ×1000, each cloud normalised (centroid, unit largest side) first."""
-    prep = (lambda p: normalize_points(p)[0]) if normalize else np.asarray
-    a = [prep(p) for p in a]
-    b = [prep(p) for p in b]
-    return np.array([[chamfer_distance_x1000(x, y) for y in b] for x in a])
-
-
-def mmd_cov_cd(samples: Sequence[np.ndarray], references: Sequence[np.ndarray], normalize: bool = True) -> dict:
-    """MMD-CD and COV-CD of generated point clouds against reference clouds (Achlioptas et al.).
-
-    MMD: mean over references of the CD to the closest sample (×1000, lower is better).
-    COV: fraction of references that are the closest reference of at least one sample.
-    """
-    distances = pairwise_chamfer_x1000(samples, references, normalize)
-    return {
-        "mmd_cd_x1000": float(distances.min(axis=0).mean()),
-        "cov_cd": float(len(set(distances.argmin(axis=1).tolist())) / len(references)),
-        "samples": len(samples),
-        "references": len(references),
-    }
-
-
 # --- experiments -----------------------------------------------------------------------
-
-
-def stretch_edit(shape: PartShape, stretch: float = 2.0, squash: float = 0.6) -> PartShape:
-    """The paper's extreme edit: part centres stretched ×``stretch`` along x about the shape's
-    mean centre, and each part scaled ×``squash`` along world y and z about its own centre."""
-    valid = [i for i in shape.valid_indices]
-    middle = np.mean([shape.parts[i].g.center for i in valid], axis=0)
-    factors = np.array([1.0, squash, squash])
-    replacements = {}
-    for i in valid:
-        g = shape.parts[i].g
-        g = scale_gaussian_world(g, factors, g.center)
-        moved = middle + np.array([stretch, 1.0, 1.0]) * (g.center - middle)
-        replacements[i] = shape.parts[i].with_pose(g.translated(moved - g.center))
-    return shape.replace_parts(replacements)
 
 
 def extreme_edit_experiment(
@@ -199,85 +167,22 @@ def timings(model: DiffusionModel, shape: PartShape, repeats: int = 3) -> dict[s
     }
 
 
-def mesh_fragments(mesh: Any) -> dict[str, float]:
-    """Connected components of a mesh and the share of its area outside the largest one."""
-    import trimesh
-
-    if len(mesh.faces) == 0:
-        return {"components": 0, "stray_area_fraction": float("nan")}
-    labels = trimesh.graph.connected_component_labels(mesh.face_adjacency, node_count=len(mesh.faces))
-    area = np.bincount(labels, weights=mesh.area_faces)
-    return {"components": int(len(area)), "stray_area_fraction": float(1.0 - area.max() / area.sum())}
-
-
 def real_quality(
     model: DiffusionModel, backend: Any, data: Path, n_generate: int, n_extreme: int, resolution: int, seed: int = 0
 ) -> dict[str, Any]:
-    """Generation quality against the real test split, and the extreme edit on real test shapes."""
-    from splice_neural.data.record_dataset import RecordDataset
-    from splice_neural.data.sources import is_procedural
-    from splice_neural.encoding import encode_record
-    from splice_neural.metrics.sampling import sample_surface
-
-    n_points = 2048
-    rng = np.random.default_rng(seed)
-
-    def record_points(record: Any) -> np.ndarray:
-        pts = np.asarray(record.surface_points, np.float64)
-        return pts[rng.choice(len(pts), min(n_points, len(pts)), replace=False)]
-
-    def shape_points(shape: PartShape) -> tuple[np.ndarray, Any]:
-        if shape.n_valid == 0:  # a generation may end with no valid part
-            return None, None
-        mesh = decode_mesh_grid(backend, shape, resolution)[0]
-        if len(mesh.faces) == 0:
-            return None, mesh
-        return sample_surface(mesh, n_points, seed), mesh
-
-    test = [r for r in RecordDataset(data, split="test") if not is_procedural(r.source)]
-    train = [r for r in RecordDataset(data, split="train") if not is_procedural(r.source)]
-    references = [record_points(r) for r in test]
-    encoded = [encode_record(backend.model, r) for r in test]
-    start = time.perf_counter()
-    generated = generate_shapes(model, n=n_generate, seed=seed, steps=100)
-    gen_seconds = time.perf_counter() - start
-    generated_points = [p for p in (shape_points(s)[0] for s in generated) if p is not None]
-    autoencoded_points = [p for p in (shape_points(s)[0] for s in encoded) if p is not None]
-    train_points = [record_points(r) for r in rng.permutation(np.array(train, dtype=object))[:n_generate]]
-    out: dict[str, Any] = {
-        "references": f"{len(test)} real test shapes (ground-truth surface samples, {n_points} points)",
-        "generated": mmd_cov_cd(generated_points, references)
-        | {"parts_mean": float(np.mean([s.n_valid for s in generated])), "seconds_total": round(gen_seconds, 2),
-           "empty": len(generated) - len(generated_points)},
-        "real_train_split": mmd_cov_cd(train_points, references),
-        "autoencoded_test_shapes": mmd_cov_cd(autoencoded_points, references),
+    """Generation quality against the real test split (per category for a conditioned model,
+    with the train-split and autoencoded references) and the extreme edit on real test shapes,
+    measured by :mod:`splice_apps.evaluation.diffusion_eval`."""
+    config = DiffusionEvalConfig(n_generate=n_generate, resolution=resolution, seed=seed)
+    decoder = ShapeDecoder(backend, resolution)
+    test = load_real_shapes(data, "test", backend.model)
+    train = load_real_shapes(data, "train")
+    fitting = [s.shape for s in test if 0 < s.shape.n_valid <= model.config.max_parts]
+    return {
+        "references": f"{len(test)} real test shapes (ground-truth surface samples, {config.n_points} points)",
+        "generation": generation_metrics(model, decoder, test, train, config),
+        "extreme_edit_real": extreme_edit_metrics(model, decoder, fitting[:n_extreme], seed=seed),
     }
-
-    rows = []
-    fitting = [shape for shape in encoded if shape.n_valid <= model.config.max_parts]
-    for k, shape in enumerate(fitting[:n_extreme]):
-        edited = stretch_edit(shape)
-        refined = refine_shape(model, edited, t=100, keep_positions=True, seed=seed + k)
-        results = {name: decode_mesh_grid(backend, s, resolution) for name, s in
-                   (("original", shape), ("edited", edited), ("refined", refined))}
-        row = {}
-        for name in ("edited", "refined"):
-            mesh, occupied = results[name]
-            row[name] = mesh_fragments(mesh) | {"iou_to_unstretched": iou(occupied, results["original"][1])}
-        row["original"] = mesh_fragments(results["original"][0])
-        rows.append(row)
-    summary = {}
-    for name in ("original", "edited", "refined"):
-        summary[name] = {key: float(np.nanmean([r[name][key] for r in rows])) for key in rows[0][name]}
-    out["extreme_edit_real"] = {"shapes": len(rows), "stretch": 2.0, "squash": 0.6, "t": 100, "mean": summary}
-    return out
-
-
-def decode_mesh_grid(backend: Any, shape: PartShape, resolution: int) -> tuple[Any, np.ndarray]:
-    from splice_neural.decoding import decode_mesh
-
-    result = decode_mesh(shape, backend, resolution=resolution)
-    return result.mesh, result.grid.volume > 0
 
 
 def main() -> None:

@@ -11,7 +11,9 @@ For each held-out record (the real test split per category, and procedural test 
   the edited ground truth) still decoded as occupied.
 
 Usage: ``splice eval --data cache/data [--checkpoint DIR] [--procedural 40]`` (or
-``python benchmarks/reconstruction.py`` with the same arguments).
+``python benchmarks/reconstruction.py`` with the same arguments). With ``--diffusion DIR
+--out OUTDIR`` it evaluates a diffusion checkpoint instead
+(:mod:`splice_apps.evaluation.diffusion_eval`).
 """
 
 from __future__ import annotations
@@ -64,36 +66,74 @@ def evaluation_order(entries: list[dict], n_procedural: int) -> list[int]:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--data", required=True, help="prepared dataset folder (splice data prepare)")
     parser.add_argument("--checkpoint", default=None, help="checkpoint folder (default: bundled)")
-    parser.add_argument("--procedural", type=int, default=40,
-                        help="procedural test shapes to evaluate, spread over the categories")
-    parser.add_argument("--fp32", action="store_true", help="decode in fp32 instead of bf16 autocast")
-    parser.add_argument("--out", default=None, help="also write the JSON report to this file")
     parser.add_argument(
-        "--rotation", action="store_true",
+        "--procedural", type=int, default=40, help="procedural test shapes to evaluate, spread over the categories"
+    )
+    parser.add_argument("--fp32", action="store_true", help="decode in fp32 instead of bf16 autocast")
+    parser.add_argument(
+        "--out", default=None, help="also write the JSON report to this file (with --diffusion: the output folder)"
+    )
+    parser.add_argument(
+        "--rotation",
+        action="store_true",
         help="also run the rotation check (largest part turned 30/60/90° about x, y, z; "
         "median angle between expected and decoded principal axes, per angle)",
     )
-    parser.add_argument("--rotation-resolution", type=int, default=48, metavar="R",
-                        help="grid of the rotation check (default 48)")
     parser.add_argument(
-        "--grid-sample", type=int, default=None, metavar="N",
+        "--rotation-resolution", type=int, default=48, metavar="R", help="grid of the rotation check (default 48)"
+    )
+    parser.add_argument(
+        "--grid-sample",
+        type=int,
+        default=None,
+        metavar="N",
         help="estimate the 64³ metrics on N random grid points per shape (default: the full grid)",
     )
     report = parser.add_argument_group(
-        "report", "with --report: the full markdown report (reconstruction CD/EMD/ACC with floors, editing "
-        "fidelity of every op, sequential robustness, ablations, qualitative figure)"
+        "report",
+        "with --report: the full markdown report (reconstruction CD/EMD/ACC with floors, editing "
+        "fidelity of every op, sequential robustness, ablations, qualitative figure)",
     )
     report.add_argument("--report", default=None, metavar="DIR", help="write report.md, results.json and PNGs here")
-    report.add_argument("--ablation", action="append", default=[], metavar="NAME=CHECKPOINT",
-                        help="also evaluate this checkpoint as an ablation row (repeatable)")
+    report.add_argument(
+        "--ablation",
+        action="append",
+        default=[],
+        metavar="NAME=CHECKPOINT",
+        help="also evaluate this checkpoint as an ablation row (repeatable)",
+    )
     report.add_argument("--ablation-notes", default="", help="text placed under the ablation table")
-    report.add_argument("--real", type=int, default=None, metavar="N",
-                        help="real test shapes per category (default all)")
-    report.add_argument("--procedural-per-category", type=int, default=3, metavar="N",
-                        help="procedural test shapes per category in the report (default 3)")
+    report.add_argument(
+        "--real", type=int, default=None, metavar="N", help="real test shapes per category (default all)"
+    )
+    report.add_argument(
+        "--procedural-per-category",
+        type=int,
+        default=3,
+        metavar="N",
+        help="procedural test shapes per category in the report (default 3)",
+    )
     report.add_argument("--quick", action="store_true", help="tiny grids and one shape per group (a smoke test)")
-    report.add_argument("--fit", type=float, default=0.0, metavar="SECONDS",
-                        help="also evaluate every shape fitted for SECONDS (fitted rows beside the feed-forward ones)")
+    report.add_argument(
+        "--fit",
+        type=float,
+        default=0.0,
+        metavar="SECONDS",
+        help="also evaluate every shape fitted for SECONDS (fitted rows beside the feed-forward ones)",
+    )
+    diffusion = parser.add_argument_group(
+        "diffusion",
+        "with --diffusion: refine, generation, extreme-edit repair and completion of a diffusion "
+        "checkpoint, decoded by --checkpoint; writes diffusion.json, diffusion.md and diffusion.png to --out DIR",
+    )
+    diffusion.add_argument("--diffusion", default=None, metavar="DIR", help="diffusion checkpoint folder to evaluate")
+    diffusion.add_argument(
+        "--n-generate", type=int, default=16, metavar="N", help="generated shapes per category (default 16)"
+    )
+    diffusion.add_argument(
+        "--resolution", type=int, default=64, metavar="R", help="meshing grid of every decode (default 64)"
+    )
+    diffusion.add_argument("--seed", type=int, default=0, help="seeds every measurement (default 0)")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -120,8 +160,10 @@ def run_report(args: argparse.Namespace) -> int:
     from splice_neural.figures import require_figures
 
     require_figures("splice eval --report")
-    cfg = quick_config() if args.quick else ReportConfig(
-        real_per_category=args.real, procedural_per_category=args.procedural_per_category
+    cfg = (
+        quick_config()
+        if args.quick
+        else ReportConfig(real_per_category=args.real, procedural_per_category=args.procedural_per_category)
     )
     if args.fit:
         if not args.fit > 0 or not math.isfinite(args.fit):
@@ -144,7 +186,11 @@ def run_report(args: argparse.Namespace) -> int:
         ablations = {name: b for name, b in backends.items() if name not in main}
         dataset = RecordDataset(args.data, split="test")
         path = write_report(
-            args.report, dataset, main, cfg, ablations,
+            args.report,
+            dataset,
+            main,
+            cfg,
+            ablations,
             command="splice eval " + " ".join(shlex.quote(a) for a in _eval_arguments(sys.argv)),
             progress=lambda line: print(line, file=sys.stderr, flush=True),
             ablation_notes=args.ablation_notes,
@@ -184,6 +230,10 @@ def run(args: argparse.Namespace) -> int:
 
     if getattr(args, "report", None):
         return run_report(args)
+    if getattr(args, "diffusion", None):
+        from splice_apps.evaluation.diffusion_eval import run_from_args
+
+        return run_from_args(args)
 
     from splice_core.atomic import write_text_atomic
     from splice_neural.data import RecordDataset

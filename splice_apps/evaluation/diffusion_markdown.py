@@ -1,0 +1,205 @@
+"""The diffusion evaluation as a markdown section: the issue's targets first, then one
+table per measurement.
+
+Reads the dictionary of :func:`splice_apps.evaluation.diffusion_eval.evaluate_diffusion`
+(in memory, with NaN, or loaded back from ``diffusion.json``, with None).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+from splice_apps.evaluation.diffusion_targets import (
+    LARGEST_COMPONENT_SHARE,
+    MIN_VALID_PARTS,
+    REFINE_IOU,
+    target_rows,
+)
+
+
+def _fmt(value: Any, digits: int = 3) -> str:
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return "—"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return f"{value:.{digits}f}"
+    if isinstance(value, list | tuple):
+        return " → ".join(_fmt(v, digits) for v in value)
+    return str(value)
+
+
+def _table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> list[str]:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    return lines + ["| " + " | ".join(_fmt(v) for v in row) + " |" for row in rows] + [""]
+
+
+def _targets(results: dict[str, Any]) -> list[str]:
+    rows = [
+        (r["measure"], r["value"], r["target"], "—" if r["met"] is None else r["met"]) for r in target_rows(results)
+    ]
+    return ["### Targets (issue 15)", ""] + _table(("measure", "value", "target", "met"), rows)
+
+
+def _generation(generation: dict[str, Any]) -> list[str]:
+    lines = [
+        "### Generation",
+        "",
+        f"Well formed: >= {MIN_VALID_PARTS} valid parts and >= {LARGEST_COMPONENT_SHARE:.0%} of the mesh area in "
+        "its largest connected component.",
+        "",
+    ]
+    structure = [
+        (
+            name,
+            g["structure"]["shapes"],
+            g["structure"]["well_formed_fraction"],
+            g["structure"]["at_least_min_parts_fraction"],
+            g["structure"]["valid_parts_mean"],
+            g["structure"]["components_mean"],
+            g["structure"]["largest_area_fraction_mean"],
+            g["generated"].get("empty"),
+        )
+        for name, g in generation["groups"].items()
+    ]
+    lines += _table(
+        (
+            "group",
+            "shapes",
+            "well formed",
+            f">= {MIN_VALID_PARTS} parts",
+            "valid parts",
+            "components",
+            "largest component area",
+            "empty meshes",
+        ),
+        structure,
+    )
+    lines += [
+        "Set metrics against the group's real test shapes (ground-truth surface samples; CD ×1000 on clouds "
+        "normalised each to a unit largest side). The real train split is what a perfect generator would "
+        "score; the autoencoded test shapes are the decoder's floor. 1-NNA: 0.5 is indistinguishable.",
+        "",
+    ]
+    sets = []
+    for name, g in generation["groups"].items():
+        for label, key in (
+            ("generated", "generated"),
+            ("real train split", "train_reference"),
+            ("autoencoded test shapes", "autoencoded_reference"),
+        ):
+            s = g.get(key)
+            if s is not None:
+                sets.append(
+                    (name, label, s["samples"], s["references"], s["mmd_cd_x1000"], s["cov_cd"], s["one_nna_cd"])
+                )
+        sets.append((name, "generated MMD / train MMD", None, None, g["mmd_ratio_to_train"], None, None))
+    return lines + _table(("group", "set", "clouds", "references", "MMD-CD", "COV-CD", "1-NNA-CD"), sets)
+
+
+def _refine(refine: dict[str, Any]) -> list[str]:
+    rows = [
+        (t, refine["shapes"], s["iou_mean"], s["iou_min"], s["at_target_fraction"])
+        for t, s in ((int(key[1:]), s) for key, s in refine["summary"].items())
+    ]
+    return [
+        "### Refine of unedited shapes",
+        "",
+        "IoU of the decoded refined shape to the decoded reconstruction.",
+        "",
+    ] + _table(("t", "shapes", "mean IoU", "min IoU", f"share with IoU >= {REFINE_IOU}"), rows)
+
+
+def _extreme(extreme: dict[str, Any]) -> list[str]:
+    mean = extreme["mean"]
+    rows = [
+        (
+            name,
+            mean[name].get("components"),
+            mean[name].get("stray_area_fraction"),
+            mean[name].get("iou_to_unstretched"),
+        )
+        for name in ("original", "edited", "refined")
+        if mean.get(name)
+    ]
+    return [
+        "### Extreme-edit repair",
+        "",
+        f"{extreme['shapes']} real test shapes: part centres stretched ×{extreme['stretch']} along x, parts "
+        f"squashed ×{extreme['squash']} in y and z, then refined at t={extreme['t']} with every centre held. "
+        "Means over shapes.",
+        "",
+    ] + _table(("state", "connected components", "area outside the largest", "IoU to the un-stretched shape"), rows)
+
+
+def _completion(completion: dict[str, Any]) -> list[str]:
+    s = completion["summary"]
+    lines = [
+        "### Completion",
+        "",
+        "Real test chairs kept to their seat and back parts, then completed; a leg is an added part whose "
+        "centre lies below the bottom of the seat (y up).",
+        "",
+    ]
+    lines += _table(
+        (
+            "chairs",
+            "tries",
+            "tries adding parts",
+            "parts added (mean)",
+            "tries adding legs",
+            "chairs with legs in >= 3 of 4",
+            "added centres inside the box",
+        ),
+        [
+            (
+                s["chairs"],
+                s["tries"],
+                s["adds_parts_fraction"],
+                s["added_mean"],
+                s["legs_fraction"],
+                s["chairs_with_legs_in_3_of_4"],
+                s["added_in_box_fraction"],
+            )
+        ],
+    )
+    per_chair = [
+        (r["name"], r["kept"], r["removed"], ", ".join(str(t["added"]) for t in r["tries"]), r["tries_with_legs"])
+        for r in completion["rows"]
+    ]
+    if per_chair:
+        lines += _table(("chair", "kept", "removed", "parts added per try", "tries with legs"), per_chair)
+    return lines
+
+
+def markdown_section(results: dict[str, Any], picture: str | None = None, heading: str = "## Diffusion") -> str:
+    """The results as markdown: a targets table, then generation, refine, extreme edit and
+    completion tables, and the picture when ``picture`` (a relative path) is given.
+    Sections missing from ``results`` are left out."""
+    model = results.get("model", {})
+    categories = ", ".join(model.get("categories") or []) or "none (unconditional)"
+    lines = [
+        heading,
+        "",
+        f"Diffusion model {results.get('source') or '(unnamed)'}: prediction `{model.get('prediction', '?')}`, "
+        f"categories {categories}; decoded at {results.get('resolution', '?')}³; "
+        f"{results.get('real_test_shapes', '?')} real test and {results.get('real_train_shapes', '?')} real train "
+        f"shapes; seed {results.get('config', {}).get('seed', '?')}.",
+        "",
+    ]
+    lines += _targets(results)
+    for key, render in (
+        ("generation", _generation),
+        ("refine", _refine),
+        ("extreme_edit", _extreme),
+        ("completion", _completion),
+    ):
+        if results.get(key) is not None:
+            lines += render(results[key])
+    if picture:
+        lines += [f"![generated, completed and refined shapes]({picture})", ""]
+    return "\n".join(lines)
