@@ -3,7 +3,9 @@
 :class:`DiffusionConfig` fixes the architecture, the noise schedule and the token
 rescaling (everything a checkpoint needs to be rebuilt); :class:`DiffusionTrainConfig`
 holds the optimisation settings, which only training reads. The defaults are scaled for
-a 2-core CPU (4 layers, width 256, 8 heads; the paper uses 8 layers, width 512, 16 heads).
+a 2-core CPU (4 layers, width 256, 8 heads; the paper uses 8 layers, width 512, 16 heads),
+and the token rescaling departs from the paper's where the December A/B showed it
+failing on this data (validity flag ±1, log radii, ``z`` ×0.5, v-prediction).
 """
 
 from __future__ import annotations
@@ -18,6 +20,8 @@ from splice_core.known_fields import from_known_fields
 
 #: Denoiser output parameterisations (see :attr:`DiffusionConfig.prediction`).
 PREDICTIONS = ("epsilon", "x0", "v", "preconditioned")
+#: Values of fields added after the first checkpoints were written (those files lack them).
+LEGACY_FIELDS = {"prediction": "epsilon", "radii_encoding": "linear"}
 #: Token column groups that :attr:`DiffusionConfig.token_rms` gives a scale for.
 TOKEN_GROUPS = ("valid", "center", "radii", "rotation", "z")
 
@@ -82,7 +86,7 @@ class DiffusionConfig:
     beta_end: float = attrs.field(default=0.02, validator=_positive)
     """``beta_T`` of the linear schedule."""
 
-    prediction: str = attrs.field(default="epsilon", validator=v.in_(PREDICTIONS))
+    prediction: str = attrs.field(default="v", validator=v.in_(PREDICTIONS))
     """What the denoiser outputs: ``epsilon`` (the added noise, the paper's choice), ``x0``
     (the clean tokens), ``v`` (``sqrt(ab) noise - sqrt(1 - ab) x0``, Salimans & Ho) or
     ``preconditioned`` (Karras et al.'s preconditioning written for this VP schedule: the
@@ -94,14 +98,16 @@ class DiffusionConfig:
     ``radii``, ``rotation``, ``z``; padding included), the data scale the
     ``preconditioned`` parameterisation uses. None until training measures it."""
     # --- token rescaling (paper, supplementary "Diffusion model") ------------------
-    validity_scale: float = attrs.field(default=0.01, validator=_positive)
-    """A valid part's flag is ``+validity_scale``, an invalid one's ``-validity_scale``,
-    so validity is decided only in the last denoising steps."""
+    validity_scale: float = attrs.field(default=1.0, validator=_positive)
+    """A valid part's flag is ``+validity_scale``, an invalid one's ``-validity_scale``.
+    The paper uses 0.01 (validity decided in the last steps); with ~6 parts among 24
+    slots the flag then hides under the noise and the denoiser cannot tell parts from
+    padding, so the default is 1 (see the diffusion issue's closing note)."""
     position_scale: float = attrs.field(default=5.0, validator=_positive)
     """Multiplier of the Gaussian centres."""
-    radii_scale: float = attrs.field(default=5.0, validator=_positive)
-    """Multiplier of the Gaussian radii (standard deviations)."""
-    radii_encoding: str = attrs.field(default="linear", validator=v.in_(("linear", "log")))
+    radii_scale: float = attrs.field(default=1.0, validator=_positive)
+    """Multiplier of the radius column (of the radius itself, or of its standardised log)."""
+    radii_encoding: str = attrs.field(default="log", validator=v.in_(("linear", "log")))
     """``linear``: the radius column is ``radius × radii_scale`` (the paper). ``log``: it is
     the standardised log radius ``(log r - log_radius_mean) / log_radius_std × radii_scale``,
     so that thin parts (radii of a few thousandths) are not drowned by the noise first."""
@@ -111,9 +117,10 @@ class DiffusionConfig:
     """Standard deviation of the training parts' log radii (``log`` encoding)."""
     rotation_scale: float = attrs.field(default=1.0, validator=_positive)
     """Multiplier of the rotation matrix entries (the paper keeps them unchanged)."""
-    z_scale: float = attrs.field(default=0.1, validator=_positive)
-    """Multiplier of the normalised shape code ``z / z_std``; small so that ``z`` stays
-    blurred while poses are denoised."""
+    z_scale: float = attrs.field(default=0.5, validator=_positive)
+    """Multiplier of the normalised shape code ``z / z_std``. Below 1 so that poses are
+    settled before codes; the paper's 0.1 drowns ``z`` by ``t = 10`` already, so that
+    refinement re-draws every part's geometry (the default is 0.5)."""
     z_std: float | None = attrs.field(default=None, validator=_optional_positive)
     """Global standard deviation of the training codes; ``z`` is divided by it before
     ``z_scale``. None until training measures it (treated as 1.0 before that)."""
@@ -163,8 +170,12 @@ class DiffusionConfig:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> DiffusionConfig:
-        """Inverse of :meth:`to_dict`; unknown keys are an error (names them)."""
-        return from_known_fields(cls, data)
+        """Inverse of :meth:`to_dict`; unknown keys are an error (names them).
+
+        Checkpoints written before a field existed get the value that was built in then
+        (:data:`LEGACY_FIELDS`), not today's default.
+        """
+        return from_known_fields(cls, {**LEGACY_FIELDS, **data})
 
 
 @attrs.frozen(kw_only=True)

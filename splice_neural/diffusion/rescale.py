@@ -97,7 +97,7 @@ class TokenScaling:
         layout = self.layout
         out = tokens.clone()
         out[..., layout["center"]] = out[..., layout["center"]] * factors[..., None]
-        radii_scale = torch.as_tensor(self.column_scale[layout["radii"]], dtype=tokens.dtype)
+        radii_scale = torch.tensor(self.column_scale[layout["radii"]], dtype=tokens.dtype)
         out[..., layout["radii"]] = out[..., layout["radii"]] + factors.log()[..., None] * radii_scale
         return out
 

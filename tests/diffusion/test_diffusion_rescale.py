@@ -24,7 +24,7 @@ def test_layout_names_every_column_once():
 
 
 def test_round_trip_is_exact_for_float32_inputs():
-    scaling = TokenScaling.from_config(tiny_config(z_std=1.7))
+    scaling = TokenScaling.from_config(tiny_config(z_std=1.7, radii_encoding="linear"))
     z, g, valid = _arrays(np.random.default_rng(0))
     z2, g2, valid2 = scaling.from_tokens(scaling.to_tokens(z, g, valid))
     assert np.array_equal(z2, z)
@@ -33,7 +33,7 @@ def test_round_trip_is_exact_for_float32_inputs():
 
 
 def test_round_trip_float64_within_one_ulp():
-    scaling = TokenScaling.from_config(tiny_config())
+    scaling = TokenScaling.from_config(tiny_config(radii_encoding="linear"))
     rng = np.random.default_rng(1)
     g = rng.standard_normal((4, PACKED_SIZE))
     _, g2, _ = scaling.from_tokens(scaling.to_tokens(np.zeros((4, LATENT)), g, np.ones(4, bool)))
@@ -41,7 +41,9 @@ def test_round_trip_float64_within_one_ulp():
 
 
 def test_paper_scales():
-    config = DiffusionConfig(latent_dim=LATENT, z_std=None)
+    config = DiffusionConfig(
+        latent_dim=LATENT, z_std=None, validity_scale=0.01, radii_encoding="linear", radii_scale=5.0, z_scale=0.1
+    )
     scaling = TokenScaling.from_config(config)
     layout = scaling.layout
     z = np.ones((2, LATENT))
@@ -101,3 +103,10 @@ def test_scale_shapes_matches_scaling_the_shape_in_both_encodings():
         per_token = torch.from_numpy(factors)[:, None].expand(-1, g.shape[1])
         out = scaling.scale_shapes(tokens, per_token).numpy()
         np.testing.assert_allclose(out, scaling.to_tokens(z, scaled, valid), rtol=1e-9, atol=1e-12)
+
+
+def test_checkpoints_from_before_the_new_fields_keep_their_meaning():
+    old = {k: v for k, v in tiny_config().to_dict().items() if k not in ("prediction", "radii_encoding")}
+    config = DiffusionConfig.from_dict(old)
+    assert config.prediction == "epsilon" and config.radii_encoding == "linear"
+    assert DiffusionConfig.from_dict(tiny_config().to_dict()) == tiny_config()
