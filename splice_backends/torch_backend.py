@@ -9,9 +9,11 @@ import numpy as np
 import torch
 
 from splice_backends.device import choose_device
+from splice_backends.hardware import resolve_precision
 from splice_core.backend import FieldFn, ShapeEmbedding, empty_field_values
 from splice_core.errors import InvalidValueError
 from splice_core.part import Part
+from splice_core.precision import check_precision
 from splice_core.shape import PartShape
 
 #: How many part embeddings a backend keeps (about 1 KB each).
@@ -33,7 +35,11 @@ class TorchBackend:
             ``embed``, ``decode`` and, for ``torchscript``, ``embed_decode``).
         device: ``None``/``"auto"`` picks CUDA when present.
         batch_size: query points per decoder call.
-        autocast_bf16: run the decoder under bf16 autocast (CPU AMX / GPU tensor cores).
+        precision: ``fp32``, ``bf16`` (the decoder under bf16 autocast: CPU AMX / GPU
+            tensor cores; part embeddings stay fp32) or ``auto`` (bf16 only where the
+            device has bf16 units and the model's measured sign-flip share allows it, see
+            :mod:`splice_core.precision`). :attr:`precision` holds the one in use.
+        autocast_bf16: older spelling of ``precision="bf16"`` (True wins over ``precision``).
     """
 
     name = "torch"
@@ -43,12 +49,15 @@ class TorchBackend:
         model: Any,
         device: str | torch.device | None = None,
         batch_size: int = DEFAULT_BATCH,
+        precision: str = "fp32",
         autocast_bf16: bool = False,
     ) -> None:
         self.device = choose_device(device)
         self.model = model.to(self.device).eval()
         self.batch_size = int(batch_size)
-        self.autocast_bf16 = bool(autocast_bf16)
+        requested = "bf16" if autocast_bf16 else check_precision(precision)
+        self.precision = resolve_precision(requested, self.device, model)
+        self.autocast_bf16 = self.precision == "bf16"
         config = model.config
         self.per_part = getattr(config, "part_self_attention_layers", 0) == 0
         # Gaussian-biased attention without cross-part mixing: an edit changes the field

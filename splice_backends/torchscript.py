@@ -23,9 +23,10 @@ class TorchScriptBackend(TorchBackend):
         model: Any,
         device: str | torch.device | None = None,
         batch_size: int = DEFAULT_BATCH,
+        precision: str = "fp32",
         autocast_bf16: bool = False,
     ) -> None:
-        super().__init__(model, device=device, batch_size=batch_size, autocast_bf16=autocast_bf16)
+        super().__init__(model, device=device, batch_size=batch_size, precision=precision, autocast_bf16=autocast_bf16)
         with warnings.catch_warnings():  # torch 2.13 marks jit.script deprecated; it is what we ship
             warnings.simplefilter("ignore", DeprecationWarning)
             self.scripted = torch.jit.script(self.model.embed_decode())

@@ -46,7 +46,7 @@ FieldFn = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray | None]]
 
 @runtime_checkable
 class DecoderBackend(Protocol):
-    """The protocol every backend follows (``eager``, ``torchscript``, ``proxy``, third-party).
+    """The protocol every backend follows (``eager``, ``torchscript``, ``onnx``, ``proxy``, third-party).
 
     Attributes:
         name: the name it is registered under.

@@ -15,6 +15,7 @@ import numpy as np
 from splice_core.backend import DecoderBackend
 from splice_core.errors import InvalidValueError
 from splice_core.plugins import PluginRegistry
+from splice_core.precision import check_precision
 from splice_core.shape import PartShape
 from splice_neural.bundled import DEFAULT_CHECKPOINT_DIR
 
@@ -25,13 +26,20 @@ def default_checkpoint_dir() -> Path:
 
 
 def load_model(checkpoint: str | os.PathLike[str] | None = None, device: str | None = None) -> Any:
-    """Load a SPLICE checkpoint (safetensors + JSON; default: the bundled one)."""
+    """Load a SPLICE checkpoint (safetensors + JSON; default: the bundled one).
+
+    The model's ``bf16_sign_flip_rate`` is the checkpoint's measured bf16 sign-flip share
+    (:mod:`splice_neural.precision`; None when unmeasured), which ``--precision auto`` reads.
+    """
     from splice_neural.model.checkpoint import load_checkpoint
+    from splice_neural.precision import measured_sign_flip_rate
 
     directory = Path(checkpoint) if checkpoint is not None else default_checkpoint_dir()
     if not (directory / "config.json").is_file():
         raise InvalidValueError(f"{directory}: not a SPLICE checkpoint directory (no config.json)")
-    return load_checkpoint(directory, device=device or "cpu")
+    model = load_checkpoint(directory, device=device or "cpu")
+    model.bf16_sign_flip_rate = measured_sign_flip_rate(directory)
+    return model
 
 
 def make_backend(
@@ -40,15 +48,23 @@ def make_backend(
     checkpoint: str | os.PathLike[str] | None = None,
     device: str | None = None,
     registry: PluginRegistry | None = None,
+    precision: str = "fp32",
     **options: Any,
 ) -> DecoderBackend:
     """Build backend ``name`` from the registry around ``model`` (or a loaded checkpoint).
 
+    Args:
+        precision: ``fp32``, ``bf16`` or ``auto`` (:mod:`splice_core.precision`); passed
+            to the factory only when not ``fp32``, so backends without the option still
+            build at the default.
     Raises:
         UnknownBackendError: no backend of that name is registered.
+        InvalidValueError: an unknown precision, or one the backend cannot run.
     """
     registry = registry if registry is not None else PluginRegistry()
     factory = registry.backend_factory(name)
+    if check_precision(precision) != "fp32":
+        options["precision"] = precision
     if model is None:
         model = load_model(checkpoint, device=None)
     return factory(model, device=device, **options)
@@ -65,6 +81,7 @@ def decode_mesh(
     previous_shape: PartShape | None = None,
     color_at: str = "grid",
     progress: bool = False,
+    follow_shape: bool = False,
     **meshing_options: Any,
 ) -> Any:
     """Mesh a shape's occupancy field; faces coloured by the part each point attends to.
@@ -81,27 +98,38 @@ def decode_mesh(
         color_at: ``"grid"`` (default: part labels recorded while sampling, no extra
             queries), ``"faces"`` or ``"vertices"``.
         progress: show a tqdm counter of field queries on a terminal (stderr).
+        follow_shape: grow the grid around parts that left the decoding box
+            (:func:`~splice_neural.meshing.shape_grid.plan_grid`: the decoding box at
+            ``resolution`` cells per axis plus whole cells of the same size), so an
+            edited part is not cut at ±0.55; ``result.grid`` then has more than
+            ``resolution + 1`` samples per axis when the shape needs them. False (the
+            default): the fixed ``bounds`` (default the decoding box), so grids of
+            different shapes line up sample for sample (what grid IoU needs).
+        meshing_options: passed to :func:`~splice_neural.meshing.mesh_field`.
     Returns:
         :class:`splice_neural.meshing.MeshResult` (``.mesh`` is a ``trimesh.Trimesh``).
     """
-    from splice_neural.meshing import DEFAULT_BOUNDS, mesh_field
+    from splice_neural.meshing import mesh_field
     from splice_neural.meshing.corner_grid import as_bounds
     from splice_neural.meshing.incremental import edit_stale_region
 
     if shape.n_valid == 0:
         raise InvalidValueError("the shape has no valid parts to decode")
+    options = dict(meshing_options)
+    grid_options = _grid_options(
+        shape, resolution, method, options.pop("bounds", None), options.pop("coarse_resolution", None), follow_shape
+    )
     reuse: dict[str, Any] = {}
     grid = getattr(previous, "grid", None)
     if (
         grid is not None
         and previous_shape is not None
-        and grid.spec.resolution == resolution
+        and grid.spec.resolution == grid_options["resolution"]
         and (grid.labels is not None or color_at != "grid")
         and getattr(backend, "attention_is_local", False)
+        and np.array_equal(as_bounds(grid_options["bounds"]), grid.spec.bounds)
     ):
-        bounds = as_bounds(meshing_options.get("bounds", DEFAULT_BOUNDS))
-        if np.array_equal(bounds, grid.spec.bounds):
-            reuse = {"previous": grid, "stale": edit_stale_region(grid.spec, previous_shape, shape)}
+        reuse = {"previous": grid, "stale": edit_stale_region(grid.spec, previous_shape, shape)}
     field = backend.field(shape, with_attention=True)
     bar = None
     if progress:
@@ -119,13 +147,47 @@ def decode_mesh(
     try:
         return mesh_field(
             field,
-            resolution=resolution,
             method=method,
             split_parts=split_parts,
             color_at=color_at,
             **reuse,
-            **meshing_options,
+            **grid_options,
+            **options,
         )
     finally:
         if bar is not None:
             bar.close()
+
+
+def _grid_options(
+    shape: PartShape,
+    resolution: int,
+    method: str,
+    bounds: Any | None,
+    coarse_resolution: int | None,
+    follow_shape: bool,
+) -> dict[str, Any]:
+    """``resolution``, ``bounds``, ``coarse_resolution`` and ``skip`` for :func:`mesh_field`:
+    the grid that follows the shape, else ``bounds`` (default: the decoding box)."""
+    from splice_neural.meshing.coarse_to_fine import DEFAULT_COARSE_RESOLUTION
+    from splice_neural.meshing.corner_grid import DEFAULT_BOUNDS
+    from splice_neural.meshing.shape_grid import plan_grid, unreachable
+
+    coarse = DEFAULT_COARSE_RESOLUTION if coarse_resolution is None else coarse_resolution
+    if bounds is not None and follow_shape:
+        raise InvalidValueError("give bounds or follow_shape=True, not both")
+    if not follow_shape:
+        return {
+            "resolution": resolution,
+            "bounds": DEFAULT_BOUNDS if bounds is None else bounds,
+            "coarse_resolution": coarse,
+        }
+    plan = plan_grid(shape, resolution, coarse_resolution=coarse, method=method)
+    if not plan.grown:
+        return {"resolution": resolution, "bounds": DEFAULT_BOUNDS, "coarse_resolution": coarse}
+    return {
+        "resolution": plan.resolution,
+        "bounds": plan.bounds,
+        "coarse_resolution": plan.coarse_resolution,
+        "skip": unreachable(plan.spec, plan.escaping),
+    }

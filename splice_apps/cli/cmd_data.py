@@ -2,14 +2,20 @@
 
 ``splice data prepare --real /work/shared/data --procedural 100 --out cache/data``
 preprocesses the real set (its own train/test split) and 100 procedural shapes per
-category (train) into training records; ``splice data encode cache/data --out set.npz``
-encodes them with a checkpoint for diffusion training.
+category (train) into training records; ``splice data prepare --meshes DIR --out
+cache/mine`` does the same for a folder of the user's own segmented GLB/OBJ files;
+``splice data encode cache/data --out set.npz`` encodes them with a checkpoint for
+diffusion training.
 """
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
+
+from splice_apps.cli.cmd_mesh import add_segment_options
+from splice_neural.data.mesh_folder import DEFAULT_TEST_FRACTION
+from splice_neural.data.winding_igl import WINDING_ENGINES
 
 # First seed of procedural test shapes; training seeds count up from --seed (0).
 PROCEDURAL_TEST_SEED = 100_000
@@ -34,6 +40,35 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="DIR",
         help="real data folder with index.csv (e.g. /work/shared/data)",
     )
+    meshes = prepare.add_argument_group(
+        "your own meshes",
+        "a folder of segmented .glb/.gltf/.obj files, read as `splice import` reads them "
+        "(parts from OBJ groups/objects and GLB nodes, labels from their names)",
+    )
+    meshes.add_argument("--meshes", type=Path, default=None, metavar="DIR", help="folder of mesh files")
+    meshes.add_argument(
+        "--category",
+        default=None,
+        metavar="NAME",
+        help="category of every file (default: the name of the subfolder a file is in)",
+    )
+    split = meshes.add_mutually_exclusive_group()
+    split.add_argument(
+        "--test-fraction",
+        type=float,
+        default=None,
+        metavar="F",
+        help=f"share of each category held out for testing, chosen by a hash seeded with --seed "
+        f"(default {DEFAULT_TEST_FRACTION:g})",
+    )
+    split.add_argument(
+        "--test-list",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="text file naming the test files, one stem (or subfolder/stem) per line; the rest train",
+    )
+    add_segment_options(meshes)
     prepare.add_argument(
         "--procedural", type=int, default=0, metavar="N", help="procedural training shapes per category (default 0)"
     )
@@ -57,12 +92,21 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--occ-res", type=int, default=64, metavar="G", help="per-part occupancy grid resolution (default 64)"
     )
     prepare.add_argument("--n-surface", type=int, default=8192, help="surface samples per shape (default 8192)")
-    prepare.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
+    prepare.add_argument(
+        "--seed", type=int, default=0, help="base seed (default 0); also seeds the --test-fraction split"
+    )
     prepare.add_argument(
         "--method",
         choices=("auto", "winding", "flood"),
         default="auto",
         help="inside/outside method (default auto: flood fill for closed meshes, winding number otherwise)",
+    )
+    prepare.add_argument(
+        "--winding-engine",
+        choices=WINDING_ENGINES,
+        default="auto",
+        help="winding-number implementation (default auto: libigl when installed, else our NumPy one; "
+        "both give the same records, libigl faster)",
     )
     prepare.add_argument("--workers", type=int, default=1, help="processes building records in parallel (default 1)")
     prepare.add_argument(
@@ -102,7 +146,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run_prepare(args: argparse.Namespace) -> int:
     """Handler of ``data prepare``; returns the process exit code."""
-    from splice_neural.data.errors import ShapeDataError
+    from splice_core.errors import SpliceError
     from splice_neural.data.prepare import prepare_dataset
     from splice_neural.data.sources import procedural_items, real_items
 
@@ -110,12 +154,17 @@ def run_prepare(args: argparse.Namespace) -> int:
         items = []
         if args.real is not None:
             items += real_items(args.real)
+        if args.meshes is not None:
+            items += _mesh_items(args)
+        elif args.category is not None or args.test_fraction is not None or args.test_list is not None:
+            print("error: --category, --test-fraction and --test-list go with --meshes DIR")
+            return 2
         if args.procedural:
             items += procedural_items(args.procedural, seed=args.seed)
         if args.procedural_test:
             items += procedural_items(args.procedural_test, seed=PROCEDURAL_TEST_SEED, split="test")
         if not items:
-            print("nothing to prepare: give --real DIR and/or --procedural N / --procedural-test N")
+            print("nothing to prepare: give --real DIR, --meshes DIR and/or --procedural N / --procedural-test N")
             return 2
         manifest = prepare_dataset(
             items,
@@ -128,8 +177,9 @@ def run_prepare(args: argparse.Namespace) -> int:
             progress=not args.quiet,
             workers=args.workers,
             distance_grids=args.distance_grids,
+            winding_engine=args.winding_engine,
         )
-    except ShapeDataError as exc:
+    except SpliceError as exc:  # ShapeDataError, or libigl asked for and missing
         print(f"error: {exc}")
         return 1
     shapes = manifest["shapes"]
@@ -139,6 +189,22 @@ def run_prepare(args: argparse.Namespace) -> int:
         f"{splits['test']}); {len(manifest['failed'])} failed"
     )
     return 0
+
+
+def _mesh_items(args: argparse.Namespace) -> list:
+    """The ``--meshes`` folder's shapes with the split the options ask for."""
+    from splice_neural.data.mesh_folder import mesh_folder_items, read_test_list
+
+    return mesh_folder_items(
+        args.meshes,
+        category=args.category,
+        test_fraction=DEFAULT_TEST_FRACTION if args.test_fraction is None else args.test_fraction,
+        test_list=None if args.test_list is None else read_test_list(args.test_list),
+        seed=args.seed,
+        segment=args.segment,
+        split_components=args.split_components,
+        min_piece_fraction=args.min_piece,
+    )
 
 
 def run_encode(args: argparse.Namespace) -> int:

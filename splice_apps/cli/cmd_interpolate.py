@@ -6,7 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
-from splice_apps.cli.arguments import resolution
+from splice_apps.cli.arguments import add_precision_option, resolution
 from splice_core.editor import Editor
 from splice_core.interpolation import interpolation_steps, match_parts_by_label
 from splice_core.shape import PartShape
@@ -34,8 +34,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     command.add_argument("--resolution", type=resolution, default=DEFAULT_RESOLUTION, help="grid cells per axis")
     command.add_argument("--method", choices=("coarse_to_fine", "dense"), default="coarse_to_fine")
     command.add_argument("--checkpoint", type=Path, default=None, help="checkpoint folder (default: bundled)")
-    command.add_argument("--backend", default="eager", help="decoder backend: eager | torchscript | proxy | ...")
+    command.add_argument("--backend", default="eager", help="decoder backend: eager | torchscript | onnx | proxy | ...")
     command.add_argument("--device", default=None, help="cpu | cuda (default: CUDA when available)")
+    add_precision_option(command)
     command.set_defaults(func=run)
 
 
@@ -72,8 +73,10 @@ def _decode_all(shapes: list[PartShape], args: argparse.Namespace) -> list:
 
     if args.size < 1:
         raise ValueError(f"--size: expected a positive number of pixels, got {args.size}")
-    backend = make_backend(args.backend, checkpoint=args.checkpoint, device=args.device)
+    backend = make_backend(args.backend, checkpoint=args.checkpoint, device=args.device, precision=args.precision)
     return [
-        decode_mesh(shape, backend, resolution=args.resolution, method=args.method, progress=True).mesh
+        decode_mesh(
+            shape, backend, resolution=args.resolution, method=args.method, progress=True, follow_shape=True
+        ).mesh
         for shape in shapes
     ]

@@ -8,7 +8,7 @@ import sys
 import time
 from pathlib import Path
 
-from splice_apps.cli.arguments import resolution
+from splice_apps.cli.arguments import add_precision_option, resolution
 from splice_core.editor import Editor
 
 #: Default fitting budget of ``splice import`` (seconds of latent optimisation).
@@ -17,16 +17,20 @@ DEFAULT_FIT_SECONDS = 20.0
 
 def _add_model_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--checkpoint", type=Path, default=None, help="checkpoint folder (default: bundled)")
-    parser.add_argument("--backend", default="eager", help="decoder backend: eager | torchscript | a plugin's")
+    parser.add_argument(
+        "--backend", default="eager", help="decoder backend: eager | torchscript | onnx | proxy | a plugin's"
+    )
     parser.add_argument("--device", default=None, help="cpu | cuda (default: CUDA when available)")
 
 
 def _add_mesh_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--resolution", type=resolution, default=128, help="grid cells per axis (64, 128, 256)")
     parser.add_argument("--method", choices=("coarse_to_fine", "dense"), default="coarse_to_fine")
+    add_precision_option(parser)
 
 
-def _add_segment_options(parser: argparse.ArgumentParser) -> None:
+def add_segment_options(parser: argparse._ActionsContainer) -> None:
+    """``--segment``, ``--split-components`` and ``--min-piece`` (``import`` and ``data prepare --meshes``)."""
     from splice_neural.data.components import MIN_PIECE_FRACTION
     from splice_neural.data.import_mesh import SEGMENT_METHODS
 
@@ -69,7 +73,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "the encoder alone draws a typical shape)",
         )
         fit.add_argument("--no-fit", dest="fit", action="store_const", const=None, help="keep the encoder's codes")
-        _add_segment_options(command)
+        add_segment_options(command)
         _add_model_options(command)
         command.set_defaults(func=run_encode)
 
@@ -87,6 +91,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     render.add_argument("--before", type=Path, default=None, help="render this shape on the left as 'before'")
     render.add_argument("--out", type=Path, required=True, help="PNG file")
     render.add_argument("--size", type=int, default=512, help="picture height and width per view (pixels)")
+    render.add_argument(
+        "--attention",
+        default=None,
+        metavar="PART",
+        help="colour the mesh by the decoder's attention to this part (an index or a label; a label of "
+        "several parts shows their summed weight): heat map from 0 dark purple to 1 yellow (viridis), "
+        "with a colour bar",
+    )
     _add_model_options(render)
     _add_mesh_options(render)
     render.set_defaults(func=run_render)
@@ -95,7 +107,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def _backend(args: argparse.Namespace):
     from splice_neural.decoding import make_backend
 
-    return make_backend(args.backend, checkpoint=args.checkpoint, device=args.device)
+    return make_backend(args.backend, checkpoint=args.checkpoint, device=args.device, precision=args.precision)
 
 
 def run_encode(args: argparse.Namespace) -> int:
@@ -149,7 +161,13 @@ def run_decode(args: argparse.Namespace) -> int:
     shape = Editor.open(args.file).shape
     start = time.perf_counter()
     result = decode_mesh(
-        shape, _backend(args), resolution=args.resolution, method=args.method, split_parts=args.parts, progress=True
+        shape,
+        _backend(args),
+        resolution=args.resolution,
+        method=args.method,
+        split_parts=args.parts,
+        progress=True,
+        follow_shape=True,
     )
     export_mesh(result.mesh, args.out)
     written = [str(args.out)]
@@ -172,20 +190,36 @@ def run_decode(args: argparse.Namespace) -> int:
 
 
 def run_render(args: argparse.Namespace) -> int:
-    from splice_neural.decoding import decode_mesh
-    from splice_neural.render import render_mesh_png, render_pair_png
+    from splice_neural.render import render_mesh, render_pair, save_png
+    from splice_neural.render.colour_bar import with_colour_bar
 
     backend = _backend(args)
-    after = decode_mesh(
-        Editor.open(args.file).shape, backend, resolution=args.resolution, method=args.method, progress=True
-    ).mesh
+    after, title = _render_mesh(Editor.open(args.file).shape, backend, args)
     size = (args.size, args.size)
     if args.before is None:
-        render_mesh_png(after, args.out, size=size)
+        image = render_mesh(after, size=size)
     else:
-        before = decode_mesh(
-            Editor.open(args.before).shape, backend, resolution=args.resolution, method=args.method, progress=True
-        )
-        render_pair_png(before.mesh, after, args.out, size=size)
+        before, _ = _render_mesh(Editor.open(args.before).shape, backend, args)
+        image = render_pair(before, after, size=size)
+    if title is not None:
+        image = with_colour_bar(image, title)
+    save_png(image, args.out)
     print(f"wrote {args.out}")
     return 0
+
+
+def _render_mesh(shape, backend, args: argparse.Namespace):
+    """The decoded mesh to draw, part-coloured or (with ``--attention``) as a heat map,
+    and the colour bar's title (None without one)."""
+    from splice_core.selection import normalize_selector, select_parts
+    from splice_neural.decoding import decode_mesh
+    from splice_neural.meshing.attention import attention_mesh, parts_attention, vertex_attention
+
+    mesh = decode_mesh(shape, backend, resolution=args.resolution, method=args.method, progress=True).mesh
+    if args.attention is None:
+        return mesh, None
+    parts = select_parts(shape, normalize_selector(args.attention))
+    weights = vertex_attention(backend.field(shape, with_attention=True), mesh.vertices)
+    labels = sorted({shape[i].label or "part" for i in parts})
+    title = f"attention: {', '.join(labels)}" + (f" ({len(parts)} parts)" if len(parts) > 1 else f" #{parts[0]}")
+    return attention_mesh(mesh, parts_attention(weights, parts)), title

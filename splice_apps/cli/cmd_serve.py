@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from splice_apps.cli.arguments import resolution
+from splice_apps.cli.arguments import add_precision_option, resolution
 from splice_core.editor import Editor
 from splice_core.errors import InvalidValueError
 from splice_core.file_format import peek_format
@@ -52,8 +52,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--backend",
         default="eager",
-        help="decoder backend: eager (default), torchscript, a plugin's, or 'proxy' (part boxes, no network)",
+        help="decoder backend: eager (default), torchscript, onnx, a plugin's, or 'proxy' (part boxes, no network)",
     )
+    add_precision_option(parser)
     parser.add_argument("--checkpoint", type=Path, default=None, help="model checkpoint folder (default: bundled)")
     parser.add_argument("--device", default=None, help="cpu, cuda, ... (default: automatic)")
     parser.add_argument(
@@ -161,7 +162,13 @@ def run(args: argparse.Namespace) -> int:
     editor.add_reference("original", editor.history.original)
     editor.add_reference("sample-chair", sample_shape("chair"))
 
-    choice = build_backend(args.backend, latent_dim=shape.dim_z or 128, checkpoint=args.checkpoint, device=args.device)
+    choice = build_backend(
+        args.backend,
+        latent_dim=shape.dim_z or 128,
+        checkpoint=args.checkpoint,
+        device=args.device,
+        precision=args.precision,
+    )
     if choice.warning:
         bar = "!" * 78
         print(f"{bar}\nsplice serve: WARNING: {choice.warning}\n{bar}", file=sys.stderr, flush=True)

@@ -12,6 +12,8 @@ GET      ``/``                 the page
 GET      ``/static/...``       the page's scripts, styles and the bundled three.js
 GET      ``/api/state``        the state (:meth:`EditorState.snapshot`)
 GET      ``/api/mesh``         the current mesh (:func:`payload.mesh_payload`)
+GET      ``/api/attention/P``  attention to part P at the current mesh's vertices
+                               (:func:`payload.attention_payload`)
 GET      ``/api/export.glb``   the current mesh as a GLB download
 POST     ``/api/select``       ``{"part": i | null}`` or ``{"face": f, "version": v}``
 POST     ``/api/transform``    ``{"mode", "part", "delta"}``: one gizmo drag, one edit
@@ -19,6 +21,8 @@ POST     ``/api/apply``        ``{"op", "params", "raw": bool}``: any registered
 POST     ``/api/copy``         ``{"offset"?}``: copy the selected part
 POST     ``/api/delete``       delete the selected part
 POST     ``/api/mix``          ``{"source", "take", "replace_selected"?, "fit"?}``
+POST     ``/api/interpolate``  ``{"source", "t", "pose"?, "towards"?, "replace"?}``: the
+                               selected part towards a source's part (the slider)
 POST     ``/api/sources``      ``{"spec", "name"?}``: load a mix source
 POST     ``/api/undo``         undo; ``/api/redo`` redo; ``/api/goto`` ``{"cursor"}``
 POST     ``/api/save``         ``{"path"?}``: save the session
@@ -47,7 +51,7 @@ import attrs
 from splice_apps.server import fields
 from splice_apps.server.errors import BadRequest, error_body, status_for
 from splice_apps.server.mix_sources import SAMPLE_PREFIX
-from splice_apps.server.payload import mesh_payload
+from splice_apps.server.payload import attention_payload, mesh_payload
 from splice_apps.server.state import EditorState
 from splice_apps.server.workspace import Workspace
 from splice_core.samples import BUNDLED
@@ -60,6 +64,15 @@ STATIC_DIR = Path(__file__).resolve().parent / "static"
 _log = logging.getLogger(__name__)
 
 JSON_TYPE = "application/json"
+#: ``GET /api/attention/<part index>``.
+ATTENTION_PREFIX = "/api/attention/"
+
+
+def _path_index(text: str, what: str) -> int:
+    """A part index written in a path (digits only)."""
+    if not text.isdigit() or not text.isascii() or len(text) > 6:
+        raise BadRequest(f"{what}: the path must end in a part index, got {text!r}"[:200])
+    return int(text)
 
 
 @attrs.frozen
@@ -110,6 +123,7 @@ class EditorApp:
             "/api/copy": self._copy,
             "/api/delete": lambda body: self.state.delete(),
             "/api/mix": self._mix,
+            "/api/interpolate": self._interpolate,
             "/api/sources": self._add_source,
             "/api/undo": lambda body: self.state.undo(),
             "/api/redo": lambda body: self.state.redo(),
@@ -149,6 +163,10 @@ class EditorApp:
         if path == "/api/mesh":
             version, decoded = self.state.current_mesh()
             return json_response(mesh_payload(version, decoded))
+        if path.startswith(ATTENTION_PREFIX):
+            part = _path_index(path[len(ATTENTION_PREFIX) :], "attention")
+            version, weights = self.state.attention(part)
+            return json_response(attention_payload(version, part, weights))
         if path == "/api/export.glb":
             return Response(
                 status=200,
@@ -207,6 +225,20 @@ class EditorApp:
             fields.part_selector(body, "take"),
             replace_selected=fields.optional(body, "replace_selected", bool, default=False),
             fit=fields.optional(body, "fit", str, default="auto"),
+        )
+
+    def _interpolate(self, body: dict[str, Any]) -> Any:
+        try:
+            t = float(fields.field(body, "t", (int, float)))
+        except OverflowError as error:  # an integer beyond float range
+            raise BadRequest("field 't' must be a fraction in [0, 1]") from error
+        towards = None if body.get("towards") is None else fields.index(body, "towards")
+        return self.state.interpolate(
+            fields.field(body, "source", str),
+            t,
+            pose=fields.optional(body, "pose", bool, default=False),
+            towards=towards,
+            replace=fields.optional(body, "replace", bool, default=False),
         )
 
     def _add_source(self, body: dict[str, Any]) -> Any:

@@ -64,6 +64,7 @@ def build_backend(
     latent_dim: int,
     checkpoint: str | os.PathLike[str] | None = None,
     device: str | None = None,
+    precision: str = "fp32",
 ) -> BackendChoice:
     """Backend ``name`` (a registered backend, or ``proxy``) around the checkpoint.
 
@@ -75,6 +76,8 @@ def build_backend(
         latent_dim: the shape's code size (the random stand-in is built to match it).
         checkpoint: checkpoint folder (default: the bundled one).
         device: ``cpu``, ``cuda``, ... (default: automatic).
+        precision: ``fp32``, ``bf16`` or ``auto`` (:mod:`splice_core.precision`); the
+            label names the one in use.
     """
     if name == PROXY:
         return BackendChoice(PluginRegistry().create_backend(PROXY), "proxy · part boxes, no network")
@@ -88,6 +91,12 @@ def build_backend(
             f"Put a checkpoint in {where} (or pass --checkpoint DIR), or use --backend {PROXY} "
             "to draw each part as its Gaussian box."
         )
-        backend = make_backend(name, model=random_model(latent_dim), device=device)
-        return BackendChoice(backend, f"{name} · RANDOM model (no checkpoint)", warning)
-    return BackendChoice(make_backend(name, model=model, device=device), f"{name} · checkpoint")
+        backend = make_backend(name, model=random_model(latent_dim), device=device, precision=precision)
+        return BackendChoice(backend, f"{name}{_precision_note(backend)} · RANDOM model (no checkpoint)", warning)
+    backend = make_backend(name, model=model, device=device, precision=precision)
+    return BackendChoice(backend, f"{name}{_precision_note(backend)} · checkpoint")
+
+
+def _precision_note(backend: DecoderBackend) -> str:
+    """`` bf16`` for a backend decoding in bf16; nothing for fp32 (the reference)."""
+    return " bf16" if getattr(backend, "precision", "fp32") == "bf16" else ""

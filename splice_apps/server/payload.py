@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from splice_apps.server.state import Decoded
+from splice_neural.meshing.heat_scale import heat_colors, heat_stops_hex
 
 
 def _b64(array: np.ndarray, dtype: str) -> str:
@@ -49,4 +50,24 @@ def mesh_payload(version: int, decoded: Decoded) -> dict[str, Any]:
         "faces": _b64(faces, "uint32"),
         "face_part": _b64(face_part, "int32"),
         "colors": _b64(colors, "uint8"),
+    }
+
+
+def attention_payload(version: int, part: int, weights: np.ndarray) -> dict[str, Any]:
+    """The decoder's attention to part ``part`` at the vertices of mesh version ``version``.
+
+    Returns:
+        ``{"version", "part", "n_vertices", "max"}``, ``"attention"`` (V float32 weights
+        in [0, 1], vertex order of ``/api/mesh``), ``"colors"`` (V*3 uint8 RGB on the heat
+        scale) and ``"scale"`` (the scale's stops as ``#rrggbb``, weight 0 first).
+    """
+    weights = np.asarray(weights, np.float32).reshape(-1)
+    return {
+        "version": int(version),
+        "part": int(part),
+        "n_vertices": len(weights),
+        "max": float(weights.max()) if len(weights) else 0.0,
+        "attention": _b64(weights, "float32"),
+        "colors": _b64(heat_colors(weights)[:, :3], "uint8"),
+        "scale": heat_stops_hex(),
     }

@@ -25,6 +25,7 @@ import numpy as np
 
 from splice_apps.server.gizmo import gizmo_edit
 from splice_apps.server.mix_sources import load_source, unique_name
+from splice_apps.server.slider import is_own_last_edit, reference_part, slider_params
 from splice_backends.proxy import BOX_HALF_EXTENT_SIGMAS
 from splice_core.backend import DecoderBackend
 from splice_core.diffusion_service import DIFFUSION_SERVICE
@@ -36,18 +37,22 @@ from splice_core.params import parse_value
 from splice_core.shape import PartShape
 from splice_neural.decoding import decode_mesh
 from splice_neural.meshing import MeshResult, export_mesh
+from splice_neural.meshing.attention import vertex_attention
 from splice_neural.meshing.coarse_to_fine import DEFAULT_COARSE_RESOLUTION
 from splice_neural.meshing.corner_grid import MAX_RESOLUTION
 from splice_neural.meshing.export import EXPORTERS
 from splice_neural.meshing.palette import part_colors
 from splice_ops.copy import CopyOp
 from splice_ops.delete import DeleteOp
+from splice_ops.interpolate import InterpolateOp
 from splice_ops.mix import MixOp
 from splice_ops.refine import RefineOp
 from splice_ops.vary import VaryOp
 
 #: Decoded meshes kept (undo and redo of recent edits then cost nothing).
 MESH_CACHE_SIZE = 16
+#: Meshes whose per-vertex attention is kept (switching the part viewed then costs nothing).
+ATTENTION_CACHE_SIZE = 4
 #: Default file names for saving when the editor was not opened from a session file.
 DEFAULT_SESSION_PATH = Path("splice-editor.session.npz")
 DEFAULT_EXPORT_PATH = Path("splice-editor.glb")
@@ -120,6 +125,8 @@ class EditorState:
         self._lock = threading.RLock()
         self._decode_lock = threading.Lock()
         self._meshes: OrderedDict[int, Decoded] = OrderedDict()
+        #: id(Decoded) -> (that Decoded, (V, P) attention at its mesh's vertices)
+        self._attention: OrderedDict[int, tuple[Decoded, np.ndarray]] = OrderedDict()
         #: Recent shape versions, so a click on a mesh an edit has replaced still resolves.
         self._shapes_by_version: OrderedDict[int, PartShape] = OrderedDict({0: editor.shape})
 
@@ -214,7 +221,9 @@ class EditorState:
             if last is not None and last.result is not None:
                 reuse = {"previous": last.result, "previous_shape": last.shape}
             result = (
-                decode_mesh(shape, self.backend, resolution=self.resolution, method=self.method, **reuse)
+                decode_mesh(
+                    shape, self.backend, resolution=self.resolution, method=self.method, follow_shape=True, **reuse
+                )
                 if shape.n_valid
                 else None
             )
@@ -235,6 +244,33 @@ class EditorState:
             with self._lock:
                 if self._version == version:
                     return version, decoded
+
+    def attention(self, part: int) -> tuple[int, np.ndarray]:
+        """The decoder's attention to part ``part`` at every vertex of the current mesh.
+
+        Returns:
+            ``(version, weights)``: the mesh's shape version and (V,) float32 weights in
+            [0, 1], in the vertex order of ``GET /api/mesh`` for that version.
+        Raises:
+            InvalidValueError: ``part`` is not a valid part, or the backend gives no
+                attention.
+        """
+        version, decoded = self.current_mesh()
+        index = decoded.shape.check_index(part)
+        if not decoded.shape[index].valid:
+            raise InvalidValueError(f"attention: part {index} is deleted")
+        if decoded.result is None:
+            return version, np.zeros(0, np.float32)
+        with self._decode_lock:  # the backend's caches are not shared between threads
+            cached = self._attention.get(id(decoded))
+            if cached is None or cached[0] is not decoded:
+                field = self.backend.field(decoded.shape, with_attention=True)
+                cached = (decoded, vertex_attention(field, decoded.result.mesh.vertices))
+                self._attention[id(decoded)] = cached
+                while len(self._attention) > ATTENTION_CACHE_SIZE:
+                    self._attention.popitem(last=False)
+            self._attention.move_to_end(id(decoded))
+        return version, np.clip(cached[1][:, index], 0.0, 1.0)
 
     def export_bytes(self, suffix: str = ".glb") -> bytes:
         """The current mesh as a file's bytes (``.glb``, ``.obj`` or ``.ply``)."""
@@ -364,6 +400,42 @@ class EditorState:
                     raise InvalidValueError("mix: select the part to replace first")
                 params["replace"] = [self._selection]
         return self.apply(MixOp.name, params)
+
+    def interpolate(
+        self, source: str, t: float, pose: bool = False, towards: int | None = None, replace: bool = False
+    ) -> PartShape:
+        """Interpolate the selected part a fraction ``t`` towards a part of reference ``source``.
+
+        One slider release (see :mod:`splice_apps.server.slider`).
+
+        Args:
+            towards: index of the reference part; default: the part with the selected
+                part's label (:func:`~splice_apps.server.slider.reference_part`).
+            pose: also interpolate the pose.
+            replace: when the last applied edit is this slider's own (same part, source,
+                reference part and pose), replace it instead of adding one, so each
+                slider session is one history entry.
+        """
+        with self._lock:
+            if self._selection is None:
+                raise InvalidValueError("interpolate: select a part first")
+            part = self._selection
+            reference = self.editor.references.get(source)
+            if reference is None:
+                names = ", ".join(sorted(self.editor.references)) or "none loaded"
+                raise InvalidValueError(f"interpolate: no source {source!r} (sources: {names})")
+            if towards is None:
+                towards = reference_part(self.editor.shape, part, reference, source)
+            params = slider_params(source, part, towards, t, pose)
+            undone = replace and is_own_last_edit(self.editor.history, params)
+            if undone:
+                self.editor.undo()
+            try:
+                return self.apply(InterpolateOp.name, params)
+            except Exception:
+                if undone:  # a refused release leaves the previous one in place
+                    self.editor.redo()
+                raise
 
     def add_source(self, spec: str, name: str | None = None) -> str:
         """Make a shape available to ``mix``: ``sample:NAME`` or a shape/session file path.

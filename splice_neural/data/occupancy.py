@@ -29,6 +29,12 @@ from splice_neural.data.mesh_repair import drop_duplicate_faces, is_closed, orie
 from splice_neural.data.segmented_mesh import SegmentedMesh
 from splice_neural.data.voxelize import fill_from_outside, sample_triangles_dense, surface_voxels
 from splice_neural.data.winding import build_winding_tree, winding_numbers
+from splice_neural.data.winding_igl import (
+    WindingEngine,
+    igl_winding_numbers,
+    igl_winding_numbers_exact,
+    resolve_engine,
+)
 
 Method = Literal["auto", "winding", "flood"]
 PartRule = Literal["auto", "nearest", "independent"]
@@ -43,6 +49,7 @@ def winding_occupancy(
     orient: bool = True,
     shell: np.ndarray | None = None,
     skip_shell: bool = True,
+    engine: WindingEngine = "auto",
 ) -> tuple[np.ndarray, np.ndarray]:
     """Winding-number occupancy at voxel centres.
 
@@ -59,6 +66,9 @@ def winding_occupancy(
             is within 0.25 of 0.5. Without it every voxel centre is evaluated.
         skip_shell: with ``shell``, do not evaluate shell voxels and count them as inside
             (what training records use); False evaluates them too.
+        engine: ``"numpy"`` (:func:`~.winding.winding_numbers`), ``"igl"`` (libigl's
+            fast winding number, :mod:`.winding_igl`; points near 0.5 recomputed with
+            its exact sum) or ``"auto"`` (libigl when importable).
     Returns:
         inside: (G, G, G) bool, ``w >= 0.5``; winding: (G, G, G) float64 (interpolated
         where not evaluated, NaN on skipped shell voxels).
@@ -67,15 +77,23 @@ def winding_occupancy(
     if orient:
         faces = orient_consistently(vertices, drop_duplicate_faces(vertices, faces))
     centers = grid_centers(bounds, resolution).reshape(-1, 3)
-    tree = build_winding_tree(vertices, faces)
+    if resolve_engine(engine) == "igl":
+        fast = igl_winding_numbers
+        strict = igl_winding_numbers_exact
+    else:
+        tree = build_winding_tree(vertices, faces)
+
+        def fast(v: np.ndarray, f: np.ndarray, points: np.ndarray) -> np.ndarray:
+            return winding_numbers(v, f, points, tree=tree)
+
+        def strict(v: np.ndarray, f: np.ndarray, points: np.ndarray) -> np.ndarray:
+            return winding_numbers(v, f, points, beta=5.0, tree=tree)
 
     def evaluate(index: np.ndarray) -> np.ndarray:
-        w = winding_numbers(vertices, faces, centers[index], tree=tree)
+        w = fast(vertices, faces, centers[index])
         unsure = np.flatnonzero(np.abs(w - 0.5) < refine_band)
         if len(unsure):
-            w[unsure] = winding_numbers(
-                vertices, faces, centers[index[unsure]], beta=5.0, tree=tree
-            )
+            w[unsure] = strict(vertices, faces, centers[index[unsure]])
         return w
 
     shape = (resolution,) * 3
@@ -118,6 +136,7 @@ def shape_occupancy(
     method: Method = "auto",
     include_surface: bool = True,
     oversample: float = 3.0,
+    engine: WindingEngine = "auto",
 ) -> tuple[np.ndarray, np.ndarray]:
     """Whole-shape occupancy on a grid.
 
@@ -126,6 +145,7 @@ def shape_occupancy(
         method: ``"winding"``, ``"flood"`` or ``"auto"`` (flood if the mesh is closed).
         include_surface: also mark every voxel the surface passes through, so parts
             thinner than a voxel still occupy voxels.
+        engine: winding-number implementation (see :func:`winding_occupancy`).
     Returns:
         occupancy: (G, G, G) bool; shell: (G, G, G) bool surface voxels.
     """
@@ -138,9 +158,7 @@ def shape_occupancy(
     if method == "flood":
         occupancy = fill_from_outside(shell)
     elif method == "winding":
-        occupancy, _ = winding_occupancy(
-            mesh.vertices, mesh.faces, bounds, resolution, shell=shell
-        )
+        occupancy, _ = winding_occupancy(mesh.vertices, mesh.faces, bounds, resolution, shell=shell, engine=engine)
     else:
         raise InvalidValueError(f"unknown occupancy method {method!r}")
     if include_surface:
@@ -148,9 +166,7 @@ def shape_occupancy(
     return occupancy, shell
 
 
-def labelled_surface_points(
-    mesh: SegmentedMesh, spacing: float
-) -> tuple[np.ndarray, np.ndarray]:
+def labelled_surface_points(mesh: SegmentedMesh, spacing: float) -> tuple[np.ndarray, np.ndarray]:
     """Dense surface points with part ids, thinned to one point per (cell, part).
 
     Returns:
@@ -195,30 +211,36 @@ def part_occupancy(
     method: Method = "auto",
     part_rule: PartRule = "auto",
     oversample: float = 3.0,
+    engine: WindingEngine = "auto",
 ) -> np.ndarray:
     """(P, G, G, G) bool occupancy of every part (surface voxels included).
 
     ``part_rule="auto"`` picks ``"independent"`` when every part's own mesh is closed,
     else ``"nearest"``. A part left with no voxels by the nearest rule (e.g. a thin
-    part buried in another) gets the voxels its own surface passes through.
+    part buried in another) gets the voxels its own surface passes through. ``engine``
+    picks the winding-number implementation (see :func:`winding_occupancy`).
     """
     bounds = as_bounds(bounds)
     spacing = float(voxel_size(bounds, resolution).min()) / oversample
     if part_rule == "auto":
-        closed = all(
-            is_closed(mesh.vertices, mesh.part_faces(k)) for k in range(mesh.n_parts)
-        )
+        closed = all(is_closed(mesh.vertices, mesh.part_faces(k)) for k in range(mesh.n_parts))
         part_rule = "independent" if closed else "nearest"
     if part_rule == "independent":
         grids = np.zeros((mesh.n_parts,) + (resolution,) * 3, dtype=bool)
         for k in range(mesh.n_parts):
-            sub = SegmentedMesh(mesh.vertices, mesh.part_faces(k), np.zeros(
-                len(mesh.part_faces(k))), [mesh.part_labels[k]], mesh.category, mesh.source)
-            grids[k], _ = shape_occupancy(sub, bounds, resolution, method, True, oversample)
+            sub = SegmentedMesh(
+                mesh.vertices,
+                mesh.part_faces(k),
+                np.zeros(len(mesh.part_faces(k))),
+                [mesh.part_labels[k]],
+                mesh.category,
+                mesh.source,
+            )
+            grids[k], _ = shape_occupancy(sub, bounds, resolution, method, True, oversample, engine)
         return grids
     if part_rule != "nearest":
         raise InvalidValueError(f"unknown part rule {part_rule!r}")
-    occupancy, _ = shape_occupancy(mesh, bounds, resolution, method, True, oversample)
+    occupancy, _ = shape_occupancy(mesh, bounds, resolution, method, True, oversample, engine)
     points, part = labelled_surface_points(mesh, spacing)
     grids = assign_nearest_part(occupancy, bounds, points, part, mesh.n_parts)
     for k in np.flatnonzero(~grids.reshape(mesh.n_parts, -1).any(axis=1)):

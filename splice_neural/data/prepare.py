@@ -30,6 +30,7 @@ from splice_neural.data.errors import ShapeDataError
 from splice_neural.data.json_file import read_json
 from splice_neural.data.record import build_record, save_record
 from splice_neural.data.sources import ShapeItem
+from splice_neural.data.winding_igl import resolve_engine
 
 MANIFEST = "manifest.json"
 FORMAT_NAME = "splice.dataset"
@@ -47,6 +48,7 @@ def prepare_dataset(
     progress: bool = True,
     workers: int = 1,
     distance_grids: bool = False,
+    winding_engine: str = "auto",
 ) -> dict[str, Any]:
     """Build and store a :class:`TrainingRecord` for every item not done yet.
 
@@ -60,15 +62,19 @@ def prepare_dataset(
         workers: processes building records in parallel (each item's ``load`` must be
             picklable, as the built-in sources' are).
         distance_grids: also store per-part signed distance grids (sub-voxel targets).
+        winding_engine: winding-number implementation (:mod:`~.winding_igl`): not part
+            of the config, since the engines agree (``benchmarks/winding.py``).
     Returns:
         The manifest (also written to ``out_dir/manifest.json``).
     Raises:
         ShapeDataError: ``out_dir`` holds a manifest with a different config, or one key
             appears with two different splits. Items whose files are bad are recorded
             under ``failed`` and skipped.
+        MissingDependencyError: ``winding_engine="igl"`` without libigl installed.
     """
     from tqdm import tqdm
 
+    winding_engine = resolve_engine(winding_engine)  # fail before any work
     out = Path(out_dir)
     (out / "records").mkdir(parents=True, exist_ok=True)
     config = {
@@ -102,6 +108,7 @@ def prepare_dataset(
         n_surface=n_surface,
         method=method,
         distance_grids=distance_grids,
+        winding_engine=winding_engine,
     )
     with contextlib.ExitStack() as stack:
         if workers > 1 and len(todo) > 1:
@@ -132,6 +139,7 @@ def _prepare_one(
     n_surface: int,
     method: str,
     distance_grids: bool = False,
+    winding_engine: str = "auto",
 ) -> dict[str, Any]:
     """Build and save one record; returns its manifest entry, or ``{"key", "error"}``."""
     start = time.perf_counter()
@@ -139,7 +147,14 @@ def _prepare_one(
     try:
         mesh = item.load()
         record = build_record(
-            mesh, voxel_resolution, occupancy_resolution, n_surface, rng, method=method, distance_grids=distance_grids
+            mesh,
+            voxel_resolution,
+            occupancy_resolution,
+            n_surface,
+            rng,
+            method=method,
+            distance_grids=distance_grids,
+            winding_engine=winding_engine,
         )
     except ShapeDataError as exc:
         return {"key": item.key, "error": str(exc)}

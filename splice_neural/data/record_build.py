@@ -14,6 +14,7 @@ from splice_neural.data.part_voxels import occupancy_centroid, part_voxel_grid
 from splice_neural.data.segmented_mesh import SegmentedMesh
 from splice_neural.data.surface_sampling import sample_surface
 from splice_neural.data.voxelize import sample_triangles_dense
+from splice_neural.data.winding_igl import WindingEngine
 
 if TYPE_CHECKING:
     from splice_neural.data.record import TrainingRecord
@@ -32,6 +33,7 @@ def build_record(
     part_rule: PartRule = "auto",
     min_points_per_part: int = 64,
     distance_grids: bool = False,
+    winding_engine: WindingEngine = "auto",
 ) -> TrainingRecord:
     """Preprocess one canonical-frame mesh into a :class:`~.record.TrainingRecord`.
 
@@ -60,7 +62,7 @@ def build_record(
             f"{hi}); call canonicalize() first"
         )
     bounds = OCCUPANCY_BOUNDS
-    grids = part_occupancy(mesh, bounds, occupancy_resolution, method, part_rule)
+    grids = part_occupancy(mesh, bounds, occupancy_resolution, method, part_rule, engine=winding_engine)
     centroids = np.stack([occupancy_centroid(g, bounds) for g in grids])
 
     spacing = 0.5 * min(1.0 / voxel_resolution, float(voxel_size(bounds, occupancy_resolution)[0]))

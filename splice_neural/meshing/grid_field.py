@@ -10,13 +10,17 @@ gives two things cheaply:
 * **reuse**: where a previous grid of the same spec evaluated a sample and the caller
   says the field cannot have changed there (``stale`` is False), its logit and label are
   returned without a query. This is how a mesh is updated after an edit
-  (:mod:`.incremental`).
+  (:mod:`.incremental`);
+* **skip**: where the caller says the field is not to be asked (``skip`` is True), the
+  sample is ``EMPTY_LOGIT`` with no label and no query (beyond the decoding box away from
+  the parts that left it, :mod:`.shape_grid`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from splice_core.backend import EMPTY_LOGIT
 from splice_core.errors import InvalidValueError
 from splice_neural.meshing.corner_grid import GridLogits, GridSpec
 from splice_neural.meshing.field import FieldFn
@@ -36,6 +40,7 @@ class GridField:
             ``record_labels``.
         stale: ``spec.shape`` bool, True where the field may differ from ``previous``;
             required with ``previous``.
+        skip: ``spec.shape`` bool, True where the field is not asked (``EMPTY_LOGIT``).
 
     Attributes:
         labels: ``spec.shape`` int16 part index per sample, :data:`NO_LABEL` where unknown;
@@ -51,8 +56,12 @@ class GridField:
         record_labels: bool = False,
         previous: GridLogits | None = None,
         stale: np.ndarray | None = None,
+        skip: np.ndarray | None = None,
     ) -> None:
+        if skip is not None and skip.shape != spec.shape:
+            raise InvalidValueError(f"skip must be a bool volume of shape {spec.shape}")
         self.field_fn = field_fn
+        self._skip = None if skip is None else skip.reshape(-1)
         self.spec = spec
         self.labels = np.full(spec.shape, NO_LABEL, dtype=np.int16) if record_labels else None
         self.queried = 0
@@ -80,12 +89,17 @@ class GridField:
         index = self.flat_index(points)
         logits = np.empty(len(index), dtype=np.float32)
         fresh = np.ones(len(index), dtype=bool)
+        if self._skip is not None:
+            skipped = self._skip[index]
+            logits[skipped] = EMPTY_LOGIT
+            fresh &= ~skipped
         if self._reusable is not None:
-            fresh = ~self._reusable[index]
-            old = index[~fresh]
-            logits[~fresh] = self._old_logits[old]
+            reused = fresh & self._reusable[index]
+            old = index[reused]
+            logits[reused] = self._old_logits[old]
             if self.labels is not None:
                 self.labels.reshape(-1)[old] = self._old_labels[old]
+            fresh &= ~reused
         if fresh.any():
             values, weights = self.field_fn(np.ascontiguousarray(points[fresh], dtype=np.float32))
             logits[fresh] = np.asarray(values, dtype=np.float32).reshape(-1)

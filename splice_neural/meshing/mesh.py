@@ -71,6 +71,7 @@ def sample_grid(
     record_labels: bool = False,
     previous: GridLogits | None = None,
     stale: np.ndarray | None = None,
+    skip: np.ndarray | None = None,
 ) -> GridLogits:
     """Sample ``field_fn`` on the ``resolution`` grid with the chosen method.
 
@@ -84,14 +85,21 @@ def sample_grid(
             ``stale`` (a bool volume of the grid's shape) is False; see
             :class:`~splice_neural.meshing.grid_field.GridField`. ``queries`` then counts
             only the points really sent to the field.
+        skip: a bool volume of the grid's shape; where True the sample is
+            ``EMPTY_LOGIT`` without a query (space the field is not asked about, see
+            :func:`~splice_neural.meshing.shape_grid.unreachable`).
     """
     if method not in ("coarse_to_fine", "dense"):
         raise InvalidValueError(f"method must be 'coarse_to_fine' or 'dense', got {method!r}")
     wrapper = None
-    if record_labels or previous is not None:
+    if record_labels or previous is not None or skip is not None:
         wrapper = GridField(
-            field_fn, GridSpec(bounds=bounds, resolution=resolution),
-            record_labels=record_labels, previous=previous, stale=stale,
+            field_fn,
+            GridSpec(bounds=bounds, resolution=resolution),
+            record_labels=record_labels,
+            previous=previous,
+            stale=stale,
+            skip=skip,
         )
         field_fn = wrapper
     if method == "dense" or resolution <= coarse_resolution:
@@ -138,9 +146,7 @@ def face_parts(
         points = mesh.vertices
     else:
         raise InvalidValueError(f"color_at must be 'faces' or 'vertices', got {color_at!r}")
-    weights = evaluate_field(
-        field_fn, points, batch_size=batch_size, want_weights=True
-    ).part_weights
+    weights = evaluate_field(field_fn, points, batch_size=batch_size, want_weights=True).part_weights
     if weights is None:
         return None, len(points)
     if color_at == "vertices":
@@ -179,6 +185,7 @@ def mesh_field(
     split_parts: bool = False,
     previous: GridLogits | None = None,
     stale: np.ndarray | None = None,
+    skip: np.ndarray | None = None,
 ) -> MeshResult:
     """Mesh the ``level`` iso-surface of a field and colour its faces by part.
 
@@ -200,6 +207,7 @@ def mesh_field(
         split_parts: also return one sub-mesh per part.
         previous, stale: reuse an earlier grid outside ``stale``, see :func:`sample_grid`
             and :mod:`~splice_neural.meshing.incremental`.
+        skip: samples set to ``EMPTY_LOGIT`` without a query, see :func:`sample_grid`.
     Returns:
         :class:`MeshResult`.
     """
@@ -216,6 +224,7 @@ def mesh_field(
         record_labels=color_by_part and color_at == "grid",
         previous=previous,
         stale=stale,
+        skip=skip,
     )
     t_grid = time.perf_counter()
     mesh = extract_surface(grid, level=level)
@@ -235,9 +244,7 @@ def mesh_field(
             else:
                 face_part[unknown] = np.argmax(weights, axis=1)
     elif color_by_part:
-        face_part, color_queries = face_parts(
-            field_fn, mesh, color_at=color_at, batch_size=batch_size
-        )
+        face_part, color_queries = face_parts(field_fn, mesh, color_at=color_at, batch_size=batch_size)
     colors = np.tile(NEUTRAL_COLOR, (len(mesh.faces), 1)) if face_part is None else part_colors(face_part)
     mesh.visual = trimesh.visual.ColorVisuals(mesh=mesh, face_colors=colors)
     t_color = time.perf_counter()

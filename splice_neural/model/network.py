@@ -76,6 +76,9 @@ class SpliceModel(nn.Module):
     def __init__(self, config: ModelConfig) -> None:
         super().__init__()
         self.config = config
+        #: Measured bf16-vs-fp32 sign-flip share of these weights (set by the checkpoint
+        #: loader from :mod:`splice_neural.precision`); None: unmeasured.
+        self.bf16_sign_flip_rate: float | None = None
         self.encoder = PartEncoder(config)
         self.mixer = PoseMixer(config)
         self.decoder = OccupancyDecoder(config)

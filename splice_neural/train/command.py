@@ -4,6 +4,10 @@ Single process::
 
     splice train --data cache/ --out runs/default --minutes 90
 
+Fine-tuning a checkpoint (its weights and recipe, a fresh optimizer and schedule)::
+
+    splice train --data cache/mine --out runs/mine --init splice_neural/assets/checkpoints/default --minutes 30
+
 Data-parallel (one process per core group, gloo on CPU / nccl on GPU)::
 
     python -m torch.distributed.run --standalone --nproc_per_node 2 \\
@@ -54,6 +58,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="TrainConfig overrides: a JSON file or an inline JSON object (partial is fine)",
     )
     parser.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint if it exists")
+    parser.add_argument(
+        "--init",
+        default=None,
+        metavar="DIR",
+        help="fine-tune: start from this checkpoint's weights and training recipe (its model config; "
+        "--config and --minutes on top; fresh optimizer and schedule). Ignored by --resume once OUT has a "
+        "checkpoint",
+    )
 
 
 def _read_overrides(value: str | None) -> dict[str, Any]:
@@ -74,8 +86,34 @@ def _read_overrides(value: str | None) -> dict[str, Any]:
     return data
 
 
+def init_checkpoint(args: argparse.Namespace) -> Path | None:
+    """The ``--init`` checkpoint folder, or None (not given, or resuming a run that has a state)."""
+    from splice_neural.train.trainer import CHECKPOINT_DIR, STATE_FILE
+
+    init = getattr(args, "init", None)
+    if init is None or (args.resume and (Path(args.out) / CHECKPOINT_DIR / STATE_FILE).is_file()):
+        return None
+    return Path(init)
+
+
+def _init_config(directory: Path) -> Any:
+    """The TrainConfig a fine-tune from ``directory`` starts with: its recipe and model."""
+    from splice_neural.model.checkpoint import read_checkpoint_config
+    from splice_neural.model.config import ModelConfig
+    from splice_neural.train.config import TrainConfig
+
+    try:
+        document = read_checkpoint_config(directory)
+    except FileNotFoundError as error:
+        raise InvalidValueError(f"--init: {directory} is not a SPLICE checkpoint folder ({error})") from error
+    train_dict = document.get("train")
+    config = TrainConfig.from_dict(train_dict) if train_dict else TrainConfig()
+    return config.merged({"model": ModelConfig.from_dict(document["model"]).to_dict()})
+
+
 def build_config(args: argparse.Namespace) -> Any:
-    """The TrainConfig for ``args``: stored config when resuming, then overrides."""
+    """The TrainConfig for ``args``: stored config when resuming (else the ``--init``
+    checkpoint's), then overrides."""
     from splice_neural.checkpoint_files import CONFIG_FILE
     from splice_neural.model.checkpoint import read_checkpoint_config
     from splice_neural.train.config import TrainConfig
@@ -88,6 +126,9 @@ def build_config(args: argparse.Namespace) -> Any:
         train_dict = read_checkpoint_config(stored).get("train")
         if train_dict:
             config, resumed = TrainConfig.from_dict(train_dict), True
+    init = None if resumed else init_checkpoint(args)
+    if init is not None:
+        config = _init_config(init)
     overrides = _read_overrides(args.config)
     if args.minutes is not None:
         if resumed and args.minutes != config.minutes and not getattr(args, "replan", False):
@@ -98,9 +139,14 @@ def build_config(args: argparse.Namespace) -> Any:
             )
         overrides["minutes"] = args.minutes
     try:
-        return config.merged(overrides) if overrides else config
+        merged = config.merged(overrides) if overrides else config
     except (TypeError, ValueError) as error:
         raise InvalidValueError(f"--config: {error}") from error
+    if init is not None and merged.model != config.model:
+        raise InvalidValueError(
+            f"--init: the weights of {init} need its own model config; leave 'model' out of --config"
+        )
+    return merged
 
 
 def run(args: argparse.Namespace) -> int:
@@ -124,6 +170,7 @@ def run(args: argparse.Namespace) -> int:
         args.out,
         resume=args.resume,
         sitting_minutes=getattr(args, "sitting_minutes", None),
+        init=init_checkpoint(args),
     )
     try:
         summary = trainer.run()

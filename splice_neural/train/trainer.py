@@ -33,8 +33,9 @@ from tqdm import tqdm
 
 from splice_core.atomic import write_atomic, write_text_atomic
 from splice_core.errors import InvalidValueError
-from splice_neural.checkpoint_files import WEIGHTS_FILE, state_blob
-from splice_neural.model.checkpoint import save_checkpoint
+from splice_neural.checkpoint_files import WEIGHTS_FILE, load_weights, state_blob
+from splice_neural.model.checkpoint import read_checkpoint_config, save_checkpoint
+from splice_neural.model.config import ModelConfig
 from splice_neural.model.network import SpliceModel
 from splice_neural.torch_state import torch_run_state
 from splice_neural.train.batch import (
@@ -66,6 +67,18 @@ def learning_rate(config: TrainConfig, step: int, progress: float) -> float:
     return config.lr * warm * cosine
 
 
+def load_initial_weights(model: SpliceModel, directory: str | os.PathLike[str]) -> None:
+    """Load the weights of checkpoint ``directory`` into ``model`` (fine-tuning's start).
+
+    Raises:
+        InvalidValueError: the checkpoint's model config is not ``model.config``.
+    """
+    stored = ModelConfig.from_dict(read_checkpoint_config(directory)["model"])
+    if stored != model.config:
+        raise InvalidValueError(f"init checkpoint {directory}: its model config differs from the one being trained")
+    load_weights(model, directory, "checkpoint")
+
+
 def step_seed(seed: int, rank: int, step: int) -> list[int]:
     """Entropy for ``np.random.default_rng`` at one step of one process."""
     return [seed, rank, step]
@@ -85,6 +98,9 @@ class Trainer:
         sitting_minutes: stop this process after this long (then save, so ``resume``
             continues); the learning-rate schedule always spans ``config.minutes`` of
             training in total, however many sittings it takes.
+        init: a checkpoint folder to start from (fine-tuning): its weights are loaded
+            before training (its model config must equal ``config.model``); the
+            optimizer and schedule start fresh. A resumed state takes precedence.
     """
 
     def __init__(
@@ -97,6 +113,7 @@ class Trainer:
         resume: bool = False,
         context: DistributedContext | None = None,
         sitting_minutes: float | None = None,
+        init: str | os.PathLike[str] | None = None,
     ) -> None:
         if len(train_records) == 0:
             raise InvalidValueError("no training records")
@@ -113,7 +130,11 @@ class Trainer:
         self.device = self.context.device
         self.threads = config.num_threads or max(1, available_cpus() // self.context.local_world_size)
         with torch_run_state(self.threads, seed=config.seed):
-            self.model = SpliceModel(config.model).to(self.device)
+            self.model = SpliceModel(config.model)
+        self.init = None if init is None else str(init)
+        if init is not None:  # before the average and DDP copy the weights
+            load_initial_weights(self.model, init)
+        self.model = self.model.to(self.device)
         self.objective: torch.nn.Module = TrainingObjective(self.model, config)
         if self.context.distributed:
             device_ids = [self.device.index] if self.device.type == "cuda" else None
@@ -160,11 +181,14 @@ class Trainer:
         self.step = int(state["step"])
         self.elapsed_before = float(state["elapsed_s"])
         self.last_validation = dict(state.get("validation", {}))
+        self.init = state.get("init", self.init)  # where a resumed fine-tune started
         self._validated_step = self.step
 
     def save(self, elapsed: float) -> None:
         """Write weights + config, optimizer state, then the training state (main process)."""
         metadata = {"step": self.step, "elapsed_s": elapsed, "validation": self.last_validation}
+        if self.init is not None:
+            metadata["init"] = self.init
         with self._averaged_weights():
             save_checkpoint(self.model, self.config, self.checkpoint_dir, metadata=metadata)
         if self.ema is not None:

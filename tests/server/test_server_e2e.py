@@ -28,7 +28,7 @@ def chromium_path() -> str | None:
 
 
 @pytest.mark.skipif(chromium_path() is None, reason="Chromium is not installed (apt-get install chromium)")
-def test_select_drag_and_undo_in_a_real_browser(make_state, tmp_path):
+def test_select_drag_undo_interpolate_and_attention_in_a_real_browser(make_state, tmp_path):
     node = shutil.which("node")
     assert node, "Node.js is needed to drive Chromium (apt-get install nodejs npm)"
     assert (E2E_DIR / "node_modules" / "playwright-core").is_dir(), f"run: npm ci --prefix {E2E_DIR}"
@@ -48,9 +48,18 @@ def test_select_drag_and_undo_in_a_real_browser(make_state, tmp_path):
     result = json.loads(lines[-1])
     assert result["ok"], f"{result.get('error')}\nsteps: {result['steps']}"
     assert completed.returncode == 0
-    assert [step["name"] for step in result["steps"]] == ["loaded", "selected", "moved", "undone"]
+    assert [step["name"] for step in result["steps"]] == [
+        "loaded",
+        "selected",
+        "moved",
+        "undone",
+        "interpolated",
+        "attention",
+    ]
     for shot in result["screenshots"]:
         assert Path(shot).stat().st_size > 10_000
-    # The browser's edits reached the server's editor: one move, undone.
+    # The browser's edits reached the server's editor: the move undone, then one slider
+    # edit (two releases) in its place.
     history = state.editor.history
-    assert [entry.op for entry in history.entries] == ["move"] and history.cursor == 0
+    assert [entry.op for entry in history.entries] == ["interpolate"] and history.cursor == 1
+    assert "sample-chair" in state.editor.references

@@ -4,8 +4,11 @@
 //
 // Loads the editor, clicks a part on the canvas (the page maps the clicked face to its
 // part), drags the gizmo's X arrow (one drag must make exactly one history entry),
-// undoes it through the Undo button, and checks the shape through the page's own state
-// (window.splice.state, which mirrors GET /api/state). Screenshots go to DIR. Prints
+// undoes it through the Undo button, loads the bundled chair as a reference and clicks
+// the interpolation slider twice (one history entry, the part moves towards the
+// reference's), toggles the attention view (the mesh's colours change, and come back),
+// and checks the shape through the page's own state (window.splice.state, which mirrors
+// GET /api/state). Screenshots go to DIR. Prints
 // one JSON line with the results; exits 0 on success, 1 on a failed check, 2 on timeout.
 // --showcase adds a copy and a rotate for a documentation screenshot (showcase.png).
 
@@ -54,6 +57,17 @@ async function shot(page, name) {
   const file = path.join(out, name);
   await page.screenshot({ path: file, timeout: stepTimeout });
   results.screenshots.push(file);
+}
+
+async function waitIdle(page) {
+  await page.waitForFunction(() => document.body.dataset.busy === '0', null, { timeout: stepTimeout });
+}
+
+async function clickSlider(page, fraction) {
+  // A click on a range input moves its thumb there and fires input + change, as a release does.
+  const box = await page.locator('#interp-t').boundingBox();
+  check(box, 'the interpolation slider is on screen');
+  await page.mouse.click(box.x + fraction * box.width, box.y + box.height / 2);
 }
 
 async function dragGizmo(page, axis, dx, dy) {
@@ -133,6 +147,47 @@ try {
   check((await page.getAttribute('#history', 'data-cursor')) === '0', 'the history list shows cursor 0');
   step('undone');
   await shot(page, 'editor-undone.png');
+
+  // The interpolation slider: the back towards the bundled chair's back, pose included.
+  await page.fill('#source-spec', 'sample:chair');
+  await page.click('#source-load');
+  await page.waitForFunction(() => [...document.querySelectorAll('#interp-source option')].some((o) => o.value === 'sample-chair'));
+  await page.selectOption('#interp-source', 'sample-chair');
+  await page.check('#interp-pose');
+  const reference = (await page.evaluate(() => window.splice.state.sources.find((s) => s.name === 'sample-chair')));
+  check(reference.parts[target].label === 'back', 'the reference has its back at the same index');
+  const before = await page.evaluate(() => window.splice.viewer.colorSum());
+  await clickSlider(page, 0.8);
+  await waitForVersion(page, 3);
+  const first = await page.evaluate(() => window.splice.state);
+  check(first.history.entries.length === 1 && first.history.entries[0].op === 'interpolate', `one interpolate entry (got ${first.history.entries.map((e) => e.op)})`);
+  const t1 = first.history.entries[0].params.t;
+  check(t1 > 0.6 && t1 < 0.95, `t follows the click (${t1})`);
+  check(JSON.stringify(first.history.entries[0].params.towards) === JSON.stringify([target]), 'towards the part with the same label');
+  check(Math.abs(first.parts[target].center[2] - initial.parts[target].center[2]) > 1e-3, 'the back moved towards the reference');
+  check((await page.evaluate(() => window.splice.viewer.colorSum())) !== before, 'the mesh on screen changed');
+  await clickSlider(page, 0.3);
+  await waitForVersion(page, 4);
+  const second = await page.evaluate(() => window.splice.state);
+  check(second.history.entries.length === 1 && second.history.cursor === 1, 'a second release replaces the slider\'s edit');
+  check(second.history.entries[0].params.t < t1, `the entry now has the new t (${second.history.entries[0].params.t})`);
+  check((await page.textContent('#interp-value')).startsWith('t = 0.'), 'the slider shows t');
+  step('interpolated', { t: [t1, second.history.entries[0].params.t] });
+
+  // The attention view: the back's attention as a heat map, and back to part colours.
+  const partColours = await page.evaluate(() => window.splice.viewer.colorSum());
+  await page.check('#attention-toggle');
+  await page.waitForFunction((i) => document.body.dataset.attention === String(i), target);
+  await waitIdle(page);
+  const heat = await page.evaluate(() => window.splice.viewer.colorSum());
+  check(heat !== partColours, 'the attention view recoloured the mesh');
+  check(await page.isVisible('#attention-legend'), 'the colour scale is shown');
+  check((await page.textContent('#attention-title')).includes('back'), 'the legend names the part');
+  await shot(page, 'editor-attention.png');
+  await page.uncheck('#attention-toggle');
+  await page.waitForFunction(() => document.body.dataset.attention === '');
+  check((await page.evaluate(() => window.splice.viewer.colorSum())) === partColours, 'toggling off restores the part colours');
+  step('attention', { part: target });
 
   if (args.showcase) {
     // A few more edits through the UI, for the documentation screenshot (showcase.png).

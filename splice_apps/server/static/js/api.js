@@ -70,3 +70,15 @@ export function decodeMesh(payload) {
     colors: bytes(payload.colors),
   };
 }
+
+/** Decode /api/attention/P: the decoder's attention to part P at every vertex of mesh `version`. */
+export function decodeAttention(payload) {
+  return {
+    version: payload.version,
+    part: payload.part,
+    max: payload.max,
+    weights: new Float32Array(bytes(payload.attention).buffer),
+    colors: bytes(payload.colors),
+    scale: payload.scale,
+  };
+}

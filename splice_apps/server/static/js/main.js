@@ -2,9 +2,11 @@
 //
 // The server is the one source of truth: every action POSTs, gets the new state back
 // and redraws from it. The mesh is fetched whenever the state's version moves past the
-// mesh on screen (one request at a time; the newest version wins).
+// mesh on screen (one request at a time; the newest version wins). With the attention
+// view on, the selected part's attention at the mesh's vertices is fetched the same way
+// whenever the part or the mesh changes, and drawn as a heat map.
 
-import { decodeMesh, download, get, post } from './api.js';
+import { decodeAttention, decodeMesh, download, get, post } from './api.js';
 import { Panels } from './panels.js';
 import { Viewer } from './viewer.js';
 
@@ -16,6 +18,9 @@ class EditorPage {
     this.meshVersion = -1;
     this.meshLoading = false;
     this.pending = 0; // requests in flight
+    this.attentionOn = false;
+    this.attention = null; // decoded /api/attention/P on screen, or null
+    this.attentionLoading = false;
     this.viewer = new Viewer($('view'), {
       onPick: (face) => this.#pick(face),
       onTransformEnd: (mode, delta) => this.#transform(mode, delta),
@@ -28,6 +33,8 @@ class EditorPage {
       copy: () => this.#post('/api/copy'),
       remove: () => this.#post('/api/delete'),
       mix: (body) => this.#post('/api/mix', body),
+      interpolate: (body) => this.#post('/api/interpolate', body),
+      setAttention: (on) => this.setAttention(on),
       loadSource: (spec) => this.#post('/api/sources', { spec }),
       apply: (op, params) => this.#post('/api/apply', { op, params, raw: true }),
       refine: (params) => this.#post('/api/apply', { op: 'refine', params }),
@@ -52,6 +59,13 @@ class EditorPage {
   setMode(mode) {
     this.viewer.setMode(mode);
     this.panels.setMode(mode);
+  }
+
+  /** Show (or stop showing) the selected part's attention as a heat map. */
+  setAttention(on) {
+    this.attentionOn = Boolean(on);
+    $('attention-toggle').checked = this.attentionOn;
+    this.#refreshAttention();
   }
 
   /** POST an action; show the new state or the error. Resolves to the reply, or null on error. */
@@ -93,6 +107,54 @@ class EditorPage {
     else this.#syncSelection();
     this.#gizmoWhenCurrent();
     document.body.dataset.version = String(state.version);
+    this.#refreshAttention();
+  }
+
+  /** The attention the view should show: {part, version}, or null. */
+  #wantedAttention() {
+    const part = this.state ? this.state.selection : null;
+    if (!this.attentionOn || part === null || !this.state || this.state.version !== this.meshVersion) return null;
+    return { part, version: this.meshVersion };
+  }
+
+  async #refreshAttention() {
+    const wanted = this.#wantedAttention();
+    const shown = this.attention;
+    if (!wanted) {
+      // Off, nothing selected, or a new mesh on its way (it refreshes this when it lands).
+      if (shown && (!this.attentionOn || !this.state || this.state.selection === null)) this.#showAttention(null);
+      return;
+    }
+    if (shown && shown.part === wanted.part && shown.version === wanted.version) return;
+    if (this.attentionLoading) return; // the request in flight re-checks when it lands
+    this.attentionLoading = true;
+    this.#status();
+    let failed = false;
+    try {
+      const attention = decodeAttention(await get(`/api/attention/${wanted.part}`));
+      const now = this.#wantedAttention();
+      if (now && now.part === attention.part && now.version === attention.version) this.#showAttention(attention);
+    } catch (error) {
+      failed = true;
+      this.#error(error);
+    } finally {
+      this.attentionLoading = false;
+      this.#status();
+    }
+    if (!failed) this.#refreshAttention();
+  }
+
+  #showAttention(attention) {
+    this.attention = attention;
+    this.viewer.setAttention(attention);
+    const legend = $('attention-legend');
+    legend.hidden = !attention;
+    if (attention) {
+      const part = this.state.parts[attention.part];
+      $('attention-title').textContent = `attention: ${part.label || 'part'} #${part.index} (max ${attention.max.toFixed(2)})`;
+      $('attention-bar').style.background = `linear-gradient(to right, ${attention.scale.join(', ')})`;
+    }
+    document.body.dataset.attention = attention ? String(attention.part) : '';
   }
 
   /** Drags start only from an up-to-date mesh, so a gizmo's start pose is always the part's. */
@@ -117,6 +179,8 @@ class EditorPage {
       this.viewer.setMesh(mesh);
       if (this.state && mesh.version === this.state.version) this.#syncSelection();
       document.body.dataset.meshVersion = String(mesh.version);
+      if (this.attention) this.#showAttention(null); // its colours belong to the old mesh
+      this.#refreshAttention();
     } catch (error) {
       this.#error(error);
     } finally {
@@ -129,10 +193,11 @@ class EditorPage {
 
   #status() {
     const status = $('status');
-    const busy = this.meshLoading || this.pending > 0;
+    const busy = this.meshLoading || this.attentionLoading || this.pending > 0;
     status.classList.toggle('busy', busy);
     document.body.dataset.busy = busy ? '1' : '0';
     if (this.meshLoading) status.textContent = 'decoding…';
+    else if (this.attentionLoading) status.textContent = 'reading attention…';
     else if (this.pending > 0) status.textContent = 'working…';
     else if (this.lastMesh) {
       status.textContent = `${this.lastMesh.nFaces.toLocaleString()} faces · decoded in ${this.lastMesh.seconds.toFixed(2)} s · ${this.state.history.cursor} edit(s)`;
@@ -157,6 +222,7 @@ class EditorPage {
       if (event.ctrlKey || event.metaKey || event.altKey) return;
       const modes = { w: 'translate', e: 'rotate', r: 'scale' };
       if (modes[key]) this.setMode(modes[key]);
+      else if (key === 'a' && this.state && this.state.selection !== null) this.setAttention(!this.attentionOn);
       else if (key === 'escape') this.#post('/api/select', { part: null });
       else if ((key === 'delete' || key === 'backspace') && this.state && this.state.selection !== null) this.#post('/api/delete');
       else if (key === 'c' && this.state && this.state.selection !== null) this.#post('/api/copy');

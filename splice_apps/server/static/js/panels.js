@@ -29,6 +29,9 @@ export class Panels {
     this.actions = actions;
     this.opName = null;
     this.lastOpsKey = '';
+    // The interpolation slider's session: {part, source, towards, pose, cursor} after its
+    // last release, or null. A release within a session replaces the session's edit.
+    this.slider = null;
     this.#wire();
   }
 
@@ -47,11 +50,13 @@ export class Panels {
     $('refine-others').disabled = !state.refine || state.selection === null;
     $('vary').disabled = !state.vary || state.selection === null;
     $('refine-note').textContent = state.refine ? '' : 'no diffusion checkpoint loaded (splice serve --diffusion DIR)';
+    $('attention-toggle').disabled = state.selection === null;
     $('undo').disabled = !state.history.can_undo;
     $('redo').disabled = !state.history.can_redo;
     this.#renderParts(state);
     this.#renderHistory(state);
     this.#renderSources(state);
+    this.#renderInterpolation(state);
     this.#renderOps(state);
     if (document.activeElement !== $('save-path')) $('save-path').value = state.session_path;
     if (document.activeElement !== $('export-path')) $('export-path').value = state.export_path;
@@ -108,6 +113,62 @@ export class Panels {
     if (options.some((o) => o.value === chosen)) take.value = chosen;
   }
 
+  #renderInterpolation(state) {
+    const select = $('interp-source');
+    const chosen = select.value;
+    select.replaceChildren(...state.sources.map((s) => element('option', { value: s.name, textContent: s.name })));
+    if (state.sources.some((s) => s.name === chosen)) select.value = chosen;
+    this.#renderTowards();
+    const session = this.slider;
+    if (session && (state.selection !== session.part || state.history.cursor !== session.cursor)) this.#endSlider();
+    $('interp-t').disabled = state.selection === null || !state.sources.length;
+  }
+
+  #renderTowards() {
+    const source = (this.state.sources || []).find((s) => s.name === $('interp-source').value);
+    const towards = $('interp-towards');
+    const chosen = towards.value;
+    const options = [element('option', { value: '', textContent: 'the part with the same label' })];
+    for (const part of source ? source.parts.filter((p) => p.valid) : []) {
+      options.push(element('option', { value: String(part.index), textContent: partName(part) }));
+    }
+    towards.replaceChildren(...options);
+    if (options.some((o) => o.value === chosen)) towards.value = chosen;
+  }
+
+  /** The slider's current settings, as POST /api/interpolate takes them (without replace). */
+  #sliderBody() {
+    const towards = $('interp-towards').value;
+    return {
+      source: $('interp-source').value,
+      t: Number($('interp-t').value),
+      pose: $('interp-pose').checked,
+      towards: towards === '' ? null : Number(towards),
+    };
+  }
+
+  #showT() {
+    $('interp-value').textContent = `t = ${Number($('interp-t').value).toFixed(2)}`;
+  }
+
+  /** Back to t = 0: the next release starts a new edit. */
+  #endSlider() {
+    this.slider = null;
+    $('interp-t').value = '0';
+    this.#showT();
+  }
+
+  async #releaseSlider() {
+    const body = this.#sliderBody();
+    const session = this.slider;
+    const same = session && session.part === this.state.selection && session.source === body.source
+      && session.towards === body.towards && session.pose === body.pose;
+    const reply = await this.actions.interpolate({ ...body, replace: Boolean(same) });
+    if (reply) {
+      this.slider = { part: reply.state.selection, source: body.source, towards: body.towards, pose: body.pose, cursor: reply.state.history.cursor };
+    }
+  }
+
   #renderOps(state) {
     const key = state.ops.map((op) => op.name).join(',');
     if (key !== this.lastOpsKey) {
@@ -151,6 +212,12 @@ export class Panels {
       fit: $('mix-fit').value,
     }));
     $('source-load').addEventListener('click', () => this.actions.loadSource($('source-spec').value));
+    $('attention-toggle').addEventListener('change', () => this.actions.setAttention($('attention-toggle').checked));
+    $('interp-source').addEventListener('change', () => { this.#renderTowards(); this.#endSlider(); });
+    $('interp-towards').addEventListener('change', () => this.#endSlider());
+    $('interp-pose').addEventListener('change', () => this.#endSlider());
+    $('interp-t').addEventListener('input', () => this.#showT());
+    $('interp-t').addEventListener('change', () => this.#releaseSlider());
     $('op-select').addEventListener('change', () => { this.opName = $('op-select').value; this.#renderOpParams(); });
     $('op-apply').addEventListener('click', () => {
       const params = {};

@@ -4,12 +4,20 @@
 // pivot at the part's centre (oriented along its axes), and every other face. The gizmo
 // moves the pivot, so the part follows the drag at once; when the drag ends the viewer
 // reports the pivot's change once (onTransformEnd), and the server turns it into one edit.
+// In the attention view the faces take per-vertex heat-map colours instead of part colours.
 
 import * as THREE from '../vendor/three-bundle.min.js';
 
 const HIGHLIGHT = 0.28; // how far the selected part's colour is lightened
 const CLICK_SLOP = 5; // pixels a pointer may travel and still count as a click
 const BOX_SIGMAS = Math.sqrt(3); // half-extent of a part's box, in standard deviations
+
+// Vertex colours are taken as linear light and the output is sRGB, so the heat scale's
+// sRGB bytes are linearised first: the mesh then shows the legend's (CSS, sRGB) colours.
+const SRGB_TO_LINEAR = Float32Array.from({ length: 256 }, (_, i) => {
+  const c = i / 255;
+  return c <= 0.04045 ? c / 12.92 : ((c + 0.055) / 1.055) ** 2.4;
+});
 
 export class Viewer {
   /**
@@ -21,6 +29,7 @@ export class Viewer {
     this.handlers = handlers;
     this.container = container;
     this.mesh = null; // decoded mesh (api.decodeMesh)
+    this.attention = null; // decoded attention of one part (api.decodeAttention), or null
     this.selection = null; // {index, pose} or null
     this.mode = 'translate';
     this.renderRequested = false;
@@ -84,6 +93,12 @@ export class Viewer {
   /** Show a newly decoded mesh (api.decodeMesh output). */
   setMesh(mesh) {
     this.mesh = mesh;
+    this.#rebuild();
+  }
+
+  /** Colour the mesh by one part's attention (api.decodeAttention output), or back to part colours with null. */
+  setAttention(attention) {
+    this.attention = attention;
     this.#rebuild();
   }
 
@@ -165,6 +180,16 @@ export class Viewer {
     return null;
   }
 
+  /** Sum of every colour channel drawn (a cheap fingerprint of what the view shows, for tests). */
+  colorSum() {
+    let sum = 0;
+    for (const target of [this.restMesh, this.partMesh]) {
+      const color = target.geometry.getAttribute('color');
+      if (color) for (let i = 0; i < color.array.length; i++) sum += color.array[i];
+    }
+    return sum;
+  }
+
   /** Index (into the decoded mesh) of the face under client pixel (x, y), or null. */
   faceAt(x, y) {
     this.raycaster.setFromCamera(this.#pointer(x, y, this.renderer.domElement.getBoundingClientRect()), this.camera);
@@ -214,12 +239,16 @@ export class Viewer {
     for (let f = 0; f < mesh.facePart.length; f++) (mesh.facePart[f] === selected ? part : rest).push(f);
     this.restFaces = Int32Array.from(rest);
     this.partFaces = Int32Array.from(part);
-    this.#fill(this.restMesh, this.restFaces, null, 0);
-    this.#fill(this.partMesh, this.partFaces, toLocal, HIGHLIGHT);
+    // Attention colours belong to one mesh version; never paint them on another.
+    const heat = this.attention && this.attention.version === mesh.version
+      && this.attention.colors.length === mesh.vertices.length ? this.attention.colors : null;
+    this.#fill(this.restMesh, this.restFaces, null, 0, heat);
+    this.#fill(this.partMesh, this.partFaces, toLocal, heat ? 0 : HIGHLIGHT, heat);
     this.requestRender();
   }
 
-  #fill(target, faceList, matrix, lighten) {
+  /** Faces `faceList` into `target`: face colours, or with `heat` (V*3 bytes) per-vertex colours. */
+  #fill(target, faceList, matrix, lighten, heat) {
     const { vertices, faces, colors } = this.mesh;
     const positions = new Float32Array(faceList.length * 9);
     const rgb = new Float32Array(faceList.length * 9);
@@ -232,7 +261,7 @@ export class Viewer {
         if (matrix) v.applyMatrix4(matrix);
         positions.set([v.x, v.y, v.z], 9 * i + 3 * k);
         for (let c = 0; c < 3; c++) {
-          const value = colors[3 * f + c] / 255;
+          const value = heat ? SRGB_TO_LINEAR[heat[3 * index + c]] : colors[3 * f + c] / 255;
           rgb[9 * i + 3 * k + c] = value + (1 - value) * lighten;
         }
       }

@@ -1,0 +1,56 @@
+"""Whether a device has native bf16 matrix units, and resolving ``precision`` for a backend."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import torch
+
+from splice_core.precision import choose_precision
+
+#: /proc/cpuinfo flags of CPUs with bf16 matrix instructions (Sapphire Rapids AMX, Cooper Lake / Zen 4 AVX-512-BF16).
+BF16_CPU_FLAGS = frozenset({"amx_bf16", "avx512_bf16"})
+
+
+def cpu_flags(cpuinfo: Path = Path("/proc/cpuinfo")) -> frozenset[str]:
+    """The ``flags`` of the first CPU in ``cpuinfo`` (empty where there is no such file: macOS, Windows)."""
+    try:
+        text = cpuinfo.read_text()
+    except OSError:
+        return frozenset()
+    for line in text.splitlines():
+        key, _, value = line.partition(":")
+        if key.strip() == "flags":
+            return frozenset(value.split())
+    return frozenset()
+
+
+def cpu_has_bf16_units() -> bool:
+    """True when this CPU has AMX-BF16 or AVX-512-BF16.
+
+    Asks torch's own CPU probe first (the one oneDNN's bf16 kernels dispatch on; private
+    API, hence the fallback) and otherwise reads /proc/cpuinfo.
+    """
+    probes = [getattr(torch.cpu, name, None) for name in ("_is_amx_tile_supported", "_is_avx512_bf16_supported")]
+    if all(callable(probe) for probe in probes):
+        return any(probe() for probe in probes)
+    return bool(cpu_flags() & BF16_CPU_FLAGS)
+
+
+def device_has_bf16_units(device: torch.device) -> bool:
+    """Native bf16 matrix units on ``device``: AMX/AVX-512-BF16 on CPU, bf16 tensor cores on CUDA."""
+    if device.type == "cuda":
+        return bool(torch.cuda.is_bf16_supported())
+    return device.type == "cpu" and cpu_has_bf16_units()
+
+
+def resolve_precision(requested: str, device: torch.device, model: object) -> str:
+    """``"fp32"`` or ``"bf16"`` for a torch backend on ``device`` around ``model``.
+
+    ``auto`` reads the model's measured sign-flip share from its ``bf16_sign_flip_rate``
+    attribute (set by :func:`splice_neural.decoding.load_model` for measured
+    checkpoints; absent or None means unmeasured, so fp32).
+    """
+    rate = getattr(model, "bf16_sign_flip_rate", None)
+    hardware = device_has_bf16_units(device) if requested == "auto" else False
+    return choose_precision(requested, hardware, rate)
