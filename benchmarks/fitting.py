@@ -61,6 +61,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seconds", type=float, default=30.0, help="fitting budget per shape")
     parser.add_argument("--grid-sample", type=int, default=40000, help="64³ grid points per measurement")
     parser.add_argument("--limit", type=int, default=0, help="at most this many shapes (0 = all)")
+    parser.add_argument("--keys", nargs="+", default=None, help="only these records (e.g. partnet_470 psb_65)")
+    parser.add_argument(
+        "--z-prior-weight", type=float, default=FitConfig().z_prior_weight, help="L2 pull towards the encoder's z"
+    )
     parser.add_argument("--pictures", type=Path, default=None, help="render GT / feed-forward / fitted here")
     parser.add_argument("--shared-data", type=Path, default=Path("../shared/data"))
     args = parser.parse_args(argv)
@@ -69,6 +73,8 @@ def main(argv: list[str] | None = None) -> int:
     backend = make_backend("eager", model=model, device="cpu", autocast_bf16=True)
     dataset = RecordDataset(args.data, split="test")
     real = [i for i, e in enumerate(dataset.entries) if str(e["key"]).startswith("real/")]
+    if args.keys:
+        real = [i for i in real if str(dataset.entries[i]["key"]).rsplit("/", 1)[-1] in set(args.keys)]
     if args.limit:
         real = real[: args.limit]
     rows: dict[str, dict[str, list]] = defaultdict(lambda: defaultdict(list))
@@ -76,7 +82,7 @@ def main(argv: list[str] | None = None) -> int:
         key = str(dataset.entries[index]["key"])
         record = dataset[index]
         shape = encode_record(model, record)
-        result = fit_shape(model, shape, record, FitConfig(seconds=args.seconds))
+        result = fit_shape(model, shape, record, FitConfig(seconds=args.seconds, z_prior_weight=args.z_prior_weight))
         category = record.category
         for name, state in (("feed_forward", shape), ("fitted", result.shape)):
             row = evaluate_shape(backend, state, record, grid_sample=args.grid_sample)
@@ -107,6 +113,7 @@ def main(argv: list[str] | None = None) -> int:
                 k: round(float(np.nanmean([r[k] for r in groups[name]])), 4) for k in groups[name][0]
             }
     summary["threads"] = torch.get_num_threads()
+    summary["z_prior_weight"] = args.z_prior_weight
     summary["seconds"] = round(time.perf_counter() - started, 1)
     print(json.dumps(summary, indent=2))
     return 0

@@ -10,7 +10,10 @@ poses get small corrections too (centre offsets and log-radius changes, pulled t
 the encoder's pose); rotations stay the encoder's.
 
 Deterministic for a seed on one machine (the point pool is seeded; nothing else is
-random). Stops on the time budget, the step budget, or when the loss stalls.
+random). Stops on the time budget, the step budget, or when the loss stalls. A batch of
+points the optimiser never sees decides at the end whether the fit is kept: when its
+loss is not lower than with the encoder's codes (a budget too short to converge, or an
+overshoot), the encoder's shape is returned unchanged (``fit_kept`` says which).
 """
 
 from __future__ import annotations
@@ -28,9 +31,11 @@ from splice_core.errors import InvalidValueError
 from splice_core.gaussian import Gaussian
 from splice_core.shape import PartShape
 from splice_neural.data.record_query import sample_training_points
+from splice_neural.fit_budget import DEFAULT_FIT_SECONDS
 
-#: Distinct point batches drawn once and cycled (sampling every step costs more than a step).
-POINT_POOL = 24
+#: Distinct point batches drawn once: 24 cycled by the optimiser (sampling every step costs
+#: more than a step) and one held out to judge the result.
+POINT_POOL = 25
 
 
 def _finite_positive(instance: Any, attribute: Any, value: float) -> None:
@@ -43,7 +48,7 @@ class FitConfig:
     """How long and how hard to fit.
 
     Attributes:
-        seconds: wall-clock budget (> 0).
+        seconds: wall-clock budget (> 0; default :data:`~splice_neural.fit_budget.DEFAULT_FIT_SECONDS`).
         max_steps: also stop after this many steps (0 = only the other criteria).
         lr: Adam learning rate of the codes.
         points: query points per step (half inside, half outside, like training).
@@ -57,7 +62,7 @@ class FitConfig:
         seed: seeds the point pool.
     """
 
-    seconds: float = attrs.field(default=20.0, validator=_finite_positive)
+    seconds: float = attrs.field(default=DEFAULT_FIT_SECONDS, validator=_finite_positive)
     max_steps: int = attrs.field(default=0, validator=v.ge(0))
     lr: float = attrs.field(default=3e-2, validator=_finite_positive)
     points: int = attrs.field(default=6144, validator=v.ge(16))
@@ -119,12 +124,20 @@ def fit_shape(
         groups.append({"params": [offset, log_scale], "lr": config.pose_lr})
     optimizer = torch.optim.Adam(groups)
     pool = _point_pool(record, config, device)
+    held_out = pool.pop()  # judges the result; never trained on
+
+    def held_out_loss(codes: torch.Tensor, poses: torch.Tensor) -> float:
+        points, occupancy = held_out
+        with torch.no_grad(), torch.autocast(device.type, dtype=torch.bfloat16, enabled=config.bf16):
+            logits, _ = model.decode(model.embed(codes, poses, valid), valid, points)
+        return float(torch.nn.functional.binary_cross_entropy_with_logits(logits.float(), occupancy))
 
     flags = [p.requires_grad for p in model.parameters()]
     was_training = model.training
     model.eval().requires_grad_(False)
     bar = _progress_bar(progress, config)
     start = time.monotonic()
+    before = held_out_loss(z0, g0)
     steps, smoothed, best, best_step, initial, last = 0, None, float("inf"), 0, float("nan"), float("nan")
     stopped = "time"
     try:
@@ -166,10 +179,20 @@ def fit_shape(
         model.train(was_training)
         if bar is not None:
             bar.close()
-    seconds = time.monotonic() - start
     with torch.no_grad():
         g_fit = _corrected_pose(g0, offset, log_scale) if config.fit_pose else g0
-    fitted = _shape_with(shape, z.detach()[0].cpu().numpy(), g_fit[0].cpu().numpy() if config.fit_pose else None)
+    was_training = model.training
+    model.eval()
+    try:
+        after = held_out_loss(z.detach(), g_fit)
+    finally:
+        model.train(was_training)
+    seconds = time.monotonic() - start
+    kept = after < before
+    if kept:
+        fitted = _shape_with(shape, z.detach()[0].cpu().numpy(), g_fit[0].cpu().numpy() if config.fit_pose else None)
+    else:
+        fitted = shape
     summary = {
         "fit_seconds": round(seconds, 2),
         "fit_budget_seconds": float(config.seconds),
@@ -177,6 +200,8 @@ def fit_shape(
         "fit_initial_loss": round(initial, 5),
         "fit_final_loss": round(last, 5),
         "fit_stopped": stopped,
+        "fit_kept": "fitted" if kept else "encoder",
+        "fit_held_out_loss": f"{before:.5f} -> {after:.5f}",
         "fit_config": json.dumps(attrs.asdict(config), sort_keys=True),
     }
     return FitResult(fitted.with_metadata(**summary), steps, seconds, initial, last, stopped)

@@ -10,9 +10,7 @@ from pathlib import Path
 
 from splice_apps.cli.arguments import add_precision_option, resolution
 from splice_core.editor import Editor
-
-#: Default fitting budget of ``splice import`` (seconds of latent optimisation).
-DEFAULT_FIT_SECONDS = 20.0
+from splice_neural.fit_budget import DEFAULT_FIT_SECONDS
 
 
 def _add_model_options(parser: argparse.ArgumentParser) -> None:
@@ -59,7 +57,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     for name in ("import", "encode"):
         command = subparsers.add_parser(
             name,
-            help="encode a segmented mesh (real-set .npz, PartNet folder, GLB/OBJ with parts) into a shape file",
+            help="encode a segmented mesh (real-set .npz, PartNet folder, GLB/OBJ with parts, PLY) into a shape file",
         )
         command.add_argument("mesh", type=Path, help="segmented mesh file or PartNet folder")
         command.add_argument("--out", type=Path, required=True, help="shape file to write (.shape.npz)")

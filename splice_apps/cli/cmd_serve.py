@@ -146,8 +146,19 @@ def choose_workspace(workspace: Path | None, session_path: Path, explicit_sessio
     return chosen, session_path
 
 
+def network_for_import(model: object | None, checkpoint: Path | None, device: str | None):
+    """What the editor's import encodes with: the decoding network, or (``--backend
+    proxy``, which has none) the checkpoint's, loaded at the first import."""
+    if model is not None:
+        return lambda: model
+    from splice_neural.decoding import load_model
+
+    return lambda: load_model(checkpoint, device=device)
+
+
 def run(args: argparse.Namespace) -> int:
     from splice_apps.server import EditorApp, EditorServer, EditorState, build_backend
+    from splice_apps.server.mesh_import import MeshImporter
     from splice_apps.server.server import is_loopback
 
     editor, session_path = open_target(args.target)
@@ -195,7 +206,8 @@ def run(args: argparse.Namespace) -> int:
         f"in {time.perf_counter() - start:.2f} s ({choice.label})",
         flush=True,
     )
-    server = EditorServer(EditorApp(state, workspace=workspace), host=args.host, port=args.port)
+    importer = MeshImporter(network_for_import(choice.model, args.checkpoint, args.device))
+    server = EditorServer(EditorApp(state, workspace=workspace, importer=importer), host=args.host, port=args.port)
     if not is_loopback(args.host):
         print(
             f"splice serve: WARNING: listening on {args.host}: anyone who can reach it and has the URL's "
@@ -204,7 +216,7 @@ def run(args: argparse.Namespace) -> int:
             file=sys.stderr,
             flush=True,
         )
-    print(f"workspace (save, export, mix sources): {workspace.root}", flush=True)
+    print(f"workspace (save, export, mix sources, imported sessions): {workspace.root}", flush=True)
     print(f"SPLICE editor on {server.url}  (Ctrl-C stops it)", flush=True)
     _stop_on_interrupt()
     try:

@@ -4,6 +4,8 @@
 * :mod:`.gizmo` — one finished gizmo drag as one edit;
 * :mod:`.app` — the HTTP API as plain functions (:mod:`.fields` reads requests,
   :mod:`.errors` maps errors to statuses, :mod:`.workspace` confines file paths);
+* :mod:`.mesh_import` — an uploaded mesh file encoded and fitted as ``splice import``
+  does it (:mod:`.import_request` reads the request), opened as a new session;
 * :mod:`.server` — serving it with uvicorn and Starlette (:mod:`.asgi`): :mod:`.guard`
   (Host, Origin, token), :mod:`.limits` (body size, timeouts, connection cap),
   :mod:`.headers` (security headers), :mod:`.protocol` (the request-head deadline);

@@ -27,11 +27,18 @@ POST     ``/api/sources``      ``{"spec", "name"?}``: load a mix source
 POST     ``/api/undo``         undo; ``/api/redo`` redo; ``/api/goto`` ``{"cursor"}``
 POST     ``/api/save``         ``{"path"?}``: save the session
 POST     ``/api/export``       ``{"path"?}``: write the mesh (``.glb .obj .ply``)
+POST     ``/api/import``       the bytes of a ``.glb``/``.obj``/``.ply`` file
+                               (``application/octet-stream``; name and options in
+                               the query, :mod:`.import_request`): encode and fit
+                               it, and open it as a new session saved beside the
+                               current one
 =======  ====================  ==================================================
 
 Paths in ``/api/save``, ``/api/export`` and ``/api/sources`` are relative to the
 :class:`~splice_apps.server.workspace.Workspace` (default: the session file's folder)
-and must stay inside it. Errors are ``{"error": message, "kind": exception class}``
+and must stay inside it. An import takes no path: the file comes in the request body
+(up to 32 MiB, :class:`~splice_apps.server.limits.ServerLimits`), and the new session
+gets a name no file in the workspace has yet. Errors are ``{"error": message, "kind": exception class}``
 with the status :func:`~splice_apps.server.errors.status_for` gives: a 4xx for anything
 a request can cause, 500 only for an unexpected failure.
 """
@@ -49,7 +56,9 @@ from typing import Any
 import attrs
 
 from splice_apps.server import fields
-from splice_apps.server.errors import BadRequest, error_body, status_for
+from splice_apps.server.errors import BadRequest, ImportUnavailableError, error_body, status_for
+from splice_apps.server.import_request import parse_import_query
+from splice_apps.server.mesh_import import MeshImporter
 from splice_apps.server.mix_sources import SAMPLE_PREFIX
 from splice_apps.server.payload import attention_payload, mesh_payload
 from splice_apps.server.state import EditorState
@@ -64,6 +73,8 @@ STATIC_DIR = Path(__file__).resolve().parent / "static"
 _log = logging.getLogger(__name__)
 
 JSON_TYPE = "application/json"
+#: Content type of a request whose body is a file (``POST /api/import``).
+UPLOAD_TYPE = "application/octet-stream"
 #: ``GET /api/attention/<part index>``.
 ATTENTION_PREFIX = "/api/attention/"
 
@@ -99,7 +110,13 @@ def error_response(error: BaseException, status: int) -> Response:
     return json_response(error_body(error), status=status)
 
 
+def _media_type(content_type: str) -> str:
+    return content_type.split(";")[0].strip().lower()
+
+
 Handler = Callable[[dict[str, Any]], Any]
+#: A route whose body is a file: (body bytes, query string) -> extra reply fields.
+UploadHandler = Callable[[bytes, str], Any]
 
 
 class EditorApp:
@@ -110,12 +127,22 @@ class EditorApp:
         static_dir: folder served under ``/static/`` (``index.html`` is ``/``).
         workspace: the folder save, export and mix sources are confined to (default:
             the folder of the state's session file).
+        importer: encodes uploaded meshes for ``POST /api/import`` (None: the route
+            answers 409 and the page disables its Import button).
     """
 
-    def __init__(self, state: EditorState, static_dir: Path = STATIC_DIR, workspace: Workspace | None = None) -> None:
+    def __init__(
+        self,
+        state: EditorState,
+        static_dir: Path = STATIC_DIR,
+        workspace: Workspace | None = None,
+        importer: MeshImporter | None = None,
+    ) -> None:
         self.state = state
         self.static_dir = Path(static_dir).resolve()
         self.workspace = workspace if workspace is not None else Workspace(Path(state.session_path).resolve().parent)
+        self.importer = importer
+        self._uploads: dict[str, UploadHandler] = {"/api/import": self._import}
         self._posts: dict[str, Handler] = {
             "/api/select": self._select,
             "/api/transform": self._transform,
@@ -134,22 +161,23 @@ class EditorApp:
 
     # --- dispatch --------------------------------------------------------------------
 
-    def handle(self, method: str, path: str, body: bytes = b"", content_type: str = "") -> Response:
-        """Answer one request (``path`` without the query string)."""
+    def handle(self, method: str, path: str, body: bytes = b"", content_type: str = "", query: str = "") -> Response:
+        """Answer one request (``path`` without the query string, which is ``query``)."""
         try:
             if method == "GET":
                 return self._get(path)
             if method == "POST":
+                upload = self._uploads.get(path)
+                if upload is not None:
+                    if _media_type(content_type) != UPLOAD_TYPE:
+                        return json_response(error_body(f"POST {path} needs Content-Type {UPLOAD_TYPE}"), status=415)
+                    return self._reply(upload(body, query))
                 handler = self._posts.get(path)
                 if handler is None:
                     return json_response(error_body(f"no such endpoint: POST {path}", "NotFound"), status=404)
-                if content_type.split(";")[0].strip().lower() != JSON_TYPE:
+                if _media_type(content_type) != JSON_TYPE:
                     return json_response(error_body(f"POST needs Content-Type {JSON_TYPE}"), status=415)
-                extra = handler(fields.json_object(body))
-                reply = {"state": self.state.snapshot()}
-                if isinstance(extra, dict):
-                    reply.update(extra)
-                return json_response(reply)
+                return self._reply(handler(fields.json_object(body)))
             return json_response(error_body(f"method {method} not allowed"), status=405)
         except Exception as error:
             status = status_for(error)
@@ -157,9 +185,21 @@ class EditorApp:
                 _log.exception("editor request %s %s failed", method, path)
             return error_response(error, status=status)
 
+    def _reply(self, extra: Any) -> Response:
+        reply = {"state": self.snapshot()}
+        if isinstance(extra, dict):
+            reply.update(extra)
+        return json_response(reply)
+
+    def snapshot(self) -> dict[str, Any]:
+        """The state as the page reads it: :meth:`EditorState.snapshot` and the import's settings."""
+        snapshot = self.state.snapshot()
+        snapshot["import"] = {"available": False} if self.importer is None else self.importer.describe()
+        return snapshot
+
     def _get(self, path: str) -> Response:
         if path == "/api/state":
-            return json_response(self.state.snapshot())
+            return json_response(self.snapshot())
         if path == "/api/mesh":
             version, decoded = self.state.current_mesh()
             return json_response(mesh_payload(version, decoded))
@@ -258,3 +298,13 @@ class EditorApp:
     def _export(self, body: dict[str, Any]) -> Any:
         path = fields.optional_text(body, "path") or os.path.abspath(self.state.export_path)
         return {"exported": str(self.state.export(self.workspace.export_target(path)))}
+
+    def _import(self, body: bytes, query: str) -> Any:
+        if self.importer is None:
+            raise ImportUnavailableError("import is off in this editor (no network to encode meshes with)")
+        request = parse_import_query(query, self.importer.fit_seconds)
+        with self.importer.exclusive():  # until the new session's file is written under its fresh name
+            imported = self.importer.encode(body, request)
+            session, export = self.workspace.fresh_session(self.state.session_path, request.stem)
+            written = self.state.open_session(imported.shape, session, export)
+        return {"imported": {**imported.summary(), "session": str(written)}}

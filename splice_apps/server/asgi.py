@@ -25,7 +25,7 @@ from splice_apps.server.app import EditorApp
 from splice_apps.server.errors import error_body
 from splice_apps.server.guard import RequestGuard
 from splice_apps.server.headers import SecurityHeaders
-from splice_apps.server.limits import BodyLimit, ServerLimits
+from splice_apps.server.limits import UPLOAD_PATHS, BodyLimit, ServerLimits
 
 _log = logging.getLogger(__name__)
 
@@ -58,13 +58,18 @@ def build_asgi_app(
         token: the per-run token every ``/api`` request must carry.
         origins: the server's own origins (requests from any other are refused).
         loopback_only: apply the Host check (bound to a loopback address).
-        limits: the body limit and body deadline are taken from here.
+        limits: the body limits and body deadlines are taken from here.
     """
 
     async def endpoint(request: Request) -> Response:
         body = await request.body()
         reply = await run_in_threadpool(
-            app.handle, request.method, request.scope["path"], body, request.headers.get("content-type", "")
+            app.handle,
+            request.method,
+            request.scope["path"],
+            body,
+            request.headers.get("content-type", ""),
+            request.scope["query_string"].decode("latin-1"),
         )
         return Response(
             reply.body, status_code=reply.status, headers=dict(reply.headers), media_type=reply.content_type
@@ -74,7 +79,13 @@ def build_asgi_app(
         routes=[Route("/{path:path}", endpoint, methods=METHODS)],
         middleware=[
             Middleware(RequestGuard, token=token, origins=origins, loopback_only=loopback_only),
-            Middleware(BodyLimit, max_bytes=limits.max_body_bytes, timeout_s=limits.body_timeout_s),
+            Middleware(
+                BodyLimit,
+                max_bytes=limits.max_body_bytes,
+                timeout_s=limits.body_timeout_s,
+                uploads=dict.fromkeys(UPLOAD_PATHS, limits.max_import_bytes),
+                upload_timeout_s=limits.import_body_timeout_s,
+            ),
         ],
         exception_handlers={HTTPException: _http_error, Exception: _server_error},
     )

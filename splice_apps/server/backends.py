@@ -42,11 +42,14 @@ class BackendChoice:
         backend: the backend object.
         label: a short description shown in the page (``eager · checkpoint``).
         warning: a warning to print loudly, or None.
+        model: the network the backend decodes with (None for ``proxy``); the editor's
+            import encodes with it, so imported codes are ones this decoder reads.
     """
 
     backend: DecoderBackend
     label: str
     warning: str | None = None
+    model: Any = None
 
 
 def random_model(latent_dim: int, seed: int = 0) -> Any:
@@ -91,10 +94,12 @@ def build_backend(
             f"Put a checkpoint in {where} (or pass --checkpoint DIR), or use --backend {PROXY} "
             "to draw each part as its Gaussian box."
         )
-        backend = make_backend(name, model=random_model(latent_dim), device=device, precision=precision)
-        return BackendChoice(backend, f"{name}{_precision_note(backend)} · RANDOM model (no checkpoint)", warning)
+        model = random_model(latent_dim)
+        backend = make_backend(name, model=model, device=device, precision=precision)
+        label = f"{name}{_precision_note(backend)} · RANDOM model (no checkpoint)"
+        return BackendChoice(backend, label, warning, model)
     backend = make_backend(name, model=model, device=device, precision=precision)
-    return BackendChoice(backend, f"{name}{_precision_note(backend)} · checkpoint")
+    return BackendChoice(backend, f"{name}{_precision_note(backend)} · checkpoint", model=model)
 
 
 def _precision_note(backend: DecoderBackend) -> str:

@@ -10,7 +10,9 @@ and becomes a 4xx; only an unexpected failure (a bug) becomes a 500. The statuse
 * 404 a file that is not there;
 * 409 the request is fine but the session cannot do it now: nothing to undo or redo,
   an edit a plugin vetoed, an op whose service (the diffusion model) is missing, a
-  save or export that would overwrite a file of another kind.
+  save or export that would overwrite a file of another kind, an import while another
+  runs or without a network to encode with;
+* 413 an uploaded file over the import limit.
 """
 
 from __future__ import annotations
@@ -38,10 +40,25 @@ class RefusedOverwriteError(SpliceError):
     """A save or export would replace a file that is not a SPLICE file of the same kind."""
 
 
+class PayloadTooLargeError(SpliceError):
+    """An uploaded file is over the size the server accepts."""
+
+
+class ImportBusyError(SpliceError):
+    """An import was asked for while another is still running."""
+
+
+class ImportUnavailableError(SpliceError):
+    """The editor has no network to encode an imported mesh with."""
+
+
 #: Checked in order; the first class the error is an instance of gives the status.
 STATUS_BY_ERROR: tuple[tuple[type[BaseException], int], ...] = (
     (OutsideWorkspaceError, 403),
+    (PayloadTooLargeError, 413),
     (RefusedOverwriteError, 409),
+    (ImportBusyError, 409),
+    (ImportUnavailableError, 409),
     (HistoryError, 409),
     (OpVetoedError, 409),
     (MissingServiceError, 409),

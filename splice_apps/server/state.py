@@ -24,7 +24,7 @@ import attrs
 import numpy as np
 
 from splice_apps.server.gizmo import gizmo_edit
-from splice_apps.server.mix_sources import load_source, unique_name
+from splice_apps.server.mix_sources import load_source, source_name, unique_name
 from splice_apps.server.slider import is_own_last_edit, reference_part, slider_params
 from splice_backends.proxy import BOX_HALF_EXTENT_SIGMAS
 from splice_core.backend import DecoderBackend
@@ -58,6 +58,8 @@ DEFAULT_SESSION_PATH = Path("splice-editor.session.npz")
 DEFAULT_EXPORT_PATH = Path("splice-editor.glb")
 #: Space left between a part and its copy (world units).
 COPY_GAP = 0.04
+#: The reference every session has: its own original shape.
+ORIGINAL_REFERENCE = "original"
 
 
 @attrs.frozen(eq=False)
@@ -121,6 +123,8 @@ class EditorState:
         self.backend_label = backend_label or str(getattr(backend, "name", type(backend).__name__))
         self._selection: int | None = None
         self._version = 0
+        #: The version last saved (or opened): an edit, undo or redo since makes the session unsaved.
+        self._saved_version = 0
         self._last_decode: Decoded | None = None
         self._lock = threading.RLock()
         self._decode_lock = threading.Lock()
@@ -196,6 +200,7 @@ class EditorState:
                 "vary": DIFFUSION_SERVICE in self.editor.services and VaryOp.name in self.editor.ops,
                 "resolution": self.resolution,
                 "session_path": str(self.session_path),
+                "unsaved": self._version != self._saved_version,
                 "export_path": str(self.export_path),
                 "last_decode": None
                 if self._last_decode is None
@@ -486,6 +491,48 @@ class EditorState:
             target = Path(path) if path else self.session_path
             written = self.editor.save(target)
             self.session_path = target
+            self._saved_version = self._version
+            return written
+
+    def open_session(
+        self, shape: PartShape, session_path: str | os.PathLike[str], export_path: str | os.PathLike[str]
+    ) -> Path:
+        """Replace the session by a new one that starts from ``shape`` (an imported mesh),
+        and save it at ``session_path`` at once.
+
+        The new session has its own history and the same plugins, services and mix
+        sources; its ``original`` reference is ``shape``, and the shape the old session
+        was showing stays available as a mix source, named after the old session file.
+        The old session's unsaved edits are not written anywhere. When the save fails,
+        the old session stays as it was.
+
+        Returns:
+            the session file written.
+        """
+        with self._lock:
+            previous = self.editor
+            editor = Editor(
+                shape,
+                registry=previous.registry,
+                max_history=previous.history.max_length,
+                services=previous.services,
+            )
+            for name, reference in previous.references.items():
+                if name != ORIGINAL_REFERENCE:
+                    editor.add_reference(name, reference)
+            editor.add_reference(ORIGINAL_REFERENCE, shape)
+            editor.add_reference(unique_name(source_name(str(self.session_path)), editor.references), previous.shape)
+            written = editor.save(session_path)
+            self.editor = editor
+            self.session_path = Path(session_path)
+            self.export_path = Path(export_path)
+            self._selection = None
+            # A click on a mesh of the old session must not select a part of the new one,
+            # and the old mesh is no starting point for decoding an unrelated shape.
+            self._shapes_by_version.clear()
+            self._last_decode = None
+            self._new_version()
+            self._saved_version = self._version
             return written
 
     def export(self, path: str | os.PathLike[str] | None = None) -> Path:

@@ -11,6 +11,9 @@ request, so every such path is checked here before a file is touched:
 * an existing file is replaced only when it is a SPLICE file of the same kind (a
   session by a session, a ``.glb`` by a ``.glb``), never a text file or a folder.
 
+An imported mesh opens as a new session under a name no file has yet
+(:meth:`Workspace.fresh_session`), so an import never replaces anything.
+
 Paths outside the workspace are refused without looking at them, so a request learns
 nothing about files elsewhere. The checks and the write are not one atomic step; the
 workspace is meant to be a folder only the user writes to.
@@ -32,6 +35,10 @@ from splice_neural.meshing.export import EXPORTERS
 SESSION_SUFFIX = ".session.npz"
 #: Suffix of a shape or session file to mix parts from.
 SOURCE_SUFFIX = ".npz"
+#: Suffix of the default mesh export of a new session.
+EXPORT_SUFFIX = ".glb"
+#: :meth:`Workspace.fresh_session` tries ``stem``, ``stem-2``, ... up to this many names.
+MAX_FRESH_NAMES = 1000
 
 
 def _existing_directory(path: str | os.PathLike[str]) -> Path:
@@ -109,6 +116,31 @@ class Workspace:
         if not source.is_file():
             raise InvalidValueError(f"{os.fspath(path)!r}: no such file in the workspace")
         return source
+
+    def fresh_session(self, near: str | os.PathLike[str], stem: str) -> tuple[Path, Path]:
+        """Paths for a new session named after ``stem`` and its mesh export, where no file is yet.
+
+        Args:
+            near: a path whose folder gets the files (the current session file; a
+                relative one is taken from the current directory, as a save takes it)
+                when that folder is in the workspace; else the workspace folder.
+            stem: a file-name-safe stem (no folders).
+        Returns:
+            ``(folder / f"{name}.session.npz", folder / f"{name}.glb")`` for the first of
+            ``stem``, ``stem-2``, ``stem-3``, ... for which neither file exists.
+        """
+        if Path(stem).name != stem or not stem.strip(". "):
+            raise InvalidValueError(f"{stem!r} is not a plain file name")
+        folder = Path(near).resolve().parent
+        if not (folder.is_relative_to(self.root) and folder.is_dir()):
+            folder = self.root
+        for k in range(1, MAX_FRESH_NAMES + 1):
+            name = stem if k == 1 else f"{stem}-{k}"
+            session = folder / f"{name}{SESSION_SUFFIX}"
+            export = folder / f"{name}{EXPORT_SUFFIX}"
+            if not session.exists() and not export.exists() and not session.is_symlink() and not export.is_symlink():
+                return self.session_target(session), self.export_target(export)
+        raise InvalidValueError(f"no free name for a session from {stem!r} in {str(folder)!r}")
 
     def contains(self, path: str | os.PathLike[str]) -> bool:
         """Whether ``path`` resolves inside the workspace."""

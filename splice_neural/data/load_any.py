@@ -18,7 +18,7 @@ def load_segmented(path: str | Path) -> SegmentedMesh:
     ``result_after_merging.json``                 :func:`load_partnet_dir`
     ``*.npz``                                     :func:`load_npz` (curated real set)
     ``*.boxes.json``                              :func:`load_boxes_json`
-    ``*.glb``, ``*.gltf``, ``*.obj``              :func:`load_trimesh_parts`
+    ``*.glb``, ``*.gltf``, ``*.obj``, ``*.ply``   :func:`load_trimesh_parts` (a PLY is one part)
     ============================================  =====================================
 
     Raises:
@@ -40,11 +40,10 @@ def load_segmented(path: str | Path) -> SegmentedMesh:
         from splice_neural.data.load_boxes import load_boxes_json
 
         return load_boxes_json(path)
-    if path.suffix.lower() in (".glb", ".gltf", ".obj"):
-        from splice_neural.data.load_trimesh import load_trimesh_parts
+    from splice_neural.data.load_trimesh import SCENE_SUFFIXES, load_trimesh_parts
 
+    if path.suffix.lower() in SCENE_SUFFIXES:
         return load_trimesh_parts(path)
     raise ShapeDataError(
-        f"{path}: unsupported file type (expected a PartNet folder, .npz, .boxes.json, "
-        ".glb, .gltf or .obj)"
+        f"{path}: unsupported file type (expected a PartNet folder, .npz, .boxes.json, .glb, .gltf, .obj or .ply)"
     )

@@ -6,6 +6,8 @@
 * OBJ: every ``o`` object / ``g`` group statement is one part, even when names repeat
   (:func:`~.obj_io.read_obj_groups`); faces before the first statement are a part
   named after the file.
+* PLY: one mesh, so one part named after the file (``--segment components`` finds
+  parts in it); PLY has no standard way to name parts.
 
 Labels are normalised from the names (``Leg.001`` -> ``leg``,
 :func:`~.part_names.normalize_label`); the raw names are kept in ``part_names``.
@@ -28,11 +30,12 @@ from splice_neural.data.obj_io import read_obj_groups
 from splice_neural.data.part_names import normalize_label
 from splice_neural.data.segmented_mesh import SegmentedMesh
 
-SCENE_SUFFIXES = (".glb", ".gltf", ".obj")
+SCENE_SUFFIXES = (".glb", ".gltf", ".obj", ".ply")
 
 
 def load_trimesh_parts(path: str | Path, category: str = "unknown") -> SegmentedMesh:
-    """Load a GLB/GLTF scene or an OBJ with groups/objects; one part per node/group.
+    """Load a GLB/GLTF scene or an OBJ with groups/objects, one part per node/group; or a
+    PLY mesh as one part.
 
     Raises:
         ShapeDataError: missing or unreadable file, no mesh parts, a part without faces,
@@ -40,9 +43,25 @@ def load_trimesh_parts(path: str | Path, category: str = "unknown") -> Segmented
     """
     path = Path(path)
     _check_file(path)
-    if path.suffix.lower() == ".obj":
+    suffix = path.suffix.lower()
+    if suffix == ".obj":
         return _load_obj_parts(path, category)
+    if suffix == ".ply":
+        return _load_single_part(path, category)
     return _load_scene_parts(path, category)
+
+
+def _load_single_part(path: Path, category: str) -> SegmentedMesh:
+    vertices, faces = read_mesh(path)
+    return SegmentedMesh(
+        vertices=vertices,
+        faces=faces,
+        face_part=np.zeros(len(faces), dtype=np.int64),
+        part_labels=[normalize_label(path.stem)],
+        category=category,
+        source=str(path),
+        part_names=[path.stem],
+    )
 
 
 def _load_obj_parts(path: Path, category: str) -> SegmentedMesh:

@@ -11,7 +11,11 @@ Two independent whole-shape methods over a voxel grid:
 ``"auto"`` uses flood fill when the (welded) mesh is closed, else the winding number.
 
 Per-part occupancy follows the paper's rule: every inside voxel belongs to the part of
-the nearest labelled surface point, so parts partition the shape's interior. With
+the nearest labelled surface point, so parts partition the shape's interior. Where parts
+share a surface (a seat whose faces coincide with the back's), a voxel is as near to
+one as to the other; such ties go to the lowest part index, so the partition depends on
+the geometry alone and not on the last bits of the coordinates (float32 ``.npz`` versus
+a decimal OBJ of the same chair, issue 18). With
 ``part_rule="independent"`` each part's own mesh is filled on its own instead (use it
 only when every part is closed; parts may then overlap).
 """
@@ -180,6 +184,14 @@ def labelled_surface_points(mesh: SegmentedMesh, spacing: float) -> tuple[np.nda
     return points[first], part[first]
 
 
+#: Labelled points within this distance of a voxel's nearest (world units; a shape is
+#: 1 across, a 64³ voxel 1/64) tie with it: coincident surfaces of two parts, moved
+#: apart only by rounding (float32 against 9 or 6 written digits).
+TIE_DISTANCE = 1e-5
+#: How many nearest labelled points are looked at for ties.
+TIE_CANDIDATES = 8
+
+
 def assign_nearest_part(
     occupancy: np.ndarray,
     bounds: object,
@@ -189,6 +201,11 @@ def assign_nearest_part(
 ) -> np.ndarray:
     """Split an occupancy grid among parts by the nearest labelled surface point.
 
+    Points of different parts within :data:`TIE_DISTANCE` of the nearest distance tie
+    (among the :data:`TIE_CANDIDATES` nearest), and the lowest part index wins: a
+    nearest-neighbour search breaks exact ties by its tree's layout, which the last bits
+    of every coordinate change.
+
     Args:
         occupancy: (G, G, G) bool; bounds: (2, 3); points: (M, 3); part: (M,) int.
     Returns:
@@ -197,8 +214,12 @@ def assign_nearest_part(
     resolution = occupancy.shape[0]
     idx = np.argwhere(occupancy)
     centers = as_bounds(bounds)[0] + (idx + 0.5) * voxel_size(bounds, resolution)
-    _, nearest = cKDTree(points).query(centers, workers=1)
-    owner = np.asarray(part)[nearest]
+    part = np.asarray(part)
+    k = min(TIE_CANDIDATES, len(points))
+    distance, nearest = cKDTree(points).query(centers, k=k, workers=1)
+    distance, nearest = distance.reshape(len(centers), k), nearest.reshape(len(centers), k)
+    tied = distance <= distance[:, :1] + TIE_DISTANCE
+    owner = np.where(tied, part[nearest], np.iinfo(np.int64).max).min(axis=1)
     grids = np.zeros((n_parts,) + occupancy.shape, dtype=bool)
     grids[owner, idx[:, 0], idx[:, 1], idx[:, 2]] = True
     return grids

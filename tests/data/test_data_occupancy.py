@@ -7,7 +7,7 @@ import pytest
 from splice_data_testlib import box, boxes_mesh
 
 from splice_neural.data.cell_grid import OCCUPANCY_BOUNDS, grid_centers
-from splice_neural.data.occupancy import part_occupancy, shape_occupancy
+from splice_neural.data.occupancy import assign_nearest_part, part_occupancy, shape_occupancy
 from splice_neural.data.part_voxels import occupancy_centroid, part_voxel_grid
 from splice_neural.data.segmented_mesh import SegmentedMesh
 from splice_neural.data.voxelize import sample_triangles_dense
@@ -28,8 +28,7 @@ def _split_box_patches() -> SegmentedMesh:
 @pytest.mark.parametrize("method", ["winding", "flood", "auto"])
 def test_methods_agree_on_closed_box(method):
     mesh = boxes_mesh([((-0.3, -0.2, -0.1), (0.3, 0.2, 0.1))])
-    occ, shell = shape_occupancy(mesh, OCCUPANCY_BOUNDS, 24, method=method,
-                                 include_surface=False)
+    occ, shell = shape_occupancy(mesh, OCCUPANCY_BOUNDS, 24, method=method, include_surface=False)
     c = grid_centers(OCCUPANCY_BOUNDS, 24)
     truth = np.all(np.abs(c) < [0.3, 0.2, 0.1], axis=-1)
     off = ~shell
@@ -58,13 +57,34 @@ def test_independent_rule_for_closed_parts_allows_overlap():
     assert not np.any(nearest[0] & nearest[1])
 
 
+def test_voxels_as_near_to_two_parts_go_to_the_lower_index_whatever_the_rounding():
+    """Issue 18: two parts sharing a face (coincident labelled points) split the interior
+    the same way when the coordinates differ only in their last bits."""
+    centres = grid_centers(OCCUPANCY_BOUNDS, 16)
+    occupancy = (np.abs(centres) < 0.3).all(axis=-1)
+    shared = np.stack(np.meshgrid(np.linspace(-0.3, 0.3, 7), np.linspace(-0.3, 0.3, 7), [0.0]), -1).reshape(-1, 3)
+    points = np.concatenate([shared, shared, [[0, 0, -0.3]], [[0, 0, 0.3]]])
+    part = np.array([0] * len(shared) + [1] * len(shared) + [0, 1])
+    rng = np.random.default_rng(0)
+    splits = [
+        assign_nearest_part(occupancy, OCCUPANCY_BOUNDS, points + rng.normal(0, 1e-9, points.shape), part, 2)
+        for _ in range(4)
+    ]
+    for grids in splits[1:]:
+        assert np.array_equal(grids, splits[0])
+    assert not np.any(splits[0][0] & splits[0][1]) and np.array_equal(splits[0].any(axis=0), occupancy)
+    tied = occupancy & (np.abs(centres[..., 2]) < 0.1)  # nearer the shared face than either cap
+    assert splits[0][0][tied].all()
+
+
 def test_thin_part_keeps_voxels():
     """A zero-thickness sheet (single-sided quad) still occupies its surface voxels."""
     v0, f0 = box((-0.3, -0.3, -0.3), (0.3, 0.3, 0.3))
     sheet_v = np.array([[-0.2, 0.4, -0.2], [0.2, 0.4, -0.2], [0.2, 0.4, 0.2], [-0.2, 0.4, 0.2]])
     sheet_f = np.array([[0, 1, 2], [0, 2, 3]]) + 8
-    mesh = SegmentedMesh(np.concatenate([v0, sheet_v]), np.concatenate([f0, sheet_f]),
-                         [0] * 12 + [1] * 2, ["body", "sheet"])
+    mesh = SegmentedMesh(
+        np.concatenate([v0, sheet_v]), np.concatenate([f0, sheet_f]), [0] * 12 + [1] * 2, ["body", "sheet"]
+    )
     grids = part_occupancy(mesh, OCCUPANCY_BOUNDS, 16)
     assert grids[1].sum() > 0 and grids[0].sum() > grids[1].sum()
 

@@ -109,3 +109,13 @@ def test_a_stalled_fit_stops_and_bad_budgets_are_refused(two_part_record, traine
     shape = encode_record(model, two_part_record)
     with pytest.raises(InvalidValueError, match="parts"):
         fit_shape(model, type(shape)(parts=shape.parts[:1]), two_part_record)
+
+
+def test_a_fit_that_does_not_help_on_held_out_points_gives_back_the_encoder_shape(two_part_record, trained_model):
+    _, shape, result = _fit(two_part_record, trained_model, steps=1, lr=1e4)  # one step far off
+    assert result.shape.metadata["fit_kept"] == "encoder"
+    assert all(np.array_equal(a.z, b.z) for a, b in zip(shape.parts, result.shape.parts, strict=True))
+    before, after = (float(x) for x in result.shape.metadata["fit_held_out_loss"].split(" -> "))
+    assert after >= before
+    _, _, good = _fit(two_part_record, trained_model, steps=60)
+    assert good.shape.metadata["fit_kept"] == "fitted"

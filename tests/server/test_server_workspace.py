@@ -70,3 +70,20 @@ def test_errors_map_to_4xx_and_bugs_to_500():
     assert status_for(PartIndexError("x")) == 400
     assert status_for(FileNotFoundError("x")) == 404
     assert status_for(TypeError("x")) == 500
+
+
+def test_a_fresh_session_takes_a_name_no_file_has(workspace, tmp_path):
+    root = workspace.root
+    (root / "sub").mkdir()
+    assert workspace.fresh_session(root / "sub" / "a.session.npz", "stool") == (
+        root / "sub" / "stool.session.npz",
+        root / "sub" / "stool.glb",
+    )
+    (root / "stool.glb").write_text("the user's own mesh")
+    (root / "stool-2.session.npz").symlink_to(tmp_path / "outside" / "gone.npz")  # a dangling link counts
+    assert workspace.fresh_session(root / "a.session.npz", "stool")[0] == root / "stool-3.session.npz"
+    # beside a session outside the workspace: the workspace folder instead
+    assert workspace.fresh_session(tmp_path / "outside" / "a.session.npz", "x")[0] == root / "x.session.npz"
+    for stem in ("a/b", "..", ""):
+        with pytest.raises(InvalidValueError):
+            workspace.fresh_session(root / "a.session.npz", stem)

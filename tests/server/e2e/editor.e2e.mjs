@@ -1,6 +1,7 @@
 // End-to-end test of the SPLICE browser editor in real headless Chromium.
 //
 //   node editor.e2e.mjs --url 'http://127.0.0.1:PORT/?token=TOKEN' --out DIR [--timeout 90000] [--showcase]
+//                       [--import FILE.obj --import-parts N]
 //
 // Loads the editor, clicks a part on the canvas (the page maps the clicked face to its
 // part), drags the gizmo's X arrow (one drag must make exactly one history entry),
@@ -8,7 +9,9 @@
 // the interpolation slider twice (one history entry, the part moves towards the
 // reference's), toggles the attention view (the mesh's colours change, and come back),
 // and checks the shape through the page's own state (window.splice.state, which mirrors
-// GET /api/state). Screenshots go to DIR. Prints
+// GET /api/state). With --import, it then imports FILE through the Import mesh control
+// (split parts into their pieces, a 0.5 s fit), accepts the "unsaved edits" prompt, and
+// checks that the new session shows N parts and no history. Screenshots go to DIR. Prints
 // one JSON line with the results; exits 0 on success, 1 on a failed check, 2 on timeout.
 // --showcase adds a copy and a rotate for a documentation screenshot (showcase.png).
 
@@ -188,6 +191,42 @@ try {
   await page.waitForFunction(() => document.body.dataset.attention === '');
   check((await page.evaluate(() => window.splice.viewer.colorSum())) === partColours, 'toggling off restores the part colours');
   step('attention', { part: target });
+
+  if (args.import) {
+    // Import a mesh file: a new session replaces this one (which has unsaved edits, so the page asks first).
+    const wanted = Number(args['import-parts']);
+    const dialogs = [];
+    page.once('dialog', (dialog) => { dialogs.push(dialog.message()); dialog.accept(); });
+    const before = await page.evaluate(() => window.splice.state.version);
+    await page.setInputFiles('#import-file', args.import);
+    await page.check('#import-split');
+    await page.fill('#import-fit', '0.5');
+    await page.evaluate(() => {
+      // Record what the status line says while the import runs.
+      window.statusTexts = [];
+      const status = document.getElementById('status');
+      new MutationObserver(() => window.statusTexts.push(status.textContent)).observe(status, { childList: true, characterData: true, subtree: true });
+    });
+    await page.click('#import');
+    await page.waitForFunction((v) => Number(document.body.dataset.version) > v, before);
+    const version = await page.evaluate(() => window.splice.state.version);
+    await waitForVersion(page, version);
+    const imported = await page.evaluate(() => window.splice.state);
+    check(dialogs.length === 1 && dialogs[0].includes('unsaved'), `the page asked before dropping unsaved edits (${dialogs})`);
+    check(imported.parts.length === wanted, `the imported shape has ${wanted} parts (got ${imported.parts.length})`);
+    check((await page.locator('#parts li').count()) === wanted, 'the parts list shows them');
+    check((await page.textContent('#shape-name')).includes(`${wanted} parts`), 'the header counts them');
+    check((await page.getAttribute('#import-note', 'data-parts')) === String(wanted), 'the import note counts them');
+    check(imported.history.entries.length === 0 && !imported.unsaved, 'a new session: no history, saved');
+    const stem = path.basename(args.import).replace(/\.[^.]+$/, '');
+    check(imported.session_path.endsWith(`${stem}.session.npz`), `saved as ${stem}.session.npz (${imported.session_path})`);
+    check(imported.sources.some((s) => s.name === 'original'), 'the import is the new original');
+    const texts = await page.evaluate(() => window.statusTexts);
+    check(texts.some((t) => t.startsWith(`importing ${path.basename(args.import)}: encoding and fitting`)), `the status line showed the import (${texts.slice(0, 3)})`);
+    check((await page.textContent('#status')).includes('faces'), 'the status line is back to the mesh');
+    step('imported', { parts: imported.parts.length, session: imported.session_path });
+    await shot(page, 'editor-imported.png');
+  }
 
   if (args.showcase) {
     // A few more edits through the UI, for the documentation screenshot (showcase.png).

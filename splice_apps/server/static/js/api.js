@@ -39,6 +39,15 @@ export async function post(path, body = {}) {
   })));
 }
 
+/** POST a file as the raw body (`application/octet-stream`), with `params` in the query string. */
+export async function upload(path, file, params = {}) {
+  return parse(await fetch(`${path}?${new URLSearchParams(params)}`, options({
+    method: 'POST',
+    headers: { 'Content-Type': 'application/octet-stream' },
+    body: file,
+  })));
+}
+
 /** Download a file route (a plain link cannot send the token header) as `filename`. */
 export async function download(path, filename) {
   const response = await fetch(path, options());

@@ -4,9 +4,11 @@
 // and redraws from it. The mesh is fetched whenever the state's version moves past the
 // mesh on screen (one request at a time; the newest version wins). With the attention
 // view on, the selected part's attention at the mesh's vertices is fetched the same way
-// whenever the part or the mesh changes, and drawn as a heat map.
+// whenever the part or the mesh changes, and drawn as a heat map. An import uploads the
+// file and waits while the server encodes and fits it (the status line counts the
+// seconds against the fitting budget), then shows the new session it opened.
 
-import { decodeAttention, decodeMesh, download, get, post } from './api.js';
+import { decodeAttention, decodeMesh, download, get, post, upload } from './api.js';
 import { Panels } from './panels.js';
 import { Viewer } from './viewer.js';
 
@@ -21,6 +23,7 @@ class EditorPage {
     this.attentionOn = false;
     this.attention = null; // decoded /api/attention/P on screen, or null
     this.attentionLoading = false;
+    this.importing = null; // {name, started, budget} while an import runs
     this.viewer = new Viewer($('view'), {
       onPick: (face) => this.#pick(face),
       onTransformEnd: (mode, delta) => this.#transform(mode, delta),
@@ -43,6 +46,7 @@ class EditorPage {
       exportMesh: (path) => this.#post('/api/export', { path }).then((r) => r && this.#note(`exported ${r.exported}`)),
       download: () => download('/api/export.glb', 'splice-shape.glb').then(() => this.#error(null), (error) => this.#error(error)),
       setMode: (mode) => this.setMode(mode),
+      importMesh: (options) => this.importMesh(options),
     });
     this.setMode('translate');
     this.#keyboard();
@@ -66,6 +70,51 @@ class EditorPage {
     this.attentionOn = Boolean(on);
     $('attention-toggle').checked = this.attentionOn;
     this.#refreshAttention();
+  }
+
+  /**
+   * Upload a mesh file and open it as a new session (POST /api/import).
+   * `fit`: seconds of fitting (0: none), or null for the server's default budget.
+   */
+  async importMesh({ file, segment, split, fit }) {
+    const settings = (this.state && this.state.import) || {};
+    if (this.importing) return;
+    if (!settings.available) { this.#error('import is not available in this editor'); return; }
+    if (!file) { this.#error(`choose a ${settings.suffixes.join(', ')} file to import`); return; }
+    if (file.size > settings.max_bytes) {
+      this.#error(`${file.name} is over the import limit of ${(settings.max_bytes / 1048576).toFixed(0)} MiB`);
+      return;
+    }
+    if (fit !== null && !(fit >= 0 && fit <= settings.max_fit_seconds)) {
+      this.#error(`fit: give 0 (no fitting) to ${settings.max_fit_seconds} seconds`);
+      return;
+    }
+    const prompt = 'This session has unsaved edits. Importing opens the mesh as a new session and does not '
+      + 'keep them (the current shape stays available as a mix source). Import anyway?';
+    if (this.state.unsaved && !window.confirm(prompt)) return;
+    const params = { name: file.name, segment: segment ? 'components' : '', split: split ? '1' : '0' };
+    if (fit !== null) params.fit = String(fit);
+    this.importing = { name: file.name, started: performance.now(), budget: fit === null ? settings.fit_seconds : fit };
+    this.panels.setImporting(true);
+    document.body.dataset.importing = '1';
+    const ticker = setInterval(() => this.#status(), 250);
+    this.pending++;
+    this.#status();
+    try {
+      const reply = await upload('/api/import', file, params);
+      this.#error(null);
+      this.panels.showImported(reply.imported);
+      this.#show(reply.state);
+    } catch (error) {
+      this.#error(error);
+    } finally {
+      clearInterval(ticker);
+      this.importing = null;
+      this.panels.setImporting(false);
+      document.body.dataset.importing = '0';
+      this.pending--;
+      this.#status();
+    }
   }
 
   /** POST an action; show the new state or the error. Resolves to the reply, or null on error. */
@@ -196,7 +245,13 @@ class EditorPage {
     const busy = this.meshLoading || this.attentionLoading || this.pending > 0;
     status.classList.toggle('busy', busy);
     document.body.dataset.busy = busy ? '1' : '0';
-    if (this.meshLoading) status.textContent = 'decoding…';
+    if (this.importing) {
+      const { name, started, budget } = this.importing;
+      const elapsed = ((performance.now() - started) / 1000).toFixed(0);
+      status.textContent = budget > 0
+        ? `importing ${name}: encoding and fitting, ${elapsed} s (fit budget ${budget} s)…`
+        : `importing ${name}: encoding, ${elapsed} s…`;
+    } else if (this.meshLoading) status.textContent = 'decoding…';
     else if (this.attentionLoading) status.textContent = 'reading attention…';
     else if (this.pending > 0) status.textContent = 'working…';
     else if (this.lastMesh) {

@@ -58,8 +58,27 @@ export class Panels {
     this.#renderSources(state);
     this.#renderInterpolation(state);
     this.#renderOps(state);
+    this.#renderImport(state);
     if (document.activeElement !== $('save-path')) $('save-path').value = state.session_path;
     if (document.activeElement !== $('export-path')) $('export-path').value = state.export_path;
+  }
+
+  /** While an import runs its button is off (the server takes one at a time). */
+  setImporting(on) {
+    this.importing = Boolean(on);
+    $('import').disabled = this.importing || !(this.state && this.state.import && this.state.import.available);
+  }
+
+  /** What an import gave (the `imported` field of POST /api/import's reply). */
+  showImported(imported) {
+    let fit = 'not fitted';
+    if (imported.fit) {
+      fit = `fitted ${imported.fit.steps} steps in ${imported.fit.seconds.toFixed(1)} s (loss ${imported.fit.initial_loss.toFixed(3)} → ${imported.fit.final_loss.toFixed(3)})`;
+      if (imported.fit.kept === 'encoder') fit += ', not better than the encoder\'s codes, which were kept';
+    }
+    const note = $('import-note');
+    note.textContent = `${imported.file}: ${imported.parts} parts, ${fit} → ${imported.session}${imported.note ? ` · ${imported.note}` : ''}`;
+    note.dataset.parts = String(imported.parts);
   }
 
   setMode(mode) {
@@ -169,6 +188,18 @@ export class Panels {
     }
   }
 
+  #renderImport(state) {
+    const settings = state.import || { available: false };
+    $('import').disabled = Boolean(this.importing) || !settings.available;
+    if (!settings.available) {
+      $('import-note').textContent = 'import unavailable: this editor has no network to encode meshes with';
+      return;
+    }
+    $('import-file').accept = settings.suffixes.join(',');
+    $('import-fit').max = String(settings.max_fit_seconds);
+    if ($('import-fit').value === '' && document.activeElement !== $('import-fit')) $('import-fit').value = String(settings.fit_seconds);
+  }
+
   #renderOps(state) {
     const key = state.ops.map((op) => op.name).join(',');
     if (key !== this.lastOpsKey) {
@@ -223,6 +254,15 @@ export class Panels {
       const params = {};
       for (const input of $('op-params').querySelectorAll('input')) if (input.value.trim()) params[input.dataset.param] = input.value;
       this.actions.apply(this.opName, params);
+    });
+    $('import').addEventListener('click', () => {
+      const fit = $('import-fit').value.trim();
+      this.actions.importMesh({
+        file: $('import-file').files[0] || null,
+        segment: $('import-segment').checked,
+        split: $('import-split').checked,
+        fit: fit === '' ? null : Number(fit),
+      });
     });
     $('save').addEventListener('click', () => this.actions.save($('save-path').value));
     $('export').addEventListener('click', () => this.actions.exportMesh($('export-path').value));
