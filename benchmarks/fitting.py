@@ -63,6 +63,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--limit", type=int, default=0, help="at most this many shapes (0 = all)")
     parser.add_argument("--keys", nargs="+", default=None, help="only these records (e.g. partnet_470 psb_65)")
     parser.add_argument(
+        "--moved-share", type=float, default=FitConfig().moved_share, help="share of batches with a part moved"
+    )
+    parser.add_argument(
         "--z-prior-weight", type=float, default=FitConfig().z_prior_weight, help="L2 pull towards the encoder's z"
     )
     parser.add_argument("--pictures", type=Path, default=None, help="render GT / feed-forward / fitted here")
@@ -82,7 +85,12 @@ def main(argv: list[str] | None = None) -> int:
         key = str(dataset.entries[index]["key"])
         record = dataset[index]
         shape = encode_record(model, record)
-        result = fit_shape(model, shape, record, FitConfig(seconds=args.seconds, z_prior_weight=args.z_prior_weight))
+        result = fit_shape(
+            model,
+            shape,
+            record,
+            FitConfig(seconds=args.seconds, z_prior_weight=args.z_prior_weight, moved_share=args.moved_share),
+        )
         category = record.category
         for name, state in (("feed_forward", shape), ("fitted", result.shape)):
             row = evaluate_shape(backend, state, record, grid_sample=args.grid_sample)
@@ -114,6 +122,7 @@ def main(argv: list[str] | None = None) -> int:
             }
     summary["threads"] = torch.get_num_threads()
     summary["z_prior_weight"] = args.z_prior_weight
+    summary["moved_share"] = args.moved_share
     summary["seconds"] = round(time.perf_counter() - started, 1)
     print(json.dumps(summary, indent=2))
     return 0

@@ -29,6 +29,7 @@ from attrs import validators as v
 
 from splice_core.errors import InvalidValueError
 from splice_core.gaussian import Gaussian
+from splice_core.geometry import PACKED_LAYOUT
 from splice_core.shape import PartShape
 from splice_neural.data.record_query import sample_training_points
 from splice_neural.fit_budget import DEFAULT_FIT_SECONDS
@@ -36,6 +37,8 @@ from splice_neural.fit_budget import DEFAULT_FIT_SECONDS
 #: Distinct point batches drawn once: 24 cycled by the optimiser (sampling every step costs
 #: more than a step) and one held out to judge the result.
 POINT_POOL = 25
+#: Columns of a packed pose holding the centre.
+CENTER = PACKED_LAYOUT["center"]
 
 
 def _finite_positive(instance: Any, attribute: Any, value: float) -> None:
@@ -58,6 +61,12 @@ class FitConfig:
         pose_lr: their learning rate.
         pose_prior_weight: weight of their squared size (offsets in radii).
         stall_steps: stop when the smoothed loss has not improved by 0.5% for this many steps.
+        moved_share: share of the point batches in which one random part is moved by
+            ``move_distance`` (its pose and its targets alike), so that a part's code
+            only describes that part: fitting the shape in place alone lets the
+            neighbours' codes fill a part's volume, which then stays behind (a ghost)
+            when the part is moved.
+        move_distance: length of those moves (shape units).
         bf16: run the network under bf16 autocast (fast on CPUs with AMX / AVX512-BF16).
         seed: seeds the point pool.
     """
@@ -72,6 +81,8 @@ class FitConfig:
     pose_lr: float = attrs.field(default=3e-3, validator=_finite_positive)
     pose_prior_weight: float = attrs.field(default=1.0, validator=v.ge(0.0))
     stall_steps: int = attrs.field(default=80, validator=v.ge(1))
+    moved_share: float = attrs.field(default=0.0, validator=[v.ge(0.0), v.le(1.0)])
+    move_distance: float = attrs.field(default=0.15, validator=_finite_positive)
     bf16: bool = True
     seed: int = 0
 
@@ -127,7 +138,7 @@ def fit_shape(
     held_out = pool.pop()  # judges the result; never trained on
 
     def held_out_loss(codes: torch.Tensor, poses: torch.Tensor) -> float:
-        points, occupancy = held_out
+        points, occupancy, _ = held_out
         with torch.no_grad(), torch.autocast(device.type, dtype=torch.bfloat16, enabled=config.bf16):
             logits, _ = model.decode(model.embed(codes, poses, valid), valid, points)
         return float(torch.nn.functional.binary_cross_entropy_with_logits(logits.float(), occupancy))
@@ -148,8 +159,11 @@ def fit_shape(
             if config.max_steps and steps >= config.max_steps:
                 stopped = "steps"
                 break
-            points, occupancy = pool[steps % len(pool)]
+            points, occupancy, moved = pool[steps % len(pool)]
             g = _corrected_pose(g0, offset, log_scale) if config.fit_pose else g0
+            if moved is not None:
+                g = g.clone()
+                g[0, moved[0], CENTER] += moved[1]
             with torch.autocast(device.type, dtype=torch.bfloat16, enabled=config.bf16):
                 h = model.embed(z, g, valid)
                 logits, _ = model.decode(h, valid, points)
@@ -207,16 +221,30 @@ def fit_shape(
     return FitResult(fitted.with_metadata(**summary), steps, seconds, initial, last, stopped)
 
 
-def _point_pool(record: Any, config: FitConfig, device: torch.device) -> list[tuple[torch.Tensor, torch.Tensor]]:
-    """:data:`POINT_POOL` seeded batches of balanced targets: (1, N, 3) points, (1, N) occupancy."""
+def _point_pool(
+    record: Any, config: FitConfig, device: torch.device
+) -> list[tuple[torch.Tensor, torch.Tensor, tuple[int, torch.Tensor] | None]]:
+    """:data:`POINT_POOL` seeded batches of balanced targets: (1, N, 3) points, (1, N)
+    occupancy, and ``(part, (3,) offset)`` when the batch shows that part moved (None
+    otherwise). The last batch, the held-out one, is never moved."""
     rng = np.random.default_rng(config.seed)
     n_surface = int(round(config.points * config.surface_share))
+    n_moved = int(round(config.moved_share * (POINT_POOL - 1))) if record.n_parts > 1 else 0
     pool = []
-    for _ in range(POINT_POOL):
+    for index in range(POINT_POOL):
+        transforms, moved = None, None
+        if index < n_moved:
+            part = int(rng.integers(record.n_parts))
+            direction = rng.normal(size=3)
+            shift = config.move_distance * direction / np.linalg.norm(direction)
+            transforms = np.tile(np.eye(4), (record.n_parts, 1, 1))
+            transforms[part, :3, 3] = shift
+            moved = (part, torch.tensor(shift, dtype=torch.float32, device=device))
         points, occupancy, _ = sample_training_points(
-            record, rng, n_uniform=config.points - n_surface, n_surface=n_surface
+            record, rng, part_transforms=transforms, n_uniform=config.points - n_surface, n_surface=n_surface
         )
-        pool.append((torch.from_numpy(points)[None].to(device), torch.from_numpy(occupancy)[None].to(device)))
+        batch = (torch.from_numpy(points)[None].to(device), torch.from_numpy(occupancy)[None].to(device))
+        pool.append((*batch, moved))
     return pool
 
 

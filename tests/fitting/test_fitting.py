@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+import torch
 import trimesh
 
 from splice_backends.eager import EagerBackend
@@ -119,3 +120,21 @@ def test_a_fit_that_does_not_help_on_held_out_points_gives_back_the_encoder_shap
     assert after >= before
     _, _, good = _fit(two_part_record, trained_model, steps=60)
     assert good.shape.metadata["fit_kept"] == "fitted"
+
+
+def test_moved_batches_move_the_part_and_its_targets(two_part_record, trained_model):
+    from splice_neural.data.record_query import occupancy_at
+    from splice_neural.fitting import POINT_POOL, _point_pool
+
+    config = FitConfig(points=512, moved_share=0.5, seed=3)
+    pool = _point_pool(two_part_record, config, torch.device("cpu"))
+    moved = [batch for batch in pool if batch[2] is not None]
+    assert len(moved) == round(0.5 * (POINT_POOL - 1)) and pool[-1][2] is None
+    points, occupancy, (part, shift) = moved[0]
+    assert np.isclose(float(shift.norm()), config.move_distance)
+    transforms = np.tile(np.eye(4), (two_part_record.n_parts, 1, 1))
+    transforms[part, :3, 3] = shift.numpy()
+    expected, _ = occupancy_at(two_part_record, points[0].numpy(), transforms)
+    assert np.array_equal(expected, occupancy[0].numpy() > 0.5)
+    _, _, result = _fit(two_part_record, trained_model, steps=30, moved_share=0.5)
+    assert result.final_loss < result.initial_loss
