@@ -81,7 +81,7 @@ class FitConfig:
     pose_lr: float = attrs.field(default=3e-3, validator=_finite_positive)
     pose_prior_weight: float = attrs.field(default=1.0, validator=v.ge(0.0))
     stall_steps: int = attrs.field(default=80, validator=v.ge(1))
-    moved_share: float = attrs.field(default=0.0, validator=[v.ge(0.0), v.le(1.0)])
+    moved_share: float = attrs.field(default=0.4, validator=[v.ge(0.0), v.le(1.0)])
     move_distance: float = attrs.field(default=0.15, validator=_finite_positive)
     bf16: bool = True
     seed: int = 0
