@@ -18,7 +18,10 @@ from splice_neural.checkpoint_files import WEIGHTS_FILE
 #: weights.safetensors sha256 -> share of 64³ grid samples (bundled samples) whose sign
 #: differs between bf16 and fp32 (eager backend, CPU autocast on AMX, one thread).
 MEASURED_SIGN_FLIP_RATES: dict[str, float] = {
-    # splice_neural/assets/checkpoints/default: 88 of 274,625 samples (1.1 % of the
+    # splice_neural/assets/checkpoints/default since December (the v2 run, step 8111):
+    # 6 of 274,625 samples (0.43 % of the 1,401 with |logit| < 1); largest logit change 0.16.
+    "4099c0ace7cbe882856dcb83f2a573f787a84fdf0aa1c2cf053a1c6f733c10c9": 6 / 274625,
+    # the checkpoint shipped before it: 88 of 274,625 samples (1.1 % of the
     # 8,169 samples with |logit| < 1); largest logit change 0.19.
     "ddb3ae0b3f5939ccb4f6f42537177edd5879c43b69ec30231cfee2519b0f8f9c": 88 / 274625,
     # training/v2/checkpoint (step 4802), the sample re-encoded by it: 14 of 274,625
