@@ -16,7 +16,6 @@ every step has the same parts in the same slots.
 
 from __future__ import annotations
 
-import math
 from collections import defaultdict
 from typing import Any
 
@@ -26,6 +25,7 @@ import numpy as np
 from splice_core.errors import InvalidValueError
 from splice_core.gaussian import Gaussian
 from splice_core.geometry import quaternion_to_matrix, slerp_quaternion
+from splice_core.op import finite_float
 from splice_core.part import Part
 from splice_core.shape import PartShape
 
@@ -39,12 +39,7 @@ def check_fraction(value: Any, name: str = "t") -> float:
     """``value`` as a float in [0, 1], or :class:`InvalidValueError` naming ``name``."""
     if isinstance(value, bool):
         raise InvalidValueError(f"{name}: expected a number in [0, 1], got {value!r}")
-    try:
-        number = float(value)
-    except (TypeError, ValueError) as error:
-        raise InvalidValueError(f"{name}: expected a number in [0, 1], got {value!r}") from error
-    if not math.isfinite(number):
-        raise InvalidValueError(f"{name}: must be finite, got {number}")
+    number = finite_float(name)(value)
     if not 0.0 <= number <= 1.0:
         raise InvalidValueError(f"{name}: must lie in [0, 1], got {number}")
     return number
