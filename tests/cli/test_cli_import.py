@@ -11,22 +11,11 @@ import trimesh
 from splice_apps.cli.main import main
 from splice_core.file_format import load_shape
 from splice_core.plugins import DISABLE_AUTOLOAD_ENV
-from splice_neural.model.checkpoint import save_checkpoint
-from splice_neural.train.config import TrainConfig
-from tests.tiny_models import tiny_model
 
 
 @pytest.fixture(autouse=True)
 def no_autoload(monkeypatch, one_torch_thread):
     monkeypatch.setenv(DISABLE_AUTOLOAD_ENV, "1")
-
-
-@pytest.fixture(scope="module")
-def checkpoint(tmp_path_factory) -> Path:
-    model = tiny_model(seed=4)
-    directory = tmp_path_factory.mktemp("ckpt")
-    save_checkpoint(model, TrainConfig(model=model.config), directory)
-    return directory
 
 
 def box_obj(boxes: list[tuple[str | None, list[tuple[tuple, tuple]]]]) -> str:

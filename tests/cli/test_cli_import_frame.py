@@ -23,9 +23,6 @@ from splice_core.plugins import DISABLE_AUTOLOAD_ENV
 from splice_neural.data.canonical import file_rotation
 from splice_neural.data.import_mesh import load_import_mesh
 from splice_neural.data.load_npz import load_npz
-from splice_neural.model.checkpoint import save_checkpoint
-from splice_neural.train.config import TrainConfig
-from tests.tiny_models import tiny_model
 
 #: The curated real set (see its README.md), beside the repository.
 REAL_DATA = Path(__file__).resolve().parents[3] / "shared" / "data"
@@ -40,14 +37,6 @@ pytestmark = pytest.mark.skipif(not PSB_CHAIR.is_file(), reason=f"the real set i
 @pytest.fixture(autouse=True)
 def no_autoload(monkeypatch, one_torch_thread):
     monkeypatch.setenv(DISABLE_AUTOLOAD_ENV, "1")
-
-
-@pytest.fixture(scope="module")
-def checkpoint(tmp_path_factory) -> Path:
-    model = tiny_model(seed=4)
-    directory = tmp_path_factory.mktemp("ckpt")
-    save_checkpoint(model, TrainConfig(model=model.config), directory)
-    return directory
 
 
 def write_parts_obj(npz: Path, out: Path, rotation: np.ndarray | None = None) -> Path:

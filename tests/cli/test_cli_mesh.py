@@ -13,19 +13,8 @@ from PIL import Image
 from splice_apps.cli.main import main
 from splice_core.errors import InvalidValueError
 from splice_core.file_format import load_shape
-from splice_neural.model.checkpoint import save_checkpoint
-from splice_neural.train.config import TrainConfig
-from tests.tiny_models import tiny_model
 
 REAL = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "chair" / "test"
-
-
-@pytest.fixture(scope="module")
-def checkpoint(tmp_path_factory) -> Path:
-    model = tiny_model(seed=4)
-    directory = tmp_path_factory.mktemp("ckpt")
-    save_checkpoint(model, TrainConfig(model=model.config), directory)
-    return directory
 
 
 @pytest.mark.skipif(not REAL.is_dir(), reason="the real data folder ../shared/data is not beside the checkout")
