@@ -2,11 +2,7 @@ import argparse
 import http.client
 import json
 import os
-import re
 import signal
-import subprocess
-import sys
-import time
 
 import pytest
 
@@ -15,16 +11,7 @@ from splice_apps.server import build_backend
 from splice_backends.proxy import GaussianBoxBackend
 from splice_core import InvalidValueError, save_shape
 from splice_core.samples import geometric_chair
-
-#: Runs ``splice serve`` through cmd_serve's own parser (the same function ``splice`` calls).
-SERVE = (
-    "import argparse, sys\n"
-    "from splice_apps.cli import cmd_serve\n"
-    "parser = argparse.ArgumentParser(prog='splice')\n"
-    "cmd_serve.register(parser.add_subparsers())\n"
-    "args = parser.parse_args(sys.argv[1:])\n"
-    "sys.exit(args.func(args))\n"
-)
+from tests.server.serve_process import start_serve
 
 
 def parse(*argv):
@@ -65,21 +52,13 @@ def test_without_a_checkpoint_the_backend_is_random_and_says_so_loudly(tmp_path)
 
 def test_splice_serve_runs_until_interrupted(tmp_path):
     env = {**os.environ, "SPLICE_DISABLE_PLUGIN_AUTOLOAD": "1", "PYTHONUNBUFFERED": "1"}
-    command = [sys.executable, "-c", SERVE, "serve", "--port", "0", "--backend", "proxy", "--resolution", "16",
-               "--session", str(tmp_path / "s.session.npz"), "--reference", "again=sample:chair",
-               "--no-diffusion"]  # fmt: skip
-    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    arguments = ["--port", "0", "--backend", "proxy", "--resolution", "16",
+                 "--session", str(tmp_path / "s.session.npz"), "--reference", "again=sample:chair",
+                 "--no-diffusion"]  # fmt: skip
+    process, port, token = start_serve(arguments, env)
     try:
-        url = None
-        deadline = time.monotonic() + 60
-        while url is None and time.monotonic() < deadline:
-            line = process.stdout.readline()
-            if not line:
-                break
-            url = re.search(r"http://127\.0\.0\.1:(\d+)/\?token=([\w-]+)", line)
-        assert url, f"no URL printed; stderr: {process.stderr.read() if process.poll() is not None else ''}"
-        connection = http.client.HTTPConnection("127.0.0.1", int(url.group(1)), timeout=10)
-        connection.request("GET", "/api/state", headers={"X-Splice-Token": url.group(2)})
+        connection = http.client.HTTPConnection("127.0.0.1", port, timeout=10)
+        connection.request("GET", "/api/state", headers={"X-Splice-Token": token})
         state = json.loads(connection.getresponse().read())
         connection.close()
         assert state["backend"].startswith("proxy") and state["resolution"] == 16

@@ -15,7 +15,6 @@ import re
 import signal
 import socket
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -25,16 +24,8 @@ from splice_apps.server import EditorApp, EditorServer, ServerLimits
 from splice_core import save_shape
 from splice_core.samples import geometric_chair
 from splice_core.session_file import SESSION_FORMAT
+from tests.server.serve_process import start_serve
 
-#: Runs ``splice serve`` through cmd_serve's own parser (what the ``splice`` script calls).
-SERVE = (
-    "import argparse, sys\n"
-    "from splice_apps.cli import cmd_serve\n"
-    "parser = argparse.ArgumentParser(prog='splice')\n"
-    "cmd_serve.register(parser.add_subparsers())\n"
-    "args = parser.parse_args(sys.argv[1:])\n"
-    "sys.exit(args.func(args))\n"
-)
 TIMEOUT_S = 5.0
 LIMITS = ServerLimits()
 JSON = {"Content-Type": "application/json"}
@@ -107,19 +98,11 @@ def served(tmp_path_factory):
         "OMP_NUM_THREADS": "1",
         "MKL_NUM_THREADS": "1",
     }
-    command = [sys.executable, "-c", SERVE, "serve", "--port", "0", "--backend", "proxy", "--resolution", "16",
-               "--no-diffusion", "--workspace", str(workspace)]  # fmt: skip
-    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    arguments = ["--port", "0", "--backend", "proxy", "--resolution", "16", "--no-diffusion",
+                 "--workspace", str(workspace)]  # fmt: skip
+    process, port, token = start_serve(arguments, env)
     try:
-        match = None
-        deadline = time.monotonic() + 60
-        while match is None and time.monotonic() < deadline:
-            line = process.stdout.readline()
-            if not line:
-                break
-            match = re.search(r"http://127\.0\.0\.1:(\d+)/\?token=([\w-]+)", line)
-        assert match, f"no URL printed; stderr: {process.stderr.read() if process.poll() is not None else ''}"
-        yield Served(int(match.group(1)), match.group(2), workspace, outside)
+        yield Served(port, token, workspace, outside)
     finally:
         if process.poll() is None:
             process.send_signal(signal.SIGINT)
