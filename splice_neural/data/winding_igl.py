@@ -65,21 +65,20 @@ def igl_winding_numbers(vertices: np.ndarray, faces: np.ndarray, points: np.ndar
         vertices: (V, 3) float; faces: (F, 3) int, oriented as the caller wants them
             (no repair here); points: (N, 3) float.
     """
-    points = np.ascontiguousarray(points, dtype=np.float64)
-    if len(faces) == 0 or len(points) == 0:
-        return np.zeros(len(points))
-    igl = importlib.import_module("igl")
-    vertices = np.ascontiguousarray(vertices, dtype=np.float64)
-    faces = np.ascontiguousarray(faces, dtype=np.int64)
-    return np.asarray(_fast_function(igl)(vertices, faces, points), dtype=np.float64).reshape(-1)
+    return _call_igl(_fast_function, vertices, faces, points)
 
 
 def igl_winding_numbers_exact(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray) -> np.ndarray:
     """(N,) float64 exact winding numbers (the plain sum over triangles, in C++), by libigl."""
+    return _call_igl(lambda igl: igl.winding_number, vertices, faces, points)
+
+
+def _call_igl(pick: Any, vertices: np.ndarray, faces: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """(N,) float64 from the libigl function ``pick(igl)`` on contiguous float64/int64 copies."""
     points = np.ascontiguousarray(points, dtype=np.float64)
     if len(faces) == 0 or len(points) == 0:
         return np.zeros(len(points))
     igl = importlib.import_module("igl")
     vertices = np.ascontiguousarray(vertices, dtype=np.float64)
     faces = np.ascontiguousarray(faces, dtype=np.int64)
-    return np.asarray(igl.winding_number(vertices, faces, points), dtype=np.float64).reshape(-1)
+    return np.asarray(pick(igl)(vertices, faces, points), dtype=np.float64).reshape(-1)
