@@ -17,6 +17,9 @@ from splice_neural.diffusion.model import DiffusionModel
 from splice_neural.diffusion.rescale import token_layout
 from splice_neural.diffusion.tokens import parts_from_slots
 
+#: Shape metadata key naming the category (written by ``splice data encode``).
+CATEGORY_KEY = "category"
+
 
 def generator_for(seed: int) -> torch.Generator:
     """A CPU ``torch.Generator`` seeded from any Python int (reduced mod 2**63)."""
@@ -55,5 +58,5 @@ def category_rows(model: DiffusionModel, category: str | None, n: int) -> torch.
 
 def shape_category(model: DiffusionModel, shape: PartShape, n: int = 1) -> torch.Tensor | None:
     """The rows of ``shape``'s ``category`` metadata when the model knows it, else None."""
-    name = shape.metadata.get("category")
+    name = shape.metadata.get(CATEGORY_KEY)
     return category_rows(model, name, n) if name in model.config.categories else None

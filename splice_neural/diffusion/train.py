@@ -24,7 +24,7 @@ from tqdm import tqdm
 from splice_core.errors import InvalidValueError
 from splice_core.shape import PartShape
 from splice_neural.diffusion.checkpoint import read_diffusion_config, save_diffusion
-from splice_neural.diffusion.conditioning import generator_for
+from splice_neural.diffusion.conditioning import CATEGORY_KEY, generator_for
 from splice_neural.diffusion.config import DiffusionConfig, DiffusionTrainConfig
 from splice_neural.diffusion.model import DiffusionModel
 from splice_neural.diffusion.rescale import TokenScaling
@@ -34,8 +34,6 @@ from splice_neural.diffusion.train_state import TrainState, has_train_state, loa
 from splice_neural.torch_state import torch_run_state
 
 LOG_FILE = "train_log.jsonl"
-#: Shape metadata key naming the category (written by ``splice data encode``).
-CATEGORY_KEY = "category"
 
 
 @attrs.frozen
@@ -73,6 +71,12 @@ def fit_z_std(shapes: Sequence[PartShape]) -> float:
     return std if math.isfinite(std) and std > 1e-8 else 1.0
 
 
+def stacked_slots(config: DiffusionConfig, shapes: Sequence[PartShape]) -> tuple[np.ndarray, ...]:
+    """:func:`shape_slots` of every shape, stacked: z (N, P, Z), g (N, P, 15), valid (N, P)."""
+    slots = [shape_slots(shape, config.max_parts, config.latent_dim) for shape in shapes]
+    return tuple(np.stack(arrays) for arrays in zip(*slots, strict=True))
+
+
 def training_tokens(
     model: DiffusionModel, shapes: Sequence[PartShape]
 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
@@ -80,8 +84,7 @@ def training_tokens(
     embedding rows (N,) int64 of the training set (a shape whose category the model does
     not know, or an unconditional model: the "any category" row)."""
     config = model.config
-    slots = [shape_slots(shape, config.max_parts, config.latent_dim) for shape in shapes]
-    z, g, valid = (np.stack(arrays) for arrays in zip(*slots, strict=True))
+    z, g, valid = stacked_slots(config, shapes)
     tokens = torch.from_numpy(model.scaling.to_tokens(z, g, valid)).to(torch.float32)
     rows = [shape.metadata.get(CATEGORY_KEY) for shape in shapes]
     categories = torch.tensor(
@@ -142,8 +145,7 @@ def fit_log_radius(shapes: Sequence[PartShape]) -> dict[str, float]:
 def fit_token_rms(config: DiffusionConfig, shapes: Sequence[PartShape]) -> dict[str, float]:
     """Per column group RMS of the training tokens under ``config``'s rescaling (padding included)."""
     scaling = TokenScaling.from_config(config)
-    slots = [shape_slots(shape, config.max_parts, config.latent_dim) for shape in shapes]
-    z, g, valid = (np.stack(arrays) for arrays in zip(*slots, strict=True))
+    z, g, valid = stacked_slots(config, shapes)
     return scaling.group_rms(scaling.to_tokens(z, g, valid))
 
 
