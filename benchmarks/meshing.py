@@ -2,8 +2,12 @@
 
 Measured in one run, so every comparison shares the machine's state:
 
-* seconds and field queries per mesh, dense vs coarse-to-fine, at each resolution, and
-  the IoU of the two inside-voxel sets (must be ≥ 0.995);
+* seconds and field queries per mesh at each resolution: the mesh as the CLI decodes it
+  (empty space skipped, :mod:`splice_neural.meshing.empty_space`, and coarse-to-fine from
+  16³), the previous coarse-to-fine (32³ start, fixed band 4, every level dilated, the
+  whole box asked) and a dense evaluation; the mesh's sign disagreement with the dense
+  grid (share of grid samples, must be ≤ 0.1 %, and how much of it is floaters in skipped
+  space) and the IoU of the inside-voxel sets;
 * decoder points/second: eager / TorchScript / ONNX Runtime × fp32 / bf16 (bf16 is
   torch's CPU autocast; ONNX Runtime runs fp32 only, so its bf16 entry says why it is
   missing), each backend at ``torch.get_num_threads()`` threads;
@@ -14,13 +18,21 @@ Measured in one run, so every comparison shares the machine's state:
   stages of a 64³ mesh (grid sampling, marching cubes, colouring);
 * colouring faces from grid labels vs querying face centroids: agreement and time;
 * edit-to-mesh updates at 64³: move / rotate / scale of the smallest and the largest
-  part, full re-decode vs incremental (only the stale region re-evaluated), with the
-  incremental result's error against the full re-decode.
+  part (and the largest seat and leg by label) of the sample chair (encoded by the
+  checkpoint measured) and the edit shapes (``--edit-shapes``, default partnet_3223),
+  full re-decode vs the update (:mod:`splice_neural.meshing.incremental`: the samples
+  where the edited part's attention weight exceeds the bound), and the same for the
+  previous update (the parts' ellipsoids at 3 σ + 0.06 on the previous coarse-to-fine):
+  queries, the share of the grid re-evaluated, sign flips against the full re-decode (in
+  all, and away from the surface band ``|logit| >= 0.6``), the largest logit error and
+  the IoU.
 
 The ``mesh_*`` numbers go through ``decode_mesh(follow_shape=True)`` as the CLI does (the
 decoding box, grown around parts that left it); each row says which grid was used.
 
     python benchmarks/meshing.py [--shapes 2] [--resolutions 64 128] [--dense-max 128]
+    python benchmarks/meshing.py --checkpoint training/v2/checkpoint   # another checkpoint
+    python benchmarks/meshing.py --only meshing edits   # just those sections
     python benchmarks/meshing.py --quick   # a small end-to-end run that checks the script works
 
 Timings are only meaningful on a quiet machine; ``--quick`` numbers are not results.
@@ -34,13 +46,22 @@ import json
 import time
 from pathlib import Path
 
+import attrs
 import numpy as np
 import torch
 
 from splice_core.errors import InvalidValueError, MissingDependencyError
 from splice_neural.decoding import decode_mesh, load_model, make_backend
-from splice_neural.meshing.mesh import sample_grid
+from splice_neural.meshing.coarse_to_fine import coarse_to_fine_logits
+from splice_neural.meshing.corner_grid import GridSpec, dense_logits
+from splice_neural.meshing.grid_field import GridField
 from splice_neural.metrics.iou import iou
+
+#: The coarse-to-fine settings before the 16³ start (for the "legacy" columns).
+LEGACY_C2F = {"coarse_resolution": 32, "band": 4.0, "slope_band": 0.0, "final_dilation": 1}
+#: |logit| below which a sign flip counts as inside the surface band (the update's bound).
+SURFACE_BAND = 0.6
+SECTIONS = ("throughput", "meshing", "profile", "colouring", "edits")
 
 #: Decoder variants measured for throughput, in report order.
 BACKENDS = ("eager", "torchscript", "onnx")
@@ -55,6 +76,7 @@ QUICK = {
     "matmul_size": 512,
     "edit_resolution": 32,
     "profile_points": 2048,
+    "edit_shapes": [],
 }
 
 
@@ -147,23 +169,57 @@ def colouring(backend, shape, resolution: int = 64) -> dict:
     return out
 
 
-def incremental_updates(backend, shape, resolution: int = 64) -> list[dict]:
-    """Edit-to-mesh after move / rotate / scale: full re-decode vs incremental update."""
+def legacy_grid(field, spec: GridSpec, previous=None, stale=None):
+    """The previous coarse-to-fine (:data:`LEGACY_C2F`, the whole box asked), optionally
+    reusing ``previous`` outside ``stale`` as the previous update did."""
+    wrapper = GridField(field, spec, record_labels=False, previous=previous, stale=stale)
+    grid = coarse_to_fine_logits(wrapper, spec.resolution, bounds=spec.bounds, **LEGACY_C2F)
+    return attrs.evolve(grid, queries=wrapper.queried)
+
+
+def sign_comparison(update, full) -> dict:
+    """Sign flips of ``update`` against ``full`` (same grid), the largest logit error where
+    both were evaluated, and the IoU of the inside sets."""
+    a, b = full.volume > 0, update.volume > 0
+    flips = a != b
+    both = update.evaluated & full.evaluated
+    return {
+        "sign_flips": int(flips.sum()),
+        "sign_flips_outside_band": int((flips & (np.abs(full.volume) >= SURFACE_BAND)).sum()),
+        "max_abs_logit_error": round(float(np.abs(update.volume - full.volume)[both].max(initial=0.0)), 4),
+        "iou_update_vs_full": round(iou(a, b), 5),
+    }
+
+
+def edit_picks(shape) -> dict[str, int]:
+    """Parts to edit: the smallest and largest by Gaussian volume, and the largest seat and leg by label."""
+    volumes = [float(np.prod(p.g.radii)) if p.valid else -1.0 for p in shape.parts]
+    picks = {"smallest": int(np.argmin([v if v >= 0 else np.inf for v in volumes])), "largest": int(np.argmax(volumes))}
+    for word in ("seat", "leg"):
+        labelled = [i for i, p in enumerate(shape.parts) if p.valid and word in str(p.label)]
+        if labelled:
+            picks[word] = max(labelled, key=lambda i: volumes[i])
+    return picks
+
+
+def incremental_updates(backend, shape, name: str, resolution: int = 64) -> list[dict]:
+    """Edit-to-mesh after move / rotate / scale: full re-decode vs the update, and the
+    previous update (ellipsoids at 3 σ + 0.06 on the previous coarse-to-fine)."""
     from splice_core.editor import Editor
     from splice_neural.meshing.incremental import edit_stale_region
 
-    volumes = [float(np.prod(p.g.radii)) for p in shape.parts]
-    picks = {"smallest": int(np.argmin(volumes)), "largest": int(np.argmax(volumes))}
     edits = {
         "move": {"offset": (0.06, 0.0, 0.04)},
         "rotate": {"axis": (0, 1, 0), "degrees": 20.0},
         "scale": {"factors": 1.2},
     }
+    before = decode_mesh(shape, backend, resolution=resolution)
+    spec = before.grid.spec
+    legacy_before = legacy_grid(backend.field(shape, with_attention=False), spec)
     rows = []
-    for which, index in picks.items():
+    for which, index in edit_picks(shape).items():
         for op, params in edits.items():
             editor = Editor(shape)
-            before = decode_mesh(editor.shape, backend, resolution=resolution)
             editor.apply(op, parts=index, **params)
             after = editor.shape
             start = time.perf_counter()
@@ -172,28 +228,71 @@ def incremental_updates(backend, shape, resolution: int = 64) -> list[dict]:
             start = time.perf_counter()
             update = decode_mesh(after, backend, resolution=resolution, previous=before, previous_shape=shape)
             t_update = time.perf_counter() - start
-            # On the edited shape's grid: an edit that grows it is re-decoded in full anyway.
-            stale = edit_stale_region(full.grid.spec, shape, after)
-            both = update.grid.evaluated & full.grid.evaluated & ~stale
-            a, b = full.grid.volume > 0, update.grid.volume > 0
+            field = backend.field(after, with_attention=False)
+            legacy_full = legacy_grid(field, spec)
+            stale = edit_stale_region(spec, shape, after)
+            legacy_update = legacy_grid(field, spec, previous=legacy_before, stale=stale)
             rows.append(
                 {
+                    "shape": name,
                     "part": which,
+                    "index": index,
                     "label": shape.parts[index].label,
                     "op": op,
                     "full_seconds": round(t_full, 3),
                     "full_queries": int(full.grid_queries),
                     "update_seconds": round(t_update, 3),
                     "update_queries": int(update.grid_queries),
-                    "stale_fraction": round(float(stale.mean()), 4),
-                    "max_abs_logit_error_outside_stale": round(
-                        float(np.abs(update.grid.volume - full.grid.volume)[both].max(initial=0.0)), 4
-                    ),
-                    "sign_flips": int((a != b).sum()),
-                    "iou_update_vs_full": round(iou(a, b), 5),
-                    "grid_grew": not np.array_equal(before.grid.spec.bounds, full.grid.spec.bounds),
+                    "update_share_of_full": round(update.grid_queries / max(1, full.grid_queries), 3),
+                    "grid_share_reevaluated": round(update.grid_queries / spec.size, 4),
+                    **sign_comparison(update.grid, full.grid),
+                    "legacy": {
+                        "full_queries": int(legacy_full.queries),
+                        "update_queries": int(legacy_update.queries),
+                        "grid_share_reevaluated": round(legacy_update.queries / spec.size, 4),
+                        "stale_region_share": round(float(stale.mean()), 4),
+                        **sign_comparison(legacy_update, legacy_full),
+                    },
                 }
             )
+    return rows
+
+
+def meshing_rows(backend, shape, name: str, resolutions: list[int], dense_max: int) -> list[dict]:
+    """The mesh as decoded (empty space skipped, 16³ coarse-to-fine) against the previous
+    coarse-to-fine and a dense evaluation of the same grid."""
+    from splice_neural.meshing.empty_space import empty_space
+
+    field = backend.field(shape, with_attention=False)
+    rows = []
+    for resolution in resolutions:
+        row = {"shape": name, "resolution": resolution, "backend": backend.name, "precision": backend.precision}
+        start = time.perf_counter()
+        mesh = decode_mesh(shape, backend, resolution=resolution, follow_shape=True)
+        row["mesh_seconds_with_colours"] = round(time.perf_counter() - start, 3)
+        row["mesh_queries"] = int(mesh.queries)
+        spec = mesh.grid.spec
+        row["mesh_grid_cells_per_axis"] = int(spec.resolution)
+        row["mesh_grid_bounds"] = np.round(spec.bounds, 4).tolist()
+        start = time.perf_counter()
+        legacy = legacy_grid(field, spec)
+        row["legacy_c2f_seconds"] = round(time.perf_counter() - start, 3)
+        row["legacy_c2f_queries"] = int(legacy.queries)
+        row["skipped_share_of_grid"] = round(float(empty_space(spec, shape).mean()), 4)
+        if resolution <= dense_max:
+            start = time.perf_counter()
+            dense = dense_logits(field, spec.resolution, bounds=spec.bounds)
+            row["dense_seconds"] = round(time.perf_counter() - start, 3)
+            row["dense_queries"] = int(dense.queries)
+            inside, truth = mesh.grid.volume > 0, dense.volume > 0
+            wrong = inside != truth
+            row["sign_disagreement_vs_dense"] = int(wrong.sum())
+            row["sign_disagreement_share"] = round(float(wrong.mean()), 6)
+            skipped = mesh.grid.skipped if mesh.grid.skipped is not None else np.zeros(spec.shape, bool)
+            row["of_which_floaters_in_skipped_space"] = int((wrong & skipped).sum())
+            row["legacy_sign_disagreement_vs_dense"] = int(((legacy.volume > 0) != truth).sum())
+            row["iou_mesh_vs_dense"] = round(iou(inside, truth), 5)
+        rows.append(row)
     return rows
 
 
@@ -217,6 +316,10 @@ def main() -> None:
     parser.add_argument("--shapes", type=int, default=2, help="real test shapes to mesh")
     parser.add_argument("--resolutions", type=int, nargs="+", default=[64, 128, 256])
     parser.add_argument("--dense-max", type=int, default=128, help="largest resolution meshed densely too")
+    parser.add_argument(
+        "--edit-shapes", nargs="*", default=["partnet_3223"], help="real test chairs edited besides the sample chair"
+    )
+    parser.add_argument("--only", nargs="+", choices=SECTIONS, default=list(SECTIONS), help="sections to run")
     parser.add_argument("--quick", action="store_true", help="a small run that checks the script end to end")
     args = parser.parse_args()
     sizes = {
@@ -227,64 +330,80 @@ def main() -> None:
         "matmul_size": 4096,
         "edit_resolution": 64,
         "profile_points": 16384,
+        "edit_shapes": args.edit_shapes,
     }
     if args.quick:
         sizes.update(QUICK)
 
     model = load_model(args.checkpoint)
     shapes, names = load_shapes(model, args.data, sizes["shapes"])
-    report: dict = {"threads": torch.get_num_threads(), "shapes": names, "quick": args.quick}
-    report["matmul_gflops"] = {
-        "fp32": round(matmul_rate(torch.float32, sizes["matmul_size"]), 1),
-        "bf16": round(matmul_rate(torch.bfloat16, sizes["matmul_size"]), 1),
+    report: dict = {
+        "threads": torch.get_num_threads(),
+        "checkpoint": args.checkpoint or "default",
+        "shapes": names,
+        "quick": args.quick,
     }
-    flops = decoder_flops_per_point(make_backend("eager", model=model, device="cpu"), shapes[0])
-    report["decoder_flops_per_point"] = round(flops)
-    rates, fractions, skipped = throughput(model, shapes[0], sizes["throughput_points"], flops, report["matmul_gflops"])
-    report["points_per_second"] = rates
-    report["fraction_of_peak"] = fractions
-    report["variants_not_run"] = skipped
-    report["auto_precision_here"] = make_backend("eager", model=model, device="cpu", precision="auto").precision
-
-    fastest = max(rates, key=rates.get)
+    fastest = "eager_fp32"
+    if "throughput" in args.only:
+        report["matmul_gflops"] = {
+            "fp32": round(matmul_rate(torch.float32, sizes["matmul_size"]), 1),
+            "bf16": round(matmul_rate(torch.bfloat16, sizes["matmul_size"]), 1),
+        }
+        flops = decoder_flops_per_point(make_backend("eager", model=model, device="cpu"), shapes[0])
+        report["decoder_flops_per_point"] = round(flops)
+        peaks = report["matmul_gflops"]
+        rates, fractions, skipped = throughput(model, shapes[0], sizes["throughput_points"], flops, peaks)
+        report["points_per_second"] = rates
+        report["fraction_of_peak"] = fractions
+        report["variants_not_run"] = skipped
+        report["auto_precision_here"] = make_backend("eager", model=model, device="cpu", precision="auto").precision
+        fastest = max(rates, key=rates.get)
     name, precision = fastest.rsplit("_", 1)
     backend = make_backend(name, model=model, device="cpu", precision=precision)
-    meshing = []
-    for shape, file in zip(shapes, names, strict=True):
-        field = backend.field(shape, with_attention=False)
-        for resolution in sizes["resolutions"]:
-            row = {"shape": file, "resolution": resolution, "backend": fastest}
-            grids = {}
-            for method in ("coarse_to_fine", "dense"):
-                if method == "dense" and resolution > sizes["dense_max"]:
-                    continue
-                start = time.perf_counter()
-                grid = sample_grid(field, resolution, method=method)
-                row[f"{method}_seconds"] = round(time.perf_counter() - start, 3)
-                row[f"{method}_queries"] = int(grid.queries)
-                grids[method] = grid.volume > 0
-            if "dense" in grids:
-                a, b = grids["dense"], grids["coarse_to_fine"]
-                row["iou_c2f_vs_dense"] = round(iou(a, b), 5)
-            start = time.perf_counter()
-            mesh = decode_mesh(shape, backend, resolution=resolution, follow_shape=True)
-            row["mesh_seconds_with_colours"] = round(time.perf_counter() - start, 3)
-            row["mesh_queries"] = int(mesh.queries)
-            row["mesh_grid_cells_per_axis"] = int(mesh.grid.spec.resolution)
-            row["mesh_grid_bounds"] = np.round(mesh.grid.spec.bounds, 4).tolist()
-            meshing.append(row)
-    report["meshing"] = meshing
 
-    report["profile_decoder_call"] = decoder_profile(backend, shapes[0], n=sizes["profile_points"])
-    report["colouring"] = {
-        "resolution": sizes["edit_resolution"],
-        **colouring(backend, shapes[0], sizes["edit_resolution"]),
-    }
-    report["edit_to_mesh"] = {
-        "resolution": sizes["edit_resolution"],
-        "rows": incremental_updates(backend, shapes[0], sizes["edit_resolution"]),
-    }
+    if "meshing" in args.only:
+        from splice_neural.samples import encode_sample
+
+        meshed = [("sample-chair", encode_sample(model)), *zip(names, shapes, strict=True)]
+        report["meshing"] = [
+            row
+            for file, shape in meshed
+            for row in meshing_rows(backend, shape, file, sizes["resolutions"], sizes["dense_max"])
+        ]
+    if "profile" in args.only:
+        report["profile_decoder_call"] = decoder_profile(backend, shapes[0], n=sizes["profile_points"])
+    if "colouring" in args.only:
+        report["colouring"] = {
+            "resolution": sizes["edit_resolution"],
+            **colouring(backend, shapes[0], sizes["edit_resolution"]),
+        }
+    if "edits" in args.only:
+        from splice_neural.samples import encode_sample
+
+        edit_shapes = [("sample-chair", encode_sample(model))]
+        edit_shapes += edit_targets(model, args.data, sizes["edit_shapes"])
+        report["edit_to_mesh"] = {
+            "resolution": sizes["edit_resolution"],
+            "surface_band": SURFACE_BAND,
+            "rows": [
+                row
+                for file, shape in edit_shapes
+                for row in incremental_updates(backend, shape, file, sizes["edit_resolution"])
+            ],
+        }
     print(json.dumps(report, indent=2))
+
+
+def edit_targets(model, data: str, names: list[str]) -> list[tuple[str, object]]:
+    """The named real test chairs (``chair/test/<name>.npz``) that exist, encoded by ``model``."""
+    from splice_neural.encoding import encode_file
+
+    out = []
+    for stem in names:
+        path = Path(data) / "chair" / "test" / f"{stem}.npz"
+        if path.is_file():
+            out.append((path.name, encode_file(model, path)))
+    return out
 
 
 if __name__ == "__main__":

@@ -50,9 +50,10 @@ class DecoderBackend(Protocol):
 
     Attributes:
         name: the name it is registered under.
-        attention_is_local: True when an edit can change the field only near the parts
-            it touched (their Gaussians grown to 3σ + a margin), so a mesher may re-evaluate
-            just that region; False for decoders that mix every part into every other.
+        attention_is_local: True when an edit can change the field only where the parts
+            it touched carry attention weight (decoders with the Gaussian distance bias and
+            no mixing across parts), so a mesher may re-evaluate just there; False for
+            decoders that mix every part into every other.
     """
 
     name: str

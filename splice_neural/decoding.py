@@ -82,6 +82,7 @@ def decode_mesh(
     color_at: str = "grid",
     progress: bool = False,
     follow_shape: bool = False,
+    skip_empty: bool = True,
     **meshing_options: Any,
 ) -> Any:
     """Mesh a shape's occupancy field; faces coloured by the part each point attends to.
@@ -92,9 +93,11 @@ def decode_mesh(
         resolution, method, split_parts: see :func:`splice_neural.meshing.mesh_field`.
         previous, previous_shape: the :class:`~splice_neural.meshing.MeshResult` of an
             earlier shape of the same edit session and that shape. When given (same
-            resolution and bounds, and a decoder whose attention is local), only the
-            region the edit can have changed is re-evaluated
-            (:mod:`splice_neural.meshing.incremental`).
+            resolution and bounds, a decoder whose attention is local, and a previous
+            grid that kept its part weights, as every decode with such a decoder does),
+            only the samples where the edited parts carry attention are re-evaluated
+            (:mod:`splice_neural.meshing.incremental`); otherwise the shape is decoded
+            in full.
         color_at: ``"grid"`` (default: part labels recorded while sampling, no extra
             queries), ``"faces"`` or ``"vertices"``.
         progress: show a tqdm counter of field queries on a terminal (stderr).
@@ -105,31 +108,45 @@ def decode_mesh(
             ``resolution + 1`` samples per axis when the shape needs them. False (the
             default): the fixed ``bounds`` (default the decoding box), so grids of
             different shapes line up sample for sample (what grid IoU needs).
-        meshing_options: passed to :func:`~splice_neural.meshing.mesh_field`.
+        skip_empty: do not ask the decoder about space no part reaches (beyond 5 σ of
+            every part, :mod:`splice_neural.meshing.empty_space`): those samples are
+            ``EMPTY_LOGIT``. False: the network's own field everywhere, floaters far from
+            the parts included.
+        meshing_options: passed to :func:`~splice_neural.meshing.mesh_field`
+            (``weight_bound`` sets the incremental update's bound).
     Returns:
         :class:`splice_neural.meshing.MeshResult` (``.mesh`` is a ``trimesh.Trimesh``).
     """
     from splice_neural.meshing import mesh_field
     from splice_neural.meshing.corner_grid import as_bounds
-    from splice_neural.meshing.incremental import edit_stale_region
+    from splice_neural.meshing.incremental import edit_columns
 
     if shape.n_valid == 0:
         raise InvalidValueError("the shape has no valid parts to decode")
     options = dict(meshing_options)
     grid_options = _grid_options(
-        shape, resolution, method, options.pop("bounds", None), options.pop("coarse_resolution", None), follow_shape
+        shape,
+        resolution,
+        method,
+        options.pop("bounds", None),
+        options.pop("coarse_resolution", None),
+        follow_shape,
+        skip_empty,
     )
-    reuse: dict[str, Any] = {}
+    local = bool(getattr(backend, "attention_is_local", False))
+    # Keep the part weights so that the next edit can be an update.
+    reuse: dict[str, Any] = {"record_weights": local}
     grid = getattr(previous, "grid", None)
     if (
         grid is not None
         and previous_shape is not None
+        and local
+        and grid.weights is not None
         and grid.spec.resolution == grid_options["resolution"]
         and (grid.labels is not None or color_at != "grid")
-        and getattr(backend, "attention_is_local", False)
         and np.array_equal(as_bounds(grid_options["bounds"]), grid.spec.bounds)
     ):
-        reuse = {"previous": grid, "stale": edit_stale_region(grid.spec, previous_shape, shape)}
+        reuse.update(previous=grid, edit=edit_columns(previous_shape, shape))
     field = backend.field(shape, with_attention=True)
     bar = None
     if progress:
@@ -166,28 +183,38 @@ def _grid_options(
     bounds: Any | None,
     coarse_resolution: int | None,
     follow_shape: bool,
+    skip_empty: bool,
 ) -> dict[str, Any]:
     """``resolution``, ``bounds``, ``coarse_resolution`` and ``skip`` for :func:`mesh_field`:
-    the grid that follows the shape, else ``bounds`` (default: the decoding box)."""
-    from splice_neural.meshing.coarse_to_fine import DEFAULT_COARSE_RESOLUTION
-    from splice_neural.meshing.corner_grid import DEFAULT_BOUNDS
+    the grid that follows the shape, else ``bounds`` (default: the decoding box); ``skip``
+    marks what no part reaches (``skip_empty``) and, on a grown grid, what lies beyond the
+    decoding box away from the parts that left it."""
+    from splice_neural.meshing.coarse_to_fine import coarse_start
+    from splice_neural.meshing.corner_grid import DEFAULT_BOUNDS, GridSpec
+    from splice_neural.meshing.empty_space import empty_space
     from splice_neural.meshing.shape_grid import plan_grid, unreachable
 
-    coarse = DEFAULT_COARSE_RESOLUTION if coarse_resolution is None else coarse_resolution
+    coarse = coarse_start(resolution) if coarse_resolution is None else coarse_resolution
     if bounds is not None and follow_shape:
         raise InvalidValueError("give bounds or follow_shape=True, not both")
-    if not follow_shape:
-        return {
-            "resolution": resolution,
-            "bounds": DEFAULT_BOUNDS if bounds is None else bounds,
-            "coarse_resolution": coarse,
-        }
-    plan = plan_grid(shape, resolution, coarse_resolution=coarse, method=method)
-    if not plan.grown:
-        return {"resolution": resolution, "bounds": DEFAULT_BOUNDS, "coarse_resolution": coarse}
-    return {
-        "resolution": plan.resolution,
-        "bounds": plan.bounds,
-        "coarse_resolution": plan.coarse_resolution,
-        "skip": unreachable(plan.spec, plan.escaping),
+    options: dict[str, Any] = {
+        "resolution": resolution,
+        "bounds": DEFAULT_BOUNDS if bounds is None else bounds,
+        "coarse_resolution": coarse,
     }
+    skip = None
+    if follow_shape:
+        plan = plan_grid(shape, resolution, coarse_resolution=coarse, method=method)
+        if plan.grown:
+            options = {
+                "resolution": plan.resolution,
+                "bounds": plan.bounds,
+                "coarse_resolution": plan.coarse_resolution,
+            }
+            skip = unreachable(plan.spec, plan.escaping)
+    if skip_empty:
+        empty = empty_space(GridSpec(bounds=options["bounds"], resolution=options["resolution"]), shape)
+        skip = empty if skip is None else skip | empty
+    if skip is not None:
+        options["skip"] = skip
+    return options

@@ -18,6 +18,30 @@ subdivision (``band_decay``), as the cells do.
 Inactive cells have all corners beyond the band on one side, so their interpolated
 values cannot cross the level: the fine volume has the same surface as a dense
 evaluation wherever the band assumption holds.
+
+The band follows the field's own slope. A fixed band has to be set for the steepest
+field it will meet: on the analytic thin legs of the tests (1 logit per 128³ voxel) a
+16³ start needs 7 logits, and the networks' fields are soft (on the checkpoint shipped
+before v2, 13-45 % of the decoding box lies within 4 logits of the surface), so such a
+band marks most of the box. So a cell's band is the larger of ``band`` (halving per
+level) and ``slope_band * g * sqrt(3) / 2``, with ``g`` the largest central-difference
+gradient (logits per cell) at the cell's corners: the Lipschitz rule above with the
+slope measured where it matters, at half weight (``slope_band = 1`` would be the rule
+itself for a field whose slope is what the corners see). Where the field is flat (deep
+inside or far outside) only straddling cells refine; where it slopes towards the
+level, the band widens with it.
+
+The defaults (16³ start, ``band`` 1 halving per level, ``slope_band`` 0.5, one cell of
+dilation at every level but the last and none at the last, where a surface that no
+corner of a cell two fine voxels wide sees is a sub-voxel feature) are measured
+(``benchmarks/meshing.py``): on the sample chair and real test chairs partnet_2320,
+3223 and 37107, on the checkpoint shipped before v2 and on v2, at 64³ and 128³, the
+decoded grid disagrees in sign with a dense one at no more than 30 of the 2.1 M samples
+of a 128³ grid (0.0014 %) besides the floaters :mod:`.empty_space` skips, and asks
+0.38-0.55 times the queries of the previous 32³ start with a fixed band of 4 (which
+also dilated its last level). An 8³ start lost a whole part of the v2 sample chair
+(v2 at step 4802, 0.97 % of the 64³ grid); the analytic legs stay whole
+(``tests/meshing``).
 """
 
 from __future__ import annotations
@@ -37,9 +61,30 @@ from splice_neural.meshing.corner_grid import (
 from splice_neural.meshing.field import DEFAULT_BATCH_SIZE, FieldFn
 
 #: Coarsest grid (cells per axis) unless the caller says otherwise.
-DEFAULT_COARSE_RESOLUTION = 32
-#: Logit band at the coarsest level (probabilities 0.018 .. 0.982).
-DEFAULT_BAND = 4.0
+DEFAULT_COARSE_RESOLUTION = 16
+#: Least logit band at the coarsest level (probabilities 0.27 .. 0.73); halves per level.
+DEFAULT_BAND = 1.0
+#: Weight of the cell's own slope in its band (see module notes).
+DEFAULT_SLOPE_BAND = 0.5
+#: Cells by which the marked set grows at every level but the last, and at the last.
+DEFAULT_DILATION = 1
+DEFAULT_FINAL_DILATION = 0
+
+
+#: Grids of up to this many cells whose resolution does not nest with the 16³ start are
+#: sampled densely, as the earlier 32³ start did with every grid of up to 32 cells.
+DENSE_UP_TO = 32
+
+
+def coarse_start(resolution: int) -> int:
+    """The first, fully evaluated level for a ``resolution`` grid when the caller names
+    none: :data:`DEFAULT_COARSE_RESOLUTION` where ``resolution`` is it times a power of
+    two; else ``resolution`` itself up to :data:`DENSE_UP_TO` (a dense grid); else the
+    default, which :func:`coarse_to_fine_logits` refuses with a message."""
+    ratio, rest = divmod(int(resolution), DEFAULT_COARSE_RESOLUTION)
+    if ratio >= 1 and not rest and not ratio & (ratio - 1):
+        return DEFAULT_COARSE_RESOLUTION
+    return int(resolution) if resolution <= DENSE_UP_TO else DEFAULT_COARSE_RESOLUTION
 
 
 def upsample_trilinear(volume: np.ndarray) -> np.ndarray:
@@ -67,7 +112,8 @@ def active_cells(volume: np.ndarray, level: float, band: float) -> np.ndarray:
     Args:
         volume: (n+1, m+1, l+1) corner samples.
         level: iso-level.
-        band: non-negative margin; 0 selects exactly the cells that straddle ``level``.
+        band: non-negative margin, a number or one per cell ((n, m, l)); 0 selects
+            exactly the cells that straddle ``level``.
     Returns:
         (n, m, l) bool, True where ``min(corners) <= level + band`` and
         ``max(corners) >= level - band``.
@@ -85,6 +131,25 @@ def active_cells(volume: np.ndarray, level: float, band: float) -> np.ndarray:
     low = np.minimum.reduce(corners)
     high = np.maximum.reduce(corners)
     return (low <= level + band) & (high >= level - band)
+
+
+def cell_slope(volume: np.ndarray) -> np.ndarray:
+    """Steepest corner gradient of each cell.
+
+    Args:
+        volume: (n+1, m+1, l+1) corner samples.
+    Returns:
+        (n, m, l) float32: per cell, the largest central-difference gradient magnitude
+        (logits per cell) at its eight corners (one-sided on the grid's faces).
+    """
+    squared = np.zeros(volume.shape, dtype=np.float32)
+    for axis in range(3):
+        squared += np.gradient(volume.astype(np.float32), axis=axis) ** 2
+    magnitude = np.sqrt(squared)
+    n, m, l = (size - 1 for size in volume.shape)
+    return np.maximum.reduce(
+        [magnitude[dx : dx + n, dy : dy + m, dz : dz + l] for dx in (0, 1) for dy in (0, 1) for dz in (0, 1)]
+    )
 
 
 def cell_samples(cells: np.ndarray) -> np.ndarray:
@@ -107,14 +172,11 @@ def cell_samples(cells: np.ndarray) -> np.ndarray:
 
 def _levels(resolution: int, coarse_resolution: int) -> int:
     if int(coarse_resolution) != coarse_resolution or coarse_resolution < 1:
-        raise InvalidValueError(
-            f"coarse_resolution must be a positive integer, got {coarse_resolution!r}"
-        )
+        raise InvalidValueError(f"coarse_resolution must be a positive integer, got {coarse_resolution!r}")
     ratio, rest = divmod(int(resolution), int(coarse_resolution))
     if rest or ratio < 1 or ratio & (ratio - 1):
         raise InvalidValueError(
-            f"resolution ({resolution}) must be coarse_resolution ({coarse_resolution}) "
-            "times a power of two"
+            f"resolution ({resolution}) must be coarse_resolution ({coarse_resolution}) times a power of two"
         )
     return ratio.bit_length() - 1
 
@@ -128,8 +190,10 @@ def coarse_to_fine_logits(
     coarse_resolution: int = DEFAULT_COARSE_RESOLUTION,
     band: float = DEFAULT_BAND,
     band_decay: float = 0.5,
-    dilation: int = 1,
+    dilation: int = DEFAULT_DILATION,
     batch_size: int = DEFAULT_BATCH_SIZE,
+    final_dilation: int = DEFAULT_FINAL_DILATION,
+    slope_band: float = DEFAULT_SLOPE_BAND,
 ) -> GridLogits:
     """Evaluate a field on the ``resolution`` grid, querying only near the surface.
 
@@ -140,11 +204,16 @@ def coarse_to_fine_logits(
         level: iso-level in logits (0 = probability 0.5).
         coarse_resolution: cells per axis of the first, fully evaluated grid. When it
             equals ``resolution`` this is a dense evaluation.
-        band: logit margin around ``level`` at the coarsest level (see module notes).
+        band: least logit margin around ``level`` at the coarsest level (see module notes).
         band_decay: factor applied to the band at each subdivision (0.5 tracks the
             halving cell size; 1.0 keeps it fixed).
-        dilation: cells by which the marked set grows at each level (26-neighbourhood).
+        dilation: cells by which the marked set grows (26-neighbourhood) at every
+            subdivision but the last.
         batch_size: points per field call.
+        final_dilation: the same for the last subdivision (the one that makes the
+            ``resolution`` grid); 0 by default, see the module notes.
+        slope_band: each cell's band is at least this times its steepest corner
+            gradient times ``sqrt(3) / 2``; 0 keeps the band fixed (plain banded MISE).
     Returns:
         :class:`~splice_neural.meshing.corner_grid.GridLogits` on the ``resolution`` grid, with
         ``queries`` the number of field queries over all levels.
@@ -152,19 +221,26 @@ def coarse_to_fine_logits(
         InvalidValueError: resolutions that do not nest, negative band or dilation.
     """
     steps = _levels(resolution, coarse_resolution)
-    if not band >= 0 or not band_decay >= 0:
-        raise InvalidValueError(f"band and band_decay must be >= 0, got {band!r}, {band_decay!r}")
-    if int(dilation) != dilation or dilation < 0:
-        raise InvalidValueError(f"dilation must be a non-negative integer, got {dilation!r}")
+    if not band >= 0 or not band_decay >= 0 or not slope_band >= 0:
+        raise InvalidValueError(
+            f"band, band_decay and slope_band must be >= 0, got {band!r}, {band_decay!r}, {slope_band!r}"
+        )
+    for name, value in (("dilation", dilation), ("final_dilation", final_dilation)):
+        if int(value) != value or value < 0:
+            raise InvalidValueError(f"{name} must be a non-negative integer, got {value!r}")
 
     coarse = dense_logits(field_fn, coarse_resolution, bounds=bounds, batch_size=batch_size)
     spec, volume, evaluated, queries = coarse.spec, coarse.volume, coarse.evaluated, coarse.queries
     structure = np.ones((3, 3, 3), dtype=bool)
 
     for step in range(steps):
-        cells = active_cells(volume, level, band * band_decay**step)
-        if dilation and cells.any():
-            cells = ndimage.binary_dilation(cells, structure=structure, iterations=int(dilation))
+        margin = band * band_decay**step
+        if slope_band:
+            margin = np.maximum(margin, slope_band * (np.sqrt(3.0) / 2.0) * cell_slope(volume))
+        cells = active_cells(volume, level, margin)
+        grow = int(final_dilation if step == steps - 1 else dilation)
+        if grow and cells.any():
+            cells = ndimage.binary_dilation(cells, structure=structure, iterations=grow)
         spec = GridSpec(bounds=spec.bounds, resolution=2 * spec.resolution)
         volume = upsample_trilinear(volume)
         known = np.zeros(spec.shape, dtype=bool)

@@ -17,6 +17,7 @@ import numpy as np
 from splice_core.backend import DECODING_BOX
 from splice_core.errors import InvalidValueError
 from splice_neural.meshing.field import DEFAULT_BATCH_SIZE, FieldFn, evaluate_field
+from splice_neural.meshing.sample_weights import SampleWeights
 
 #: Default box: the decoding box, a little larger than the [-0.5, 0.5]³ that normalised
 #: shapes live in, so surfaces close inside the grid.
@@ -49,9 +50,7 @@ def as_bounds(bounds: BoundsLike) -> np.ndarray:
     if arr.shape != (2, 3):
         raise InvalidValueError(f"bounds must be (lo, hi) or shape (2, 3), got shape {arr.shape}")
     if not np.all(np.isfinite(arr)) or np.any(arr[1] <= arr[0]):
-        raise InvalidValueError(
-            f"bounds must be finite with lo < hi on every axis, got {arr.tolist()}"
-        )
+        raise InvalidValueError(f"bounds must be finite with lo < hi on every axis, got {arr.tolist()}")
     return arr
 
 
@@ -122,6 +121,10 @@ class GridLogits:
         queries: number of points the field was asked for.
         labels: ``spec.shape`` int16 part index per evaluated sample (argmax of the
             field's part weights; -1 where unknown), when recorded; else None.
+        skipped: ``spec.shape`` bool, samples set to ``EMPTY_LOGIT`` without asking the
+            field (no part reaches them), when the sampler skipped any; else None.
+        weights: the part weights at the queried samples
+            (:class:`~splice_neural.meshing.sample_weights.SampleWeights`), when recorded.
     """
 
     spec: GridSpec
@@ -129,6 +132,8 @@ class GridLogits:
     evaluated: np.ndarray
     queries: int
     labels: np.ndarray | None = None
+    skipped: np.ndarray | None = None
+    weights: SampleWeights | None = None
 
 
 def evaluate_on_grid(
@@ -153,9 +158,7 @@ def evaluate_on_grid(
     step = max(1, int(batch_size))
     for start in range(0, index.size, step):
         part = index[start : start + step]
-        out[start : start + part.size] = evaluate_field(
-            field_fn, spec.points(part), batch_size=batch_size
-        ).logits
+        out[start : start + part.size] = evaluate_field(field_fn, spec.points(part), batch_size=batch_size).logits
     return out
 
 

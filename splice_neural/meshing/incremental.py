@@ -2,77 +2,137 @@
 
 An edit replaces some parts (moved, rotated, scaled, copied, deleted, mixed in) and
 shares the rest with the shape before it (parts are immutable, so "unchanged" is object
-identity). The decoder's attention carries a learned Gaussian distance bias
-(``attention_gaussian_bias``): part ``i``'s weight at ``x`` falls like
-``exp(-w d_i(x)^2)`` with the Mahalanobis distance ``d_i`` to its Gaussian. So the
-field can only change materially near the replaced parts, before and after the edit.
+identity). Where can the decoder's output change?
 
-The stale region is the union, over every replaced part (old and new versions), of its
-ellipsoid grown to radii ``scale * r + margin`` (``r`` the Gaussian's standard
-deviations): ``scale`` covers the decay of the attention bias, ``margin`` (world units)
-keeps thin parts' regions from collapsing to slivers. Every sample outside it keeps its
-previous logit; inside it the sampler runs as usual (coarse-to-fine decisions included).
+**What bounds the change: the edited parts' attention weight.** Each attention head
+outputs ``o = Σ_p a_p v_p``. Replacing part ``e`` (weight ``a_e`` and value ``v_e``
+before, ``a'_e`` and ``v'_e`` after) leaves the other parts' scores alone, so their
+weights only renormalise, ``a'_p = a_p (1 - a'_e) / (1 - a_e)``, and
 
-The error bound is empirical, not analytic: softmax attention renormalises over all
-parts, so a far-away sample still moves by the removed part's residual weight there.
-``benchmarks/meshing.py`` measures, against a full re-decode, the largest logit change
-outside the stale region, how many grid samples change sign, and the IoU of the two
-meshes' volumes. Without the Gaussian bias (the paper's plain decoder) attention is not
-local and an update is only approximate: use a full decode there
-(the backend's ``attention_is_local``).
+    o' - o = a'_e (v'_e - ō) - a_e (v_e - ō),   ō = Σ_{p≠e} a_p v_p / (1 - a_e),
+
+so ``|o' - o| <= (a_e + a'_e) · max_p |v_p - ō|``: the change is linear in the edited
+part's weight, before and after. The layers above are a fixed function of ``o`` (and
+of the first layer's change), so ``|Δlogit(x)|`` is at most some constant times
+``max(a_e(x), a'_e(x))``. An analytic constant (Lipschitz bounds through four blocks)
+would be useless, so it is measured: on the checkpoint shipped before v2 and on v2
+(at training steps 4802 and 8111), for move (0.06, 0, 0.04), rotate 20° about y and
+scale ×1.2 of the smallest and the largest part of the sample chair and of real chairs
+partnet_2320 and partnet_3223 (54 edits, dense 64³ grids before and after, weights as
+the field returns them: the mean over heads and layers), the largest logit change at
+samples where that weight stays ``<= w`` is 1.18 for ``w = 0.01``, **0.59 for w = 0.005**
+(the default) and 0.21 for ``w = 0.002``. So outside
+``{x : a_e(x) > w or a'_e(x) > w}`` a sample's sign can only flip inside the surface
+band ``|logit| < 0.6``.
+
+Why not the Gaussians: the old rule here (the edited parts' ellipsoids at 3 σ + 0.06)
+was unsound, because the distance bias is weak (``w_h`` ≈ 0.2-0.3, see
+:mod:`.empty_space`) and softmax lets a part carry weight far from its ellipsoid: on
+real chair partnet_3223 up to 642 samples of the 64³ grid changed sign outside it (a
+seat move; the largest logit error was 7.9), 919 after scaling the sample chair's seat
+(``benchmarks/meshing.py``, the ``legacy`` columns). And a big part's weight does reach
+far: the seat's exceeds 0.005 over 36-69 % of the grid, partnet_3223's back on v2 over
+99.9 %; the region is genuinely large, but only the samples the sampler needs there
+(near the surface) cost a query.
+
+**How the weights are known without querying everything.** Before the edit: the
+previous grid keeps the part weights of every sample it queried
+(:class:`~splice_neural.meshing.sample_weights.SampleWeights`), so ``a_e`` is exact at
+every reusable sample. After the edit: ``a'_e`` is known only where the new field is
+queried, so the region is found by a flood fill. Seeds: reusable samples where
+``a_e > w``, and those inside the added parts' ellipsoids at ``CORE_SIGMAS`` σ
+(``+ CORE_MARGIN``), where their weight is surely high. A stale sample is queried only
+when the sampler asks for it (after a move the old surface's samples are not asked
+again and cost nothing), except on the sampler's first level and where the last
+sampler run relied on it, which are queried at once.
+Every queried sample with ``a'_e > w`` makes its reusable neighbours stale: on every
+level of the sampler, that level's samples within one of its cells (on the finest, the
+26 adjacent samples); the first level is how the fill crosses empty space, and each
+finer level is reached from the one above, since the sampler asks a cell's samples only
+after its corners. The sampler runs again while a sample it answered from the old field
+turned stale (only the numpy work repeats: answers are remembered).
+Why a fill finds the region: the weight has no isolated maxima at grid scale (on the
+same 54 edits, a sample's weight exceeds the largest of its 26 neighbours' by at most
+a factor 1.93, and at 99.99 % of samples by at most 1.04), so ``{a'_e > w}`` is reached
+from the part's core through ever heavier samples. That is measured, not proven: the check
+is that the result matches a full re-decode (``benchmarks/meshing.py``;
+``tests/meshing/test_incremental_checkpoint.py`` on the shipped checkpoint).
+
+Without the Gaussian bias (the paper's plain decoder) the backend reports
+``attention_is_local`` False and :func:`~splice_neural.decoding.decode_mesh` decodes in
+full. :func:`edit_stale_region` (a fixed analytic region) remains for fields known to
+be local, such as the analytic test fields.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 
+import attrs
 import numpy as np
 
-from splice_core.gaussian import Gaussian
 from splice_core.part import Part
 from splice_core.shape import PartShape
-from splice_neural.meshing.corner_grid import GridSpec
+from splice_neural.meshing.corner_grid import GridLogits, GridSpec
+from splice_neural.meshing.ellipsoid import ellipsoid_mask
+from splice_neural.meshing.grid_field import GridField
 
-#: Grown ellipsoid radii are ``DEFAULT_SCALE * r + DEFAULT_MARGIN``.
+__all__ = [
+    "CORE_MARGIN",
+    "CORE_SIGMAS",
+    "DEFAULT_MARGIN",
+    "DEFAULT_SCALE",
+    "DEFAULT_WEIGHT_BOUND",
+    "EditColumns",
+    "edit_columns",
+    "edit_stale_region",
+    "ellipsoid_mask",
+    "replaced_parts",
+    "resample_after_edit",
+    "stale_region",
+]
+
+#: A sample keeps its previous logit while the edited parts' weight there (before and
+#: after) stays at or below this (see module notes: logit change <= 0.59 measured).
+DEFAULT_WEIGHT_BOUND = 0.005
+#: Seeds of the flood fill: the added parts' ellipsoids at CORE_SIGMAS σ + CORE_MARGIN.
+CORE_SIGMAS = 3.0
+CORE_MARGIN = 0.02
+#: Sampler runs before giving up and re-querying everything the sampler asks for.
+MAX_ROUNDS = 8
+#: The analytic region of :func:`edit_stale_region`: radii ``DEFAULT_SCALE * r + DEFAULT_MARGIN``.
 DEFAULT_SCALE = 3.0
 DEFAULT_MARGIN = 0.06
 
 
+@attrs.frozen
+class EditColumns:
+    """Which attention columns an edit touched.
+
+    Attributes:
+        removed: indices (in the shape before) of valid parts the shape after no longer shares.
+        added: indices (in the shape after) of valid parts new in it.
+        added_parts: those parts, for their ellipsoids.
+    """
+
+    removed: tuple[int, ...]
+    added: tuple[int, ...]
+    added_parts: tuple[Part, ...]
+
+
+def edit_columns(before: PartShape, after: PartShape) -> EditColumns:
+    """The parts an edit replaced, by identity (an edit shares the parts it leaves alone)."""
+    old_ids = {id(p) for p in before.parts if p.valid}
+    new_ids = {id(p) for p in after.parts if p.valid}
+    removed = tuple(i for i, p in enumerate(before.parts) if p.valid and id(p) not in new_ids)
+    added = tuple(i for i, p in enumerate(after.parts) if p.valid and id(p) not in old_ids)
+    return EditColumns(removed=removed, added=added, added_parts=tuple(after.parts[i] for i in added))
+
+
 def replaced_parts(before: PartShape, after: PartShape) -> tuple[list[Part], list[Part]]:
-    """Valid parts of ``before`` that ``after`` no longer shares, and valid parts new in ``after``.
-
-    Parts are compared by identity: an edit shares the parts it leaves alone.
-    """
-    old = [p for p in before.parts if p.valid]
-    new = [p for p in after.parts if p.valid]
-    old_ids = {id(p) for p in old}
-    new_ids = {id(p) for p in new}
-    return [p for p in old if id(p) not in new_ids], [p for p in new if id(p) not in old_ids]
-
-
-def ellipsoid_mask(
-    spec: GridSpec, gaussian: Gaussian, scale: float = DEFAULT_SCALE, margin: float = DEFAULT_MARGIN
-) -> np.ndarray:
-    """Samples of ``spec`` inside the Gaussian's ellipsoid with radii ``scale * r + margin``.
-
-    Only the ellipsoid's bounding box is visited, so the cost is its volume, not the grid's.
-
-    Returns:
-        ``spec.shape`` bool.
-    """
-    radii = scale * gaussian.radii + margin
-    rotation = gaussian.rotation
-    half = np.sqrt((rotation**2) @ (radii**2))  # half-extent of the rotated ellipsoid's box
-    lo, step, n = spec.bounds[0], spec.spacing, spec.shape[0]
-    first = np.clip(np.floor((gaussian.center - half - lo) / step).astype(int), 0, n - 1)
-    last = np.clip(np.ceil((gaussian.center + half - lo) / step).astype(int), 0, n - 1)
-    out = np.zeros(spec.shape, dtype=bool)
-    axes = [lo[k] + step[k] * np.arange(first[k], last[k] + 1) for k in range(3)]
-    points = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1) - gaussian.center
-    local = points @ rotation / radii
-    inside = np.einsum("...k,...k->...", local, local) <= 1.0
-    out[first[0] : last[0] + 1, first[1] : last[1] + 1, first[2] : last[2] + 1] = inside
-    return out
+    """Valid parts of ``before`` that ``after`` no longer shares, and valid parts new in ``after``."""
+    columns = edit_columns(before, after)
+    return [before.parts[i] for i in columns.removed], list(columns.added_parts)
 
 
 def stale_region(
@@ -81,7 +141,7 @@ def stale_region(
     scale: float = DEFAULT_SCALE,
     margin: float = DEFAULT_MARGIN,
 ) -> np.ndarray:
-    """``spec.shape`` bool: samples within reach of any of ``parts`` (see module notes)."""
+    """``spec.shape`` bool: samples inside any of ``parts``' ellipsoids at ``scale`` σ + ``margin``."""
     out = np.zeros(spec.shape, dtype=bool)
     for part in parts:
         out |= ellipsoid_mask(spec, part.g, scale=scale, margin=margin)
@@ -95,6 +155,141 @@ def edit_stale_region(
     scale: float = DEFAULT_SCALE,
     margin: float = DEFAULT_MARGIN,
 ) -> np.ndarray:
-    """Where the field of ``after`` may differ from that of ``before`` on grid ``spec``."""
+    """The fixed analytic region (replaced parts' ellipsoids, before and after).
+
+    Sound only for fields whose parts act locally by construction (the analytic test
+    fields); a network's update goes through :func:`resample_after_edit`.
+    """
     removed, added = replaced_parts(before, after)
     return stale_region(spec, [*removed, *added], scale=scale, margin=margin)
+
+
+#: (64, 3) steps: the lattice points of one level around a sample lie at these multiples
+#: of its spacing from the lattice point below the sample.
+_LATTICE_STEPS = np.stack(np.meshgrid(*([np.arange(-1, 3)] * 3), indexing="ij"), axis=-1).reshape(-1, 3)
+#: Samples per chunk when listing neighbours (bounds the (chunk, 64, 3) temporaries).
+_CHUNK = 4096
+
+
+def neighbours(spec: GridSpec, flat: np.ndarray, lattice_step: int) -> np.ndarray:
+    """Flat indices of the samples next to (K,) ``flat`` on every sampler level: for each
+    spacing ``s`` in 1, 2, 4, ... ``lattice_step`` (the coarsest level's), the samples on
+    that level's lattice (indices divisible by ``s`` on every axis) within ``s`` of the
+    sample on each axis. ``s = 1`` is the 26 adjacent samples; the coarser levels are how
+    a fill reaches samples whose fine neighbours were never evaluated (a coarse-to-fine
+    level refined there without the next). Unique, inside the grid."""
+    flat = np.asarray(flat, np.int64).reshape(-1)
+    spacings = [1]
+    while spacings[-1] * 2 <= max(1, int(lattice_step)):
+        spacings.append(spacings[-1] * 2)
+    found = [
+        _neighbours(spec, flat[i : i + _CHUNK], spacing) for i in range(0, flat.size, _CHUNK) for spacing in spacings
+    ]
+    return np.unique(np.concatenate(found)) if found else flat
+
+
+def _neighbours(spec: GridSpec, flat: np.ndarray, spacing: int) -> np.ndarray:
+    n = spec.shape[0]
+    ijk = np.stack(np.unravel_index(flat, spec.shape), axis=1)
+    below = (ijk // spacing) * spacing
+    lattice = below[:, None, :] + spacing * _LATTICE_STEPS[None]  # (K, 64, 3)
+    near = np.all(np.abs(lattice - ijk[:, None, :]) <= spacing, axis=2)
+    cand = lattice[near]
+    cand = cand[np.all((cand >= 0) & (cand < n), axis=1)]
+    return np.unique(np.ravel_multi_index(cand.T, spec.shape))
+
+
+def resample_after_edit(
+    wrapper: GridField,
+    sample: Callable[[GridField], GridLogits],
+    previous: GridLogits,
+    columns: EditColumns,
+    *,
+    lattice_step: int,
+    weight_bound: float = DEFAULT_WEIGHT_BOUND,
+) -> GridLogits:
+    """Sample the edited shape's field, reusing ``previous`` where the edit cannot reach.
+
+    Stale samples are queried only when the sampler asks for them (the old surface's
+    samples, no longer needed after a move, cost nothing), except on the first level's
+    lattice, which is queried at once so that the fill can cross empty space.
+
+    Args:
+        wrapper: the new field over the final grid, built with ``previous``, an all-False
+            ``stale``, ``track=list(columns.added)`` and ``record_weights``.
+        sample: runs the sampler (dense or coarse-to-fine) over ``wrapper``.
+        previous: the grid before the edit, with ``weights``.
+        columns: what the edit replaced (:func:`edit_columns`).
+        lattice_step: fine samples per cell of the sampler's first (fully evaluated)
+            level; 1 for a dense grid.
+        weight_bound: ``w`` of the module notes.
+    Returns:
+        The sampler's last :class:`GridLogits` (what a full decode would return, up to the
+        bound of the module notes).
+    """
+    spec = wrapper.spec
+    reusable = wrapper.from_previous.reshape(-1)
+    old_weight = previous.weights.columns_sum(list(columns.removed), spec.size)
+    # A reusable sample without a weight row is one nothing is known about: stale.
+    seeds = reusable & ((old_weight > weight_bound) | ~previous.weights.known(spec.size))
+    for part in columns.added_parts:
+        seeds |= reusable & ellipsoid_mask(spec, part.g, scale=CORE_SIGMAS, margin=CORE_MARGIN).reshape(-1)
+    fill = _Fill(wrapper, lattice_step, weight_bound)
+    fill.mark_stale(np.flatnonzero(seeds))
+    for _ in range(MAX_ROUNDS):
+        wrapper.answered_from_previous[...] = False
+        grid = sample(wrapper)
+        stale = fill.expand()
+        # Done when no sample the run relied on turned stale: a rerun would repeat it.
+        if not wrapper.answered_from_previous.reshape(-1)[stale].any():
+            return grid
+    # The fill did not settle: nothing answers from the old field any more.
+    wrapper.invalidate(np.flatnonzero(wrapper.from_previous.reshape(-1)))
+    return sample(wrapper)
+
+
+class _Fill:
+    """The flood fill of :func:`resample_after_edit` over one wrapper's samples."""
+
+    def __init__(self, wrapper: GridField, lattice_step: int, weight_bound: float) -> None:
+        self.wrapper, self.step, self.bound = wrapper, int(lattice_step), weight_bound
+        spec = wrapper.spec
+        on_lattice = np.zeros(spec.shape, dtype=bool)
+        on_lattice[:: self.step, :: self.step, :: self.step] = True
+        self.lattice = on_lattice.reshape(-1)
+        self.expanded = np.zeros(spec.size, dtype=bool)  # hot samples whose neighbours are stale
+
+    def mark_stale(self, flat: np.ndarray) -> None:
+        """Samples ``flat`` no longer answer from the old field. Those on the first
+        level's lattice, and those the last sampler run relied on (it will ask them
+        again), are queried now and the fill continues from the hot ones; the rest are
+        queried if and when the sampler asks."""
+        used = self.wrapper.answered_from_previous.reshape(-1)
+        while flat.size:
+            now = flat[self.lattice[flat] | used[flat]]
+            self.wrapper.refresh(now)  # before invalidating: refresh skips invalidated samples
+            self.wrapper.invalidate(flat)
+            flat = self._stale_neighbours(now)
+
+    def expand(self) -> np.ndarray:
+        """Mark stale the reusable neighbours of every queried sample found hot since the
+        last call (and, through :meth:`mark_stale`, theirs on the lattice); returns them."""
+        marked = []
+        while True:
+            flat = self._stale_neighbours(np.flatnonzero(self.wrapper.fresh.reshape(-1) & ~self.expanded))
+            if flat.size == 0:
+                break
+            marked.append(flat)
+            self.mark_stale(flat)
+        return np.concatenate(marked) if marked else np.zeros(0, np.int64)
+
+    def _stale_neighbours(self, flat: np.ndarray) -> np.ndarray:
+        """Reusable neighbours of the hot samples among the queried ``flat``."""
+        wrapper = self.wrapper
+        flat = flat[wrapper.fresh.reshape(-1)[flat]]
+        hot = flat[(wrapper.tracked[flat] > self.bound) & ~self.expanded[flat]]
+        self.expanded[flat] = True
+        if hot.size == 0:
+            return hot
+        near = neighbours(wrapper.spec, hot, self.step)
+        return near[wrapper.from_previous.reshape(-1)[near]]

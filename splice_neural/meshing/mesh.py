@@ -10,14 +10,11 @@ import numpy as np
 import trimesh
 
 from splice_core.errors import InvalidValueError
-from splice_neural.meshing.coarse_to_fine import (
-    DEFAULT_BAND,
-    DEFAULT_COARSE_RESOLUTION,
-    coarse_to_fine_logits,
-)
+from splice_neural.meshing.coarse_to_fine import DEFAULT_BAND, coarse_start, coarse_to_fine_logits
 from splice_neural.meshing.corner_grid import DEFAULT_BOUNDS, BoundsLike, GridLogits, GridSpec, dense_logits
 from splice_neural.meshing.field import DEFAULT_BATCH_SIZE, FieldFn, evaluate_field
 from splice_neural.meshing.grid_field import GridField, face_labels_from_grid
+from splice_neural.meshing.incremental import DEFAULT_WEIGHT_BOUND, EditColumns, resample_after_edit
 from splice_neural.meshing.palette import NEUTRAL_COLOR, part_colors
 from splice_neural.meshing.surface import extract_surface
 
@@ -66,12 +63,15 @@ def sample_grid(
     bounds: BoundsLike = DEFAULT_BOUNDS,
     level: float = 0.0,
     batch_size: int = DEFAULT_BATCH_SIZE,
-    coarse_resolution: int = DEFAULT_COARSE_RESOLUTION,
+    coarse_resolution: int | None = None,
     band: float = DEFAULT_BAND,
     record_labels: bool = False,
     previous: GridLogits | None = None,
     stale: np.ndarray | None = None,
     skip: np.ndarray | None = None,
+    record_weights: bool = False,
+    edit: EditColumns | None = None,
+    weight_bound: float = DEFAULT_WEIGHT_BOUND,
 ) -> GridLogits:
     """Sample ``field_fn`` on the ``resolution`` grid with the chosen method.
 
@@ -87,26 +87,30 @@ def sample_grid(
             only the points really sent to the field.
         skip: a bool volume of the grid's shape; where True the sample is
             ``EMPTY_LOGIT`` without a query (space the field is not asked about, see
-            :func:`~splice_neural.meshing.shape_grid.unreachable`).
+            :mod:`~splice_neural.meshing.empty_space`).
+        record_weights: keep the part weights of the queried samples (``weights``), what
+            a later ``edit`` update needs.
+        edit: instead of ``stale``, find the region to re-evaluate from the attention
+            weights of the parts this edit replaced (:mod:`~splice_neural.meshing.incremental`);
+            needs ``previous`` with ``weights``, and records weights.
+        weight_bound: the edited parts' weight below which a sample is reused (with ``edit``).
     """
     if method not in ("coarse_to_fine", "dense"):
         raise InvalidValueError(f"method must be 'coarse_to_fine' or 'dense', got {method!r}")
-    wrapper = None
-    if record_labels or previous is not None or skip is not None:
-        wrapper = GridField(
-            field_fn,
-            GridSpec(bounds=bounds, resolution=resolution),
-            record_labels=record_labels,
-            previous=previous,
-            stale=stale,
-            skip=skip,
-        )
-        field_fn = wrapper
-    if method == "dense" or resolution <= coarse_resolution:
-        grid = dense_logits(field_fn, resolution, bounds=bounds, batch_size=batch_size)
-    else:
-        grid = coarse_to_fine_logits(
-            field_fn,
+    if coarse_resolution is None:
+        coarse_resolution = coarse_start(resolution)
+    dense = method == "dense" or resolution <= coarse_resolution
+    if edit is not None:
+        if previous is None or previous.weights is None:
+            raise InvalidValueError("an edit update needs the previous grid with its part weights")
+        stale = np.zeros(previous.spec.shape, dtype=bool)
+        record_weights = True
+
+    def run(field: FieldFn) -> GridLogits:
+        if dense:
+            return dense_logits(field, resolution, bounds=bounds, batch_size=batch_size)
+        return coarse_to_fine_logits(
+            field,
             resolution,
             bounds=bounds,
             level=level,
@@ -114,9 +118,31 @@ def sample_grid(
             band=band,
             batch_size=batch_size,
         )
-    if wrapper is None:
-        return grid
-    return attrs.evolve(grid, queries=wrapper.queried, labels=wrapper.labels)
+
+    if not (record_labels or record_weights or previous is not None or skip is not None):
+        return run(field_fn)
+    wrapper = GridField(
+        field_fn,
+        GridSpec(bounds=bounds, resolution=resolution),
+        record_labels=record_labels,
+        record_weights=record_weights,
+        previous=previous,
+        stale=stale,
+        skip=skip,
+        track=None if edit is None else list(edit.added),
+    )
+    if edit is None:
+        grid = run(wrapper)
+    else:
+        step = 1 if dense else int(resolution) // int(coarse_resolution)
+        grid = resample_after_edit(wrapper, run, previous, edit, lattice_step=step, weight_bound=weight_bound)
+    return attrs.evolve(
+        grid,
+        queries=wrapper.queried,
+        labels=wrapper.labels,
+        skipped=wrapper.skipped,
+        weights=wrapper.sample_weights(grid.evaluated),
+    )
 
 
 def face_parts(
@@ -178,7 +204,7 @@ def mesh_field(
     bounds: BoundsLike = DEFAULT_BOUNDS,
     level: float = 0.0,
     batch_size: int = DEFAULT_BATCH_SIZE,
-    coarse_resolution: int = DEFAULT_COARSE_RESOLUTION,
+    coarse_resolution: int | None = None,
     band: float = DEFAULT_BAND,
     color_by_part: bool = True,
     color_at: ColorAt = "faces",
@@ -186,6 +212,9 @@ def mesh_field(
     previous: GridLogits | None = None,
     stale: np.ndarray | None = None,
     skip: np.ndarray | None = None,
+    record_weights: bool = False,
+    edit: EditColumns | None = None,
+    weight_bound: float = DEFAULT_WEIGHT_BOUND,
 ) -> MeshResult:
     """Mesh the ``level`` iso-surface of a field and colour its faces by part.
 
@@ -196,7 +225,8 @@ def mesh_field(
         bounds: box to mesh, ``(lo, hi)`` or (2, 3); default [-0.55, 0.55]³.
         level: iso-level in logits (0 = probability 0.5).
         batch_size: points per field call.
-        coarse_resolution: first grid of the coarse-to-fine method.
+        coarse_resolution: first grid of the coarse-to-fine method (default:
+            :func:`~splice_neural.meshing.coarse_to_fine.coarse_start`).
         band: coarse-to-fine logit safety band (see
             :mod:`~splice_neural.meshing.coarse_to_fine`).
         color_by_part: query the part weights to colour faces; False paints every face
@@ -208,6 +238,8 @@ def mesh_field(
         previous, stale: reuse an earlier grid outside ``stale``, see :func:`sample_grid`
             and :mod:`~splice_neural.meshing.incremental`.
         skip: samples set to ``EMPTY_LOGIT`` without a query, see :func:`sample_grid`.
+        record_weights, edit, weight_bound: keep the part weights for a later update, and
+            update after an edit from them; see :func:`sample_grid`.
     Returns:
         :class:`MeshResult`.
     """
@@ -225,6 +257,9 @@ def mesh_field(
         previous=previous,
         stale=stale,
         skip=skip,
+        record_weights=record_weights,
+        edit=edit,
+        weight_bound=weight_bound,
     )
     t_grid = time.perf_counter()
     mesh = extract_surface(grid, level=level)

@@ -12,6 +12,7 @@ from splice_neural.meshing.analytic import Box, Cylinder, Sphere, union_of
 from splice_neural.meshing.coarse_to_fine import (
     active_cells,
     cell_samples,
+    cell_slope,
     coarse_to_fine_logits,
     upsample_trilinear,
 )
@@ -115,7 +116,7 @@ def test_without_band_thin_legs_are_lost() -> None:
     """Plain MISE (straddling cells only) misses legs thinner than a coarse cell: the
     case the band exists for."""
     field = thin_legs(width=H128)
-    fine = coarse_to_fine_logits(field, 128, band=0.0, dilation=0)
+    fine = coarse_to_fine_logits(field, 128, band=0.0, dilation=0, slope_band=0.0)
     assert ndimage.label(fine.volume > 0)[1] < 6
 
 
@@ -135,3 +136,20 @@ def test_random_spheres_match_dense_at_32(center, radius) -> None:
 def test_resolutions_must_nest(resolution: int, coarse: int) -> None:
     with pytest.raises(ValueError, match="power of two"):
         coarse_to_fine_logits(sphere(H128), resolution, coarse_resolution=coarse)
+
+
+def test_cell_slope_of_a_linear_field_is_its_gradient() -> None:
+    i, j, k = np.meshgrid(*(np.arange(6.0),) * 3, indexing="ij")
+    slope = cell_slope((3.0 * i - 4.0 * k).astype(np.float32))
+    assert slope.shape == (5, 5, 5)
+    np.testing.assert_allclose(slope, 5.0, rtol=1e-6)
+
+
+def test_a_fixed_band_at_a_16_cube_start_loses_thin_legs_the_slope_band_keeps() -> None:
+    """Why the band follows the slope: a sharp field (1 logit per fine voxel) needs a
+    fixed band of ~7 logits at a 16³ start; the slope band keeps all six legs anyway."""
+    field = thin_legs(width=H128)
+    fixed = coarse_to_fine_logits(field, 128, coarse_resolution=16, band=1.0, slope_band=0.0)
+    assert ndimage.label(fixed.volume > 0)[1] < 6
+    sloped = coarse_to_fine_logits(field, 128, coarse_resolution=16)
+    assert ndimage.label(sloped.volume > 0)[1] == 6

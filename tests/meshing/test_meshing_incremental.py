@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import attrs
 import numpy as np
 import pytest
 
@@ -109,8 +110,11 @@ def test_previous_grid_must_match() -> None:
     faces_only = mesh_field(local_field(chair), 32, color_at="faces")
     with pytest.raises(InvalidValueError, match="no part labels"):
         GridField(
-            local_field(chair), faces_only.grid.spec, record_labels=True,
-            previous=faces_only.grid, stale=np.zeros(faces_only.grid.spec.shape, bool),
+            local_field(chair),
+            faces_only.grid.spec,
+            record_labels=True,
+            previous=faces_only.grid,
+            stale=np.zeros(faces_only.grid.spec.shape, bool),
         )
 
 
@@ -121,13 +125,27 @@ def test_decode_mesh_reuses_the_previous_grid_with_a_real_backend() -> None:
     backend = EagerBackend(tiny_model(seed=3))
     chair = geometric_chair(dim_z=8)
     first = decode_mesh(chair, backend, resolution=32, method="dense")
+    assert first.grid.weights is not None and len(first.grid.weights.index) == first.grid_queries
     same = decode_mesh(chair, backend, resolution=32, method="dense", previous=first, previous_shape=chair)
     assert same.grid_queries == 0
     np.testing.assert_array_equal(same.grid.volume, first.grid.volume)
     after = moved(chair, 0, (0.05, 0, 0))
     update = decode_mesh(after, backend, resolution=32, method="dense", previous=first, previous_shape=chair)
-    assert 0 < update.grid_queries < first.grid_queries
-    stale = edit_stale_region(first.grid.spec, chair, after)
-    assert update.grid_queries == int(stale.sum())
     full = decode_mesh(after, backend, resolution=32, method="dense")
-    np.testing.assert_allclose(update.grid.volume[stale], full.grid.volume[stale], atol=1e-4)
+    assert 0 < update.grid_queries < full.grid_queries
+    np.testing.assert_allclose(update.grid.volume, full.grid.volume, atol=1e-3)
+    # Its weights serve the next edit: every evaluated, non-skipped sample has a row.
+    assert len(update.grid.weights.index) == full.grid_queries
+
+
+def test_without_the_previous_weights_the_shape_is_decoded_in_full() -> None:
+    from splice_backends.eager import EagerBackend
+    from tests.tiny_models import tiny_model
+
+    backend = EagerBackend(tiny_model(seed=3))
+    chair = geometric_chair(dim_z=8)
+    first = decode_mesh(chair, backend, resolution=32)
+    bare = attrs.evolve(first, grid=attrs.evolve(first.grid, weights=None))
+    after = moved(chair, 0, (0.05, 0, 0))
+    again = decode_mesh(after, backend, resolution=32, previous=bare, previous_shape=chair)
+    assert again.grid_queries == decode_mesh(after, backend, resolution=32).grid_queries

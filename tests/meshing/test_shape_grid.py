@@ -10,7 +10,9 @@ from splice_core.backend import DECODING_BOX, EMPTY_LOGIT
 from splice_core.samples import box_gaussian, sample_shape
 from splice_neural.decoding import decode_mesh
 from splice_neural.meshing import mesh_field
-from splice_neural.meshing.corner_grid import MAX_RESOLUTION, dense_logits
+from splice_neural.meshing.coarse_to_fine import DEFAULT_COARSE_RESOLUTION
+from splice_neural.meshing.corner_grid import MAX_RESOLUTION, GridSpec, dense_logits
+from splice_neural.meshing.empty_space import empty_space
 from splice_neural.meshing.shape_grid import MAX_EXTENT, escaping_parts, plan_grid, unreachable
 from tests.strategies import DIM_Z
 from tests.tiny_models import tiny_model
@@ -52,8 +54,9 @@ def test_a_table_top_scaled_by_a_quarter_is_no_longer_cut_at_the_box():
     voxel = (DECODING_BOX[1] - DECODING_BOX[0]) / 64
     np.testing.assert_allclose(mesh.bounds[:, 0], [-expected_half_x, expected_half_x], atol=voxel)
     np.testing.assert_allclose(mesh.bounds[1, 2], BOX_HALF_EXTENT_SIGMAS * top.g.radii[2], atol=voxel)
-    # Only the top grew: the legs and the rest of the table are where they were.
-    np.testing.assert_allclose(mesh.bounds[:, 1], clipped.bounds[:, 1], atol=1e-9)
+    # Only the top grew: the legs and the rest of the table are where they were (up to
+    # float32 rounding of marching-cubes vertices measured from another grid origin).
+    np.testing.assert_allclose(mesh.bounds[:, 1], clipped.bounds[:, 1], atol=1e-6)
 
 
 @pytest.mark.parametrize("method", ["coarse_to_fine", "dense"])
@@ -65,7 +68,8 @@ def test_the_grown_grid_keeps_the_voxel_size_and_the_old_samples(method):
     np.testing.assert_allclose(offset, np.rint(offset), atol=1e-6)  # the old box's samples are grid samples
     assert np.all(plan.bounds[0] <= OLD_BOX[0]) and np.all(plan.bounds[1] >= OLD_BOX[1])
     if method == "coarse_to_fine":
-        assert plan.resolution == 2 * plan.coarse_resolution  # still 32·2^k levels of the same coarse cell
+        # still DEFAULT_COARSE_RESOLUTION·2^k levels of the same coarse cell
+        assert plan.resolution == (64 // DEFAULT_COARSE_RESOLUTION) * plan.coarse_resolution
 
 
 def test_inside_the_old_box_the_grown_grid_samples_the_same_field(network):
@@ -103,7 +107,10 @@ def test_an_unedited_sample_shape_meshes_exactly_as_before(backend, network):
     else:
         decoder = EagerBackend(tiny_model(seed=1, latent_dim=shape.dim_z, attention_local_features=True), device="cpu")
     now = decode_mesh(shape, decoder, resolution=64, follow_shape=True)
-    before = mesh_field(decoder.field(shape), resolution=64, bounds=DECODING_BOX, color_at="grid")
+    spec = GridSpec(bounds=DECODING_BOX, resolution=64)
+    before = mesh_field(
+        decoder.field(shape), resolution=64, bounds=DECODING_BOX, color_at="grid", skip=empty_space(spec, shape)
+    )
     np.testing.assert_array_equal(now.mesh.vertices, before.mesh.vertices)
     np.testing.assert_array_equal(now.mesh.faces, before.mesh.faces)
     np.testing.assert_array_equal(now.face_part, before.face_part)

@@ -1,0 +1,89 @@
+"""The part weights kept per queried sample, the field wrapper's memory, and grid neighbours."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from splice_neural.meshing.corner_grid import GridLogits, GridSpec
+from splice_neural.meshing.grid_field import GridField
+from splice_neural.meshing.incremental import neighbours
+from splice_neural.meshing.sample_weights import SampleWeights
+
+
+def test_from_chunks_sorts_keeps_the_latest_row_and_pads_columns() -> None:
+    chunks = [
+        (np.array([5, 1]), np.array([[0.5, 0.5], [1.0, 0.0]], np.float16)),
+        (np.array([5, 9]), np.array([[0.0, 0.25, 0.75], [0.1, 0.2, 0.7]], np.float16)),
+    ]
+    weights = SampleWeights.from_chunks(chunks, n_parts=3)
+    np.testing.assert_array_equal(weights.index, [1, 5, 9])
+    np.testing.assert_array_equal(weights.weights[1], np.array([0.0, 0.25, 0.75], np.float16))
+    np.testing.assert_array_equal(weights.weights[0], np.array([1.0, 0.0, 0.0], np.float16))
+    found, rows = weights.rows(np.array([9, 2, 1]))
+    np.testing.assert_array_equal(found, [True, False, True])
+    np.testing.assert_array_equal(rows[1], 0)
+    column = weights.columns_sum([1, 2, 7], size=10)
+    np.testing.assert_allclose(column[[1, 5, 9]], [0.0, 1.0, 0.9], atol=1e-3)
+    assert column[[0, 2, 3]].sum() == 0
+    assert weights.known(10).sum() == 3
+
+
+def one_hot_field(points: np.ndarray):
+    """Logit = x coordinate; weights: part 0 left of x = 0, part 1 right of it."""
+    right = points[:, 0] > 0
+    weights = np.stack([~right, right], axis=1).astype(np.float32)
+    return points[:, 0].astype(np.float32), weights
+
+
+def test_refresh_requeries_reused_samples_and_keeps_their_weights() -> None:
+    spec = GridSpec(bounds=(-1.0, 1.0), resolution=4)
+    flat = np.arange(spec.size)
+    old = GridField(one_hot_field, spec, record_labels=True, record_weights=True)
+    volume, _ = old(spec.points(flat))
+    previous = GridLogits(
+        spec=spec,
+        volume=volume.reshape(spec.shape) + 10.0,  # what an older field said
+        evaluated=np.ones(spec.shape, bool),
+        queries=spec.size,
+        labels=old.labels,
+        weights=old.sample_weights(np.ones(spec.shape, bool)),
+    )
+    wrapper = GridField(
+        one_hot_field,
+        spec,
+        record_labels=True,
+        record_weights=True,
+        previous=previous,
+        stale=np.zeros(spec.shape, bool),
+        track=[1],
+    )
+    first = wrapper(spec.points(flat[:10]))[0]
+    np.testing.assert_allclose(first, previous.volume.reshape(-1)[:10])  # all reused
+    assert wrapper.queried == 0
+    wrapper.refresh(flat[:5])
+    assert wrapper.queried == 5 and wrapper.fresh.reshape(-1)[:5].all()
+    again = wrapper(spec.points(flat[:10]))[0]
+    np.testing.assert_allclose(again[:5], spec.points(flat[:5])[:, 0])  # the new field now
+    np.testing.assert_allclose(again[5:], previous.volume.reshape(-1)[5:10])
+    wrapper.refresh(flat[:5])  # fresh samples are not asked twice
+    assert wrapper.queried == 5
+    evaluated = np.zeros(spec.size, bool)
+    evaluated[:10] = True
+    kept = wrapper.sample_weights(evaluated.reshape(spec.shape))
+    np.testing.assert_array_equal(kept.index, flat[:10])
+    np.testing.assert_array_equal(wrapper.tracked[:5], (spec.points(flat[:5])[:, 0] > 0).astype(np.float32))
+
+
+def test_neighbours_are_each_levels_samples_one_cell_away() -> None:
+    spec = GridSpec(bounds=(-1.0, 1.0), resolution=16)
+    start = np.ravel_multi_index((5, 5, 5), spec.shape)
+    adjacent = neighbours(spec, np.array([start]), lattice_step=1)
+    assert len(adjacent) == 27
+    levels = neighbours(spec, np.array([start]), lattice_step=4)
+    ijk = {tuple(p) for p in np.stack(np.unravel_index(levels, spec.shape), axis=1).tolist()}
+    fine = {(i, j, k) for i in (4, 5, 6) for j in (4, 5, 6) for k in (4, 5, 6)}
+    middle = {(i, j, k) for i in (4, 6) for j in (4, 6) for k in (4, 6)}  # spacing 2 within 2
+    coarse = {(i, j, k) for i in (4, 8) for j in (4, 8) for k in (4, 8)}  # spacing 4 within 4
+    assert ijk == fine | middle | coarse
+    corner = neighbours(spec, np.array([0]), lattice_step=4)
+    assert corner.min() == 0 and np.all(np.stack(np.unravel_index(corner, spec.shape)) <= 4)
