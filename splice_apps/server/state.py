@@ -38,7 +38,6 @@ from splice_core.shape import PartShape
 from splice_neural.decoding import decode_mesh
 from splice_neural.meshing import MeshResult, export_mesh
 from splice_neural.meshing.attention import vertex_attention
-from splice_neural.meshing.coarse_to_fine import DEFAULT_COARSE_RESOLUTION
 from splice_neural.meshing.corner_grid import MAX_RESOLUTION
 from splice_neural.meshing.export import EXPORTERS
 from splice_neural.meshing.palette import part_colors
@@ -108,12 +107,6 @@ class EditorState:
     ) -> None:
         if int(resolution) != resolution or not 8 <= resolution <= MAX_RESOLUTION:
             raise InvalidValueError(f"resolution must be an integer from 8 to {MAX_RESOLUTION}, got {resolution!r}")
-        ratio = resolution / DEFAULT_COARSE_RESOLUTION
-        if method == "coarse_to_fine" and ratio > 1 and not (ratio.is_integer() and int(ratio) & (int(ratio) - 1) == 0):
-            raise InvalidValueError(
-                f"resolution {resolution}: coarse-to-fine meshing needs {DEFAULT_COARSE_RESOLUTION} times a power "
-                f"of two (64, 128, 256) or at most {DEFAULT_COARSE_RESOLUTION}; or use method 'dense'"
-            )
         self.editor = editor
         self.backend = backend
         self.resolution = int(resolution)

@@ -210,8 +210,9 @@ def test_a_tiny_random_model_decodes_and_reembeds_only_the_edited_part(make_stat
 def test_resolution_is_checked(make_state):
     with pytest.raises(InvalidValueError):
         make_state(resolution=4)
-    with pytest.raises(InvalidValueError, match="power of two"):
-        make_state(resolution=48)
+    # 48 does not nest with the 16³ start; coarse-to-fine starts at 24³ instead.
+    state = make_state(resolution=48)
+    assert state.resolution == 48 and len(state.mesh().result.mesh.faces) > 0
     assert make_state(resolution=48, method="dense").resolution == 48
 
 
