@@ -25,7 +25,10 @@ Measured in one run, so every comparison shares the machine's state:
   previous update (the parts' ellipsoids at 3 σ + 0.06 on the previous coarse-to-fine):
   queries, the share of the grid re-evaluated, sign flips against the full re-decode (in
   all, and away from the surface band ``|logit| >= 0.6``), the largest logit error and
-  the IoU.
+  the IoU;
+* editor release-to-mesh through the server's HTTP API (``benchmarks/editor_latency.py``):
+  ``POST /api/transform`` then ``GET /api/mesh`` for the smallest and largest part, on
+  the fastest decoder variant measured.
 
 The ``mesh_*`` numbers go through ``decode_mesh(follow_shape=True)`` as the CLI does (the
 decoding box, grown around parts that left it); each row says which grid was used.
@@ -61,7 +64,7 @@ from splice_neural.metrics.iou import iou
 LEGACY_C2F = {"coarse_resolution": 32, "band": 4.0, "slope_band": 0.0, "final_dilation": 1}
 #: |logit| below which a sign flip counts as inside the surface band (the update's bound).
 SURFACE_BAND = 0.6
-SECTIONS = ("throughput", "meshing", "profile", "colouring", "edits")
+SECTIONS = ("throughput", "meshing", "profile", "colouring", "edits", "editor")
 
 #: Decoder variants measured for throughput, in report order.
 BACKENDS = ("eager", "torchscript", "onnx")
@@ -77,6 +80,7 @@ QUICK = {
     "edit_resolution": 32,
     "profile_points": 2048,
     "edit_shapes": [],
+    "editor_repeats": 2,
 }
 
 
@@ -331,6 +335,7 @@ def main() -> None:
         "edit_resolution": 64,
         "profile_points": 16384,
         "edit_shapes": args.edit_shapes,
+        "editor_repeats": 5,
     }
     if args.quick:
         sizes.update(QUICK)
@@ -389,6 +394,22 @@ def main() -> None:
                 row
                 for file, shape in edit_shapes
                 for row in incremental_updates(backend, shape, file, sizes["edit_resolution"])
+            ],
+        }
+    if "editor" in args.only:
+        from editor_latency import release_to_mesh
+
+        from splice_neural.samples import encode_sample
+
+        editor_shapes = [("sample-chair", encode_sample(model))]
+        editor_shapes += edit_targets(model, args.data, sizes["edit_shapes"])
+        report["editor_release_to_mesh"] = {
+            "resolution": sizes["edit_resolution"],
+            "backend": f"{backend.name}_{getattr(backend, 'precision', 'fp32')}",
+            "rows": [
+                row
+                for file, shape in editor_shapes
+                for row in release_to_mesh(backend, shape, file, sizes["edit_resolution"], sizes["editor_repeats"])
             ],
         }
     print(json.dumps(report, indent=2))
