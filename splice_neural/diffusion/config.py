@@ -200,6 +200,10 @@ class DiffusionTrainConfig:
     this range (centres and radii; the paper's robustness augmentation)."""
     padding_weight: float = attrs.field(default=1.0, validator=v.ge(0.0))
     """Weight of a padding token's loss relative to a part token's."""
+    pose_weight: float = attrs.field(default=1.0, validator=_positive)
+    """Weight of each Gaussian column's error (centre, radii, rotation) relative to a
+    ``z`` or validity column's. With 1 the 15 pose columns are ~10% of a token's loss
+    beside its 128 ``z`` columns, although refine's fidelity hangs on the centres."""
     category_dropout: float = attrs.field(default=0.15, validator=[v.ge(0.0), v.le(1.0)])
     """With a category-conditioned model: share of training sets shown as "any category",
     so that unconditional generation keeps working."""

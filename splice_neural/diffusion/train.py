@@ -27,7 +27,7 @@ from splice_neural.diffusion.checkpoint import read_diffusion_config, save_diffu
 from splice_neural.diffusion.conditioning import CATEGORY_KEY, generator_for
 from splice_neural.diffusion.config import DiffusionConfig, DiffusionTrainConfig
 from splice_neural.diffusion.model import DiffusionModel
-from splice_neural.diffusion.rescale import TokenScaling
+from splice_neural.diffusion.rescale import TokenScaling, token_layout
 from splice_neural.diffusion.schedule import training_target
 from splice_neural.diffusion.tokens import shape_slots
 from splice_neural.diffusion.train_state import TrainState, has_train_state, load_train_state, save_train_state
@@ -106,6 +106,7 @@ def diffusion_loss(
     scale_range: tuple[float, float] = (1.0, 1.0),
     padding_weight: float = 1.0,
     category: torch.Tensor | None = None,
+    pose_weight: float = 1.0,
 ) -> torch.Tensor:
     """One batch's epsilon-prediction MSE.
 
@@ -117,9 +118,11 @@ def diffusion_loss(
         padding_weight: weight of a padding token's error relative to a part's (the
             padding is one fixed token, easy to learn; the parts are what matters).
         category: (B,) int64 category embedding rows (None: unconditional).
+        pose_weight: weight of the Gaussian columns' error against the other columns'.
     Returns:
-        scalar loss: the weighted mean over tokens of the per-token mean squared error
-        of the denoiser's output against its target (noise, clean tokens or v).
+        scalar loss: the weighted mean over tokens of the per-token (column-weighted)
+        mean squared error of the denoiser's output against its target (noise, clean
+        tokens or v).
     """
     batch = x0.shape[0]
     low, high = scale_range
@@ -130,7 +133,9 @@ def diffusion_loss(
     x_t = model.schedule.q_sample(x0, t, noise)
     ab = model.schedule.alpha_bar[t].to(x0.dtype)[:, None, None]
     target = training_target(model.config.prediction, x0, noise, ab, model.token_rms)
-    per_token = ((model(x_t, t, category) - target) ** 2).mean(dim=-1)
+    columns = torch.ones(x0.shape[-1], dtype=x0.dtype)
+    columns[token_layout(model.config.latent_dim)["gaussian"]] = pose_weight
+    per_token = ((model(x_t, t, category) - target) ** 2 * columns).sum(dim=-1) / columns.sum()
     weight = torch.where(valid, 1.0, padding_weight)
     return (per_token * weight).sum() / weight.sum()
 
@@ -300,6 +305,7 @@ def train_diffusion(
                 train_config.scale_range,
                 train_config.padding_weight,
                 category,
+                train_config.pose_weight,
             )
             optimizer.zero_grad(set_to_none=True)
             loss.backward()

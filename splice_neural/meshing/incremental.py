@@ -85,8 +85,10 @@ __all__ = [
     "DEFAULT_WEIGHT_BOUND",
     "EditColumns",
     "edit_columns",
+    "FULL_DECODE_SHARE",
     "edit_stale_region",
     "ellipsoid_mask",
+    "predicted_share",
     "replaced_parts",
     "resample_after_edit",
     "stale_region",
@@ -100,6 +102,12 @@ CORE_SIGMAS = 3.0
 CORE_MARGIN = 0.02
 #: Sampler runs before giving up and re-querying everything the sampler asks for.
 MAX_ROUNDS = 8
+#: An update that would re-query more than this share of what the previous decode
+#: queried decodes in full instead: the fill's bookkeeping and its many small decoder
+#: calls make an update cost about as much as a full decode at a third of its queries
+#: (``benchmarks/meshing.py``, edit-to-mesh rows). The share is predicted before any
+#: query, from the previous samples where the replaced parts' weight exceeded the bound.
+FULL_DECODE_SHARE = 0.3
 #: The analytic region of :func:`edit_stale_region`: radii ``DEFAULT_SCALE * r + DEFAULT_MARGIN``.
 DEFAULT_SCALE = 3.0
 DEFAULT_MARGIN = 0.06
@@ -164,39 +172,41 @@ def edit_stale_region(
     return stale_region(spec, [*removed, *added], scale=scale, margin=margin)
 
 
-#: (64, 3) steps: the lattice points of one level around a sample lie at these multiples
-#: of its spacing from the lattice point below the sample.
-_LATTICE_STEPS = np.stack(np.meshgrid(*([np.arange(-1, 3)] * 3), indexing="ij"), axis=-1).reshape(-1, 3)
-#: Samples per chunk when listing neighbours (bounds the (chunk, 64, 3) temporaries).
-_CHUNK = 4096
-
-
 def neighbours(spec: GridSpec, flat: np.ndarray, lattice_step: int) -> np.ndarray:
     """Flat indices of the samples next to (K,) ``flat`` on every sampler level: for each
     spacing ``s`` in 1, 2, 4, ... ``lattice_step`` (the coarsest level's), the samples on
     that level's lattice (indices divisible by ``s`` on every axis) within ``s`` of the
     sample on each axis. ``s = 1`` is the 26 adjacent samples; the coarser levels are how
     a fill reaches samples whose fine neighbours were never evaluated (a coarse-to-fine
-    level refined there without the next). Unique, inside the grid."""
+    level refined there without the next). Unique, sorted, inside the grid.
+
+    A lattice point is within ``s`` of some sample on every axis exactly where a
+    ``(2s+1)³`` maximum filter of the samples' mask is set, so each level is one
+    separable filter, over the samples' bounding box only (grown by the largest spacing
+    and aligned to it, so every level's lattice lines up with the grid's)."""
+    from scipy.ndimage import maximum_filter
+
     flat = np.asarray(flat, np.int64).reshape(-1)
+    if flat.size == 0:
+        return flat
     spacings = [1]
     while spacings[-1] * 2 <= max(1, int(lattice_step)):
         spacings.append(spacings[-1] * 2)
-    found = [
-        _neighbours(spec, flat[i : i + _CHUNK], spacing) for i in range(0, flat.size, _CHUNK) for spacing in spacings
-    ]
-    return np.unique(np.concatenate(found)) if found else flat
-
-
-def _neighbours(spec: GridSpec, flat: np.ndarray, spacing: int) -> np.ndarray:
-    n = spec.shape[0]
+    widest = spacings[-1]
+    shape = np.array(spec.shape)
     ijk = np.stack(np.unravel_index(flat, spec.shape), axis=1)
-    below = (ijk // spacing) * spacing
-    lattice = below[:, None, :] + spacing * _LATTICE_STEPS[None]  # (K, 64, 3)
-    near = np.all(np.abs(lattice - ijk[:, None, :]) <= spacing, axis=2)
-    cand = lattice[near]
-    cand = cand[np.all((cand >= 0) & (cand < n), axis=1)]
-    return np.unique(np.ravel_multi_index(cand.T, spec.shape))
+    low = np.maximum(ijk.min(axis=0) - widest, 0) // widest * widest
+    high = np.minimum(ijk.max(axis=0) + widest + 1, shape)
+    box = tuple(slice(a, b) for a, b in zip(low, high, strict=True))
+    hot = np.zeros(high - low, dtype=bool)
+    hot[tuple((ijk - low).T)] = True
+    out = np.zeros_like(hot)
+    for spacing in spacings:
+        near = maximum_filter(hot, size=2 * spacing + 1, mode="constant", cval=False)
+        out[::spacing, ::spacing, ::spacing] |= near[::spacing, ::spacing, ::spacing]
+    full = np.zeros(spec.shape, dtype=bool)
+    full[box] = out
+    return np.flatnonzero(full)
 
 
 def resample_after_edit(
@@ -207,6 +217,7 @@ def resample_after_edit(
     *,
     lattice_step: int,
     weight_bound: float = DEFAULT_WEIGHT_BOUND,
+    full_share: float = FULL_DECODE_SHARE,
 ) -> GridLogits:
     """Sample the edited shape's field, reusing ``previous`` where the edit cannot reach.
 
@@ -223,6 +234,7 @@ def resample_after_edit(
         lattice_step: fine samples per cell of the sampler's first (fully evaluated)
             level; 1 for a dense grid.
         weight_bound: ``w`` of the module notes.
+        full_share: decode in full when :func:`predicted_share` exceeds this.
     Returns:
         The sampler's last :class:`GridLogits` (what a full decode would return, up to the
         bound of the module notes).
@@ -232,6 +244,9 @@ def resample_after_edit(
     old_weight = previous.weights.columns_sum(list(columns.removed), spec.size)
     # A reusable sample without a weight row is one nothing is known about: stale.
     seeds = reusable & ((old_weight > weight_bound) | ~previous.weights.known(spec.size))
+    if predicted_share(previous, seeds) > full_share:
+        wrapper.invalidate(np.flatnonzero(reusable))
+        return sample(wrapper)
     for part in columns.added_parts:
         seeds |= reusable & ellipsoid_mask(spec, part.g, scale=CORE_SIGMAS, margin=CORE_MARGIN).reshape(-1)
     fill = _Fill(wrapper, lattice_step, weight_bound)
@@ -246,6 +261,13 @@ def resample_after_edit(
     # The fill did not settle: nothing answers from the old field any more.
     wrapper.invalidate(np.flatnonzero(wrapper.from_previous.reshape(-1)))
     return sample(wrapper)
+
+
+def predicted_share(previous: GridLogits, seeds: np.ndarray) -> float:
+    """Share of the previous decode's queries that the update is expected to repeat: of
+    the samples ``previous`` queried, those among the (flat) ``seeds``."""
+    queried = previous.evaluated.reshape(-1)
+    return float((queried & seeds).sum()) / max(1, int(queried.sum()))
 
 
 class _Fill:

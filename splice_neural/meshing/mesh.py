@@ -14,7 +14,12 @@ from splice_neural.meshing.coarse_to_fine import DEFAULT_BAND, coarse_start, coa
 from splice_neural.meshing.corner_grid import DEFAULT_BOUNDS, BoundsLike, GridLogits, GridSpec, dense_logits
 from splice_neural.meshing.field import DEFAULT_BATCH_SIZE, FieldFn, evaluate_field
 from splice_neural.meshing.grid_field import GridField, face_labels_from_grid
-from splice_neural.meshing.incremental import DEFAULT_WEIGHT_BOUND, EditColumns, resample_after_edit
+from splice_neural.meshing.incremental import (
+    DEFAULT_WEIGHT_BOUND,
+    FULL_DECODE_SHARE,
+    EditColumns,
+    resample_after_edit,
+)
 from splice_neural.meshing.palette import NEUTRAL_COLOR, part_colors
 from splice_neural.meshing.surface import extract_surface
 
@@ -72,6 +77,7 @@ def sample_grid(
     record_weights: bool = False,
     edit: EditColumns | None = None,
     weight_bound: float = DEFAULT_WEIGHT_BOUND,
+    full_share: float = FULL_DECODE_SHARE,
 ) -> GridLogits:
     """Sample ``field_fn`` on the ``resolution`` grid with the chosen method.
 
@@ -94,6 +100,8 @@ def sample_grid(
             weights of the parts this edit replaced (:mod:`~splice_neural.meshing.incremental`);
             needs ``previous`` with ``weights``, and records weights.
         weight_bound: the edited parts' weight below which a sample is reused (with ``edit``).
+        full_share: an ``edit`` update predicted to re-query more than this share of the
+            previous decode's queries decodes in full (it would not be cheaper).
     """
     if method not in ("coarse_to_fine", "dense"):
         raise InvalidValueError(f"method must be 'coarse_to_fine' or 'dense', got {method!r}")
@@ -135,7 +143,9 @@ def sample_grid(
         grid = run(wrapper)
     else:
         step = 1 if dense else int(resolution) // int(coarse_resolution)
-        grid = resample_after_edit(wrapper, run, previous, edit, lattice_step=step, weight_bound=weight_bound)
+        grid = resample_after_edit(
+            wrapper, run, previous, edit, lattice_step=step, weight_bound=weight_bound, full_share=full_share
+        )
     return attrs.evolve(
         grid,
         queries=wrapper.queried,
@@ -215,6 +225,7 @@ def mesh_field(
     record_weights: bool = False,
     edit: EditColumns | None = None,
     weight_bound: float = DEFAULT_WEIGHT_BOUND,
+    full_share: float = FULL_DECODE_SHARE,
 ) -> MeshResult:
     """Mesh the ``level`` iso-surface of a field and colour its faces by part.
 
@@ -238,7 +249,7 @@ def mesh_field(
         previous, stale: reuse an earlier grid outside ``stale``, see :func:`sample_grid`
             and :mod:`~splice_neural.meshing.incremental`.
         skip: samples set to ``EMPTY_LOGIT`` without a query, see :func:`sample_grid`.
-        record_weights, edit, weight_bound: keep the part weights for a later update, and
+        record_weights, edit, weight_bound, full_share: keep the part weights for a later update, and
             update after an edit from them; see :func:`sample_grid`.
     Returns:
         :class:`MeshResult`.
@@ -260,6 +271,7 @@ def mesh_field(
         record_weights=record_weights,
         edit=edit,
         weight_bound=weight_bound,
+        full_share=full_share,
     )
     t_grid = time.perf_counter()
     mesh = extract_surface(grid, level=level)

@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 from splice_core.errors import InvalidValueError
 from splice_neural.diffusion import DiffusionTrainConfig, generate_shapes, load_diffusion, train_diffusion
 from splice_neural.diffusion.config import PREDICTIONS
+from splice_neural.diffusion.rescale import token_layout
 from splice_neural.diffusion.schedule import clean_and_noise, network_input, training_target
 from splice_neural.diffusion.train import diffusion_loss, shape_categories, training_tokens
 from tests.diffusion.diffusion_helpers import random_tiny_model, tiny_config
@@ -83,6 +84,22 @@ def test_padding_weight_scales_the_padding_gradient(chairs, weight):
         assert (per_slot[~valid] == 0).all()
     else:
         assert (per_slot[~valid] > 0).all()
+
+
+def test_pose_weight_scales_the_gaussian_columns_gradient_only(chairs):
+    model = random_tiny_model()
+    tokens, valid, _ = training_tokens(model, chairs[:4])
+    layout = token_layout(model.config.latent_dim)
+    grads = []
+    for weight in (1.0, 10.0):
+        stub = _FixedOutput(model, tokens.shape)
+        diffusion_loss(stub, tokens, valid, torch.Generator().manual_seed(1), pose_weight=weight).backward()
+        grads.append(stub.output.grad)
+    # Same noise and t; only the normaliser and the Gaussian columns' weight differ.
+    norm = (tokens.shape[-1] - 15 + 10 * 15) / tokens.shape[-1]
+    gaussian, z = layout["gaussian"], layout["z"]
+    torch.testing.assert_close(grads[1][..., gaussian] * norm, 10 * grads[0][..., gaussian])
+    torch.testing.assert_close(grads[1][..., z] * norm, grads[0][..., z])
 
 
 def _with_categories(chairs):

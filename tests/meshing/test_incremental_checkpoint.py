@@ -40,8 +40,21 @@ def test_update_on_the_shipped_checkpoint(shipped, sample, one_torch_thread, lab
     index = next(i for i, p in enumerate(shape.parts) if p.label == label)
     after = edited(shape, op, index)
     full = decode_mesh(after, shipped, resolution=64)
-    update = decode_mesh(after, shipped, resolution=64, previous=before, previous_shape=shape)
+    # full_share=1: always update, even where a full decode would be cheaper (the seat).
+    update = decode_mesh(after, shipped, resolution=64, previous=before, previous_shape=shape, full_share=1.0)
     a, b = full.grid.volume > 0, update.grid.volume > 0
     assert iou(a, b) >= 0.999
     assert not ((a != b) & (np.abs(full.grid.volume) >= SURFACE_BAND)).any()
     assert update.grid_queries < full.grid_queries
+
+
+@pytest.mark.parametrize("label, updated", [("seat", False), ("leg", True)])
+def test_an_update_that_would_not_pay_decodes_in_full(shipped, sample, one_torch_thread, label, updated) -> None:
+    shape, before = sample
+    index = next(i for i, p in enumerate(shape.parts) if p.label == label)
+    after = edited(shape, "move", index)
+    full = decode_mesh(after, shipped, resolution=64)
+    chosen = decode_mesh(after, shipped, resolution=64, previous=before, previous_shape=shape)
+    assert (chosen.grid_queries < full.grid_queries) == updated
+    if not updated:  # a full decode, sample for sample
+        np.testing.assert_array_equal(chosen.grid.volume, full.grid.volume)

@@ -44,10 +44,13 @@ def weight_of(backend, shape, columns, spec) -> np.ndarray:
 
 
 def check_update(backend, before_shape, after_shape, resolution: int = 32) -> tuple[int, int]:
-    """Update vs full re-decode; returns (update queries, full queries)."""
+    """Update vs full re-decode; returns (update queries, full queries). The update runs
+    however much it re-queries (``full_share=1``): the mechanism is what is checked."""
     before = decode_mesh(before_shape, backend, resolution=resolution)
     full = decode_mesh(after_shape, backend, resolution=resolution)
-    update = decode_mesh(after_shape, backend, resolution=resolution, previous=before, previous_shape=before_shape)
+    update = decode_mesh(
+        after_shape, backend, resolution=resolution, previous=before, previous_shape=before_shape, full_share=1.0
+    )
     spec = full.grid.spec
     columns = edit_columns(before_shape, after_shape)
     old = weight_of(backend, before_shape, columns.removed, spec)

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from splice_neural.meshing.corner_grid import GridLogits, GridSpec
 from splice_neural.meshing.grid_field import GridField
@@ -87,3 +89,35 @@ def test_neighbours_are_each_levels_samples_one_cell_away() -> None:
     assert ijk == fine | middle | coarse
     corner = neighbours(spec, np.array([0]), lattice_step=4)
     assert corner.min() == 0 and np.all(np.stack(np.unravel_index(corner, spec.shape)) <= 4)
+
+
+def listed_neighbours(spec: GridSpec, flat: np.ndarray, spacings: list[int]) -> np.ndarray:
+    """The definition of :func:`neighbours`, written out: for each sample and spacing,
+    the lattice points around it within one spacing on every axis."""
+    steps = np.stack(np.meshgrid(*([np.arange(-1, 3)] * 3), indexing="ij"), axis=-1).reshape(-1, 3)
+    ijk = np.stack(np.unravel_index(flat, spec.shape), axis=1)
+    found = []
+    for spacing in spacings:
+        lattice = (ijk // spacing * spacing)[:, None, :] + spacing * steps[None]
+        near = lattice[np.all(np.abs(lattice - ijk[:, None, :]) <= spacing, axis=2)]
+        near = near[np.all((near >= 0) & (near < np.array(spec.shape)), axis=1)]
+        found.append(np.ravel_multi_index(near.T, spec.shape))
+    return np.unique(np.concatenate(found))
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    seed=st.integers(0, 2**16),
+    count=st.integers(1, 400),
+    step=st.sampled_from([1, 2, 4, 8]),
+    resolution=st.sampled_from([8, 16, 20]),
+)
+def test_the_filtered_neighbours_are_the_listed_ones(seed, count, step, resolution) -> None:
+    spec = GridSpec(bounds=(-1.0, 1.0), resolution=resolution)
+    rng = np.random.default_rng(seed)
+    # Clustered samples too, so the bounding box is often far from the grid's edges.
+    centre = rng.integers(0, spec.size)
+    pool = np.arange(max(0, centre - 200), min(spec.size, centre + 200)) if seed % 2 else np.arange(spec.size)
+    flat = rng.choice(pool, size=min(count, pool.size), replace=False)
+    spacings = [s for s in (1, 2, 4, 8) if s <= step]
+    np.testing.assert_array_equal(neighbours(spec, flat, step), listed_neighbours(spec, flat, spacings))
