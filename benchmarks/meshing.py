@@ -28,7 +28,8 @@ Measured in one run, so every comparison shares the machine's state:
   the IoU;
 * editor release-to-mesh through the server's HTTP API (``benchmarks/editor_latency.py``):
   ``POST /api/transform`` then ``GET /api/mesh`` for the smallest and largest part, on
-  the fastest decoder variant measured.
+  the fastest decoder variant measured (eager at ``--precision auto`` without the
+  throughput section).
 
 The ``mesh_*`` numbers go through ``decode_mesh(follow_shape=True)`` as the CLI does (the
 decoding box, grown around parts that left it); each row says which grid was used.
@@ -348,7 +349,7 @@ def main() -> None:
         "shapes": names,
         "quick": args.quick,
     }
-    fastest = "eager_fp32"
+    fastest = "eager_auto"  # what the CLI decodes with, when throughput is not measured
     if "throughput" in args.only:
         report["matmul_gflops"] = {
             "fp32": round(matmul_rate(torch.float32, sizes["matmul_size"]), 1),
