@@ -68,6 +68,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--z-prior-weight", type=float, default=FitConfig().z_prior_weight, help="L2 pull towards the encoder's z"
     )
+    parser.add_argument("--fit-pose", action="store_true", help="also fit centre offsets and radii changes")
     parser.add_argument("--pictures", type=Path, default=None, help="render GT / feed-forward / fitted here")
     parser.add_argument("--shared-data", type=Path, default=Path("../shared/data"))
     args = parser.parse_args(argv)
@@ -89,7 +90,12 @@ def main(argv: list[str] | None = None) -> int:
             model,
             shape,
             record,
-            FitConfig(seconds=args.seconds, z_prior_weight=args.z_prior_weight, moved_share=args.moved_share),
+            FitConfig(
+                seconds=args.seconds,
+                z_prior_weight=args.z_prior_weight,
+                moved_share=args.moved_share,
+                fit_pose=args.fit_pose,
+            ),
         )
         category = record.category
         for name, state in (("feed_forward", shape), ("fitted", result.shape)):
@@ -123,6 +129,7 @@ def main(argv: list[str] | None = None) -> int:
     summary["threads"] = torch.get_num_threads()
     summary["z_prior_weight"] = args.z_prior_weight
     summary["moved_share"] = args.moved_share
+    summary["fit_pose"] = args.fit_pose
     summary["seconds"] = round(time.perf_counter() - started, 1)
     print(json.dumps(summary, indent=2))
     return 0
