@@ -19,7 +19,7 @@ import onnxruntime as ort
 import torch
 
 from splice_backends.onnx_export import export_embed_decode
-from splice_backends.torch_backend import DEFAULT_BATCH, TorchBackend
+from splice_backends.torch_backend import TorchBackend
 from splice_core.errors import InvalidValueError
 from splice_core.precision import check_precision
 
@@ -64,7 +64,7 @@ class OnnxRuntimeBackend(TorchBackend):
         self,
         model: Any,
         device: str | torch.device | None = None,
-        batch_size: int = DEFAULT_BATCH,
+        batch_size: int | None = None,
         precision: str = "fp32",
         threads: int | None = None,
         autocast_bf16: bool = False,

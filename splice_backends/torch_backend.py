@@ -18,8 +18,18 @@ from splice_core.shape import PartShape
 
 #: How many part embeddings a backend keeps (about 1 KB each).
 PART_CACHE_SIZE = 4096
-#: Query points per decoder call.
-DEFAULT_BATCH = 32768
+#: Query points per decoder call on a CPU. Smaller chunks keep the attention's
+#: (heads × parts, points) score tensors in cache: on 2 cores, bf16, 19 parts, 8192
+#: points a call decode 1.4× faster than 65536 and 1.15× faster than 32768
+#: (``benchmarks/batch_size.py``).
+CPU_BATCH = 8192
+#: Query points per decoder call on a GPU (big launches amortise their overhead).
+GPU_BATCH = 32768
+
+
+def default_batch(device: torch.device) -> int:
+    """:data:`CPU_BATCH` on a CPU, else :data:`GPU_BATCH`."""
+    return CPU_BATCH if device.type == "cpu" else GPU_BATCH
 
 
 class TorchBackend:
@@ -34,7 +44,7 @@ class TorchBackend:
         model: a :class:`splice_neural.model.SpliceModel` (anything with ``config``,
             ``embed``, ``decode`` and, for ``torchscript``, ``embed_decode``).
         device: ``None``/``"auto"`` picks CUDA when present.
-        batch_size: query points per decoder call.
+        batch_size: query points per decoder call (default :func:`default_batch`).
         precision: ``fp32``, ``bf16`` (the decoder under bf16 autocast: CPU AMX / GPU
             tensor cores; part embeddings stay fp32) or ``auto`` (bf16 only where the
             device has bf16 units and the model's measured sign-flip share allows it, see
@@ -48,13 +58,13 @@ class TorchBackend:
         self,
         model: Any,
         device: str | torch.device | None = None,
-        batch_size: int = DEFAULT_BATCH,
+        batch_size: int | None = None,
         precision: str = "fp32",
         autocast_bf16: bool = False,
     ) -> None:
         self.device = choose_device(device)
         self.model = model.to(self.device).eval()
-        self.batch_size = int(batch_size)
+        self.batch_size = default_batch(self.device) if batch_size is None else int(batch_size)
         requested = "bf16" if autocast_bf16 else check_precision(precision)
         self.precision = resolve_precision(requested, self.device, model)
         self.autocast_bf16 = self.precision == "bf16"

@@ -12,7 +12,7 @@ from typing import Any
 
 import torch
 
-from splice_backends.torch_backend import DEFAULT_BATCH, TorchBackend
+from splice_backends.torch_backend import TorchBackend
 
 
 class TorchScriptBackend(TorchBackend):
@@ -22,7 +22,7 @@ class TorchScriptBackend(TorchBackend):
         self,
         model: Any,
         device: str | torch.device | None = None,
-        batch_size: int = DEFAULT_BATCH,
+        batch_size: int | None = None,
         precision: str = "fp32",
         autocast_bf16: bool = False,
     ) -> None:
