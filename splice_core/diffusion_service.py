@@ -31,9 +31,13 @@ class DiffusionService(Protocol):
         keep_parts: Sequence[int] = (),
         seed: int = 0,
         eta: float = 1.0,
+        keep_poses: bool = False,
     ) -> PartShape:
         """Noise ``shape`` to step ``t`` and denoise it; ``keep_parts`` come back bit-identical,
-        ``keep_positions`` holds every part's centre. Which parts exist never changes."""
+        ``keep_positions`` holds every part's centre, ``keep_poses`` every part's whole
+        Gaussian (only the codes change). Which parts exist never changes. The refine op
+        passes ``keep_poses`` only when it is set, so a service without it still serves
+        the other modes."""
         ...
 
     def vary(self, shape: PartShape, parts: Sequence[int], seed: int = 0, steps: int = 50) -> PartShape:

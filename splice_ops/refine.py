@@ -9,6 +9,7 @@ Needs a diffusion model in ``ctx.services["diffusion"]``: anything following
 
 from __future__ import annotations
 
+import inspect
 from typing import Any
 
 import attrs
@@ -21,7 +22,8 @@ from splice_core.shape import PartShape
 
 KEEP_NONE = "none"
 KEEP_POSITIONS = "positions"
-_KEEPS = (KEEP_NONE, KEEP_POSITIONS)
+KEEP_POSES = "poses"
+_KEEPS = (KEEP_NONE, KEEP_POSITIONS, KEEP_POSES)
 
 
 def _keep(value: Any) -> str:
@@ -65,8 +67,10 @@ def _eta(value: Any) -> float:
 class RefineOp(Operation):
     """Noise to step ``t`` and denoise with the diffusion model.
 
-    ``keep="positions"`` holds every part's centre; ``keep_parts`` holds whole parts
-    (bit-identical). Which parts exist never changes, and labels survive.
+    ``keep="positions"`` holds every part's centre, ``keep="poses"`` every part's whole
+    pose (only the codes are refined: the one mode that keeps an unedited shape at
+    t=100 with the bundled model); ``keep_parts`` holds whole parts (bit-identical).
+    Which parts exist never changes, and labels survive.
     """
 
     name = "refine"
@@ -81,7 +85,11 @@ class RefineOp(Operation):
         converter=_int_at_least("steps", 1, optional=True),
         metadata={"help": "denoising steps (default t: every step)", "type": "int"},
     )
-    keep: str = attrs.field(default=KEEP_NONE, converter=_keep, metadata={"help": "none | positions (hold centres)"})
+    keep: str = attrs.field(
+        default=KEEP_NONE,
+        converter=_keep,
+        metadata={"help": "none | positions (hold centres) | poses (hold every pose, refine codes)"},
+    )
     keep_parts: tuple | None = attrs.field(
         default=None,
         converter=_optional_selector,
@@ -92,6 +100,13 @@ class RefineOp(Operation):
     def apply(self, shape: PartShape, ctx: OpContext) -> PartShape:
         model = diffusion_service(ctx.services, self.name)
         kept = select_parts(shape, self.keep_parts) if self.keep_parts is not None else ()
+        poses = {}
+        if self.keep == KEEP_POSES:
+            if "keep_poses" not in inspect.signature(model.refine).parameters:
+                raise InvalidValueError(
+                    f"refine keep=poses: the diffusion service {type(model).__name__} does not support it"
+                )
+            poses = {"keep_poses": True}
         return model.refine(
             shape,
             t=self.t,
@@ -100,4 +115,5 @@ class RefineOp(Operation):
             keep_parts=kept,
             seed=ctx.seed,
             eta=self.eta,
+            **poses,
         )

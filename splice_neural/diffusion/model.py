@@ -75,12 +75,21 @@ class DiffusionModel(nn.Module):
         keep_parts: Sequence[int] = (),
         seed: int = 0,
         eta: float = 1.0,
+        keep_poses: bool = False,
     ) -> PartShape:
         """:func:`splice_neural.diffusion.refine.refine_shape` with this model."""
         from splice_neural.diffusion.refine import refine_shape
 
         return refine_shape(
-            self, shape, t=t, steps=steps, keep_positions=keep_positions, keep_parts=keep_parts, seed=seed, eta=eta
+            self,
+            shape,
+            t=t,
+            steps=steps,
+            keep_positions=keep_positions,
+            keep_parts=keep_parts,
+            seed=seed,
+            eta=eta,
+            keep_poses=keep_poses,
         )
 
     def vary(self, shape: PartShape, parts: Sequence[int], seed: int = 0, steps: int = 50) -> PartShape:

@@ -2,8 +2,9 @@
 
 The shape's valid parts are noised to step ``t`` and denoised back. Which parts exist
 never changes: every slot's validity flag is held (a deleted part stays deleted, the
-padding stays empty). Optionally the part centres (``keep_positions``) or whole chosen
-parts (``keep_parts``) are held too, by RePaint replacement at every step; held values
+padding stays empty). Optionally the part centres (``keep_positions``), every part's
+whole pose (``keep_poses``: only the codes are refined) or whole chosen parts
+(``keep_parts``) are held too, by RePaint replacement at every step; held values
 are copied from the input afterwards, so they come back bit-identical. Part labels and
 sources survive.
 """
@@ -38,6 +39,7 @@ def refine_shape(
     keep_parts: Sequence[int] = (),
     seed: int = 0,
     eta: float = 1.0,
+    keep_poses: bool = False,
 ) -> PartShape:
     """Noise ``shape`` to step ``t`` and denoise it.
 
@@ -50,6 +52,11 @@ def refine_shape(
         keep_parts: indices (into ``shape.parts``) of valid parts to hold entirely.
         seed: seeds all randomness; the same inputs and seed give the same result.
         eta: DDIM stochasticity (1 with ``steps == t`` is DDPM ancestral sampling).
+        keep_poses: hold every part's Gaussian (centre, radii, rotation) and refine only
+            the codes. The shipped model denoises part centres no better than the noise
+            it is given (``benchmarks/diffusion_components.py``), so a full refine at
+            t=100 moves parts apart; with the poses held an unedited shape keeps its
+            shape (IoU 0.94 to the input against 0.23).
     Returns:
         a new shape with the same parts (same indices, labels, validity).
     Raises:
@@ -79,7 +86,9 @@ def refine_shape(
     slots = len(indices)
     mask = column_mask(model, ["valid"]).expand(config.max_parts, -1).clone()
     mask[slots:] = True  # padding stays canonical
-    if keep_positions:
+    if keep_poses:
+        mask[:slots] |= column_mask(model, ["gaussian"])
+    elif keep_positions:
         mask[:slots] |= column_mask(model, ["center"])
     for slot, index in enumerate(indices):
         if index in kept:
@@ -98,7 +107,9 @@ def refine_shape(
             continue
         part = shape.parts[index]
         new_z, new_g, _ = decoded[slot]
-        if keep_positions:
+        if keep_poses:
+            new_g = part.g
+        elif keep_positions:
             new_g = Gaussian(center=part.g.center, radii=new_g.radii, rotation=new_g.rotation)
         replacements[index] = attrs.evolve(part, z=new_z, g=new_g)
     return shape.replace_parts(replacements)

@@ -50,6 +50,35 @@ def test_keep_positions_keeps_centres(model, chairs):
     _assert_valid(out)
 
 
+def test_keep_poses_refines_only_the_codes(model, chairs):
+    shape = chairs[2]
+    out = RefineOp(t=80, steps=8, keep="poses").apply(shape, _ctx(model))
+    for before, after in zip(shape.parts, out.parts, strict=True):
+        assert after.g == before.g
+        assert not np.array_equal(after.z, before.z)
+    assert out.labels == shape.labels
+
+
+class _ServiceWithoutKeepPoses:
+    """A diffusion service written before ``keep_poses`` existed."""
+
+    def __init__(self, model):
+        self.model = model
+
+    def refine(self, shape, t, steps=None, keep_positions=False, keep_parts=(), seed=0, eta=1.0):
+        return self.model.refine(shape, t, steps, keep_positions, keep_parts, seed, eta)
+
+    def vary(self, shape, parts, seed=0, steps=50):
+        return self.model.vary(shape, parts, seed, steps)
+
+
+def test_a_service_without_keep_poses_still_serves_the_other_modes(model, chairs):
+    old = _ServiceWithoutKeepPoses(model)
+    assert RefineOp(t=40, steps=4, keep="positions").apply(chairs[0], _ctx(old)) != chairs[0]
+    with pytest.raises(InvalidValueError, match="keep=poses.*does not support it"):
+        RefineOp(t=40, steps=4, keep="poses").apply(chairs[0], _ctx(old))
+
+
 def test_deleted_parts_stay_deleted(model, chairs):
     shape = chairs[3].replace_parts({0: attrs.evolve(chairs[3].parts[0], valid=False)})
     out = RefineOp(t=30, steps=5).apply(shape, _ctx(model))

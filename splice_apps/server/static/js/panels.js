@@ -47,6 +47,7 @@ export class Panels {
     }
     $('refine-all').disabled = !state.refine;
     $('refine-positions').disabled = !state.refine;
+    $('refine-poses').disabled = !state.refine;
     $('refine-others').disabled = !state.refine || state.selection === null;
     $('vary').disabled = !state.vary || state.selection === null;
     $('refine-note').textContent = state.refine ? '' : 'no diffusion checkpoint loaded (splice serve --diffusion DIR)';
@@ -232,6 +233,7 @@ export class Panels {
     $('deselect').addEventListener('click', () => this.actions.selectPart(null));
     $('refine-all').addEventListener('click', () => this.actions.refine({ t: 100 }));
     $('refine-positions').addEventListener('click', () => this.actions.refine({ t: 100, keep: 'positions' }));
+    $('refine-poses').addEventListener('click', () => this.actions.refine({ t: 100, keep: 'poses' }));
     $('refine-others').addEventListener('click', () => this.actions.refine({ t: 100, keep_parts: [this.state.selection] }));
     $('vary').addEventListener('click', () => this.actions.vary());
     for (const button of document.querySelectorAll('[data-mode]')) button.addEventListener('click', () => this.actions.setMode(button.dataset.mode));
