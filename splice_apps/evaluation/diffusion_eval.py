@@ -199,6 +199,9 @@ def generation_metrics(
 
 # --- 2. refine of unedited shapes --------------------------------------------------------
 
+#: Suffix of the refine rows made with every pose held (``keep=poses``).
+POSES_HELD = "_poses_held"
+
 
 def refine_metrics(
     model: DiffusionModel,
@@ -213,20 +216,26 @@ def refine_metrics(
         shapes: encoded (unedited) shapes; shape ``k`` is refined with seed ``seed + k``.
         ts: noise levels (each a separate refine of the original).
     Returns:
-        ``shapes``, ``t``, per-shape ``rows`` (``iou_t{t}``) and ``summary`` per ``t{t}``:
-        ``iou_mean``, ``iou_min``, ``at_target_fraction`` (IoU >= ``REFINE_IOU``).
+        ``shapes``, ``t``, per-shape ``rows`` (``iou_t{t}``, and ``iou_t{t}_poses_held``
+        for the first ``t`` refined with every pose held) and ``summary`` per such key
+        (``t{t}``, ``t{t}_poses_held``): ``iou_mean``, ``iou_min``, ``at_target_fraction``
+        (IoU >= ``REFINE_IOU``).
     """
     rows = []
+    keys = [f"t{t}" for t in ts] + ([f"t{ts[0]}{POSES_HELD}"] if ts else [])
     for k, shape in enumerate(shapes):
         before = decoder(shape).occupied
         row: dict[str, Any] = {"name": shape.metadata.get("name", str(k)), "parts": shape.n_valid}
         for t in ts:
             row[f"iou_t{t}"] = iou(decoder(refine_at(model, shape, t, seed + k)).occupied, before)
+        if ts:
+            held = refine_at(model, shape, ts[0], seed + k, keep_poses=True)
+            row[f"iou_t{ts[0]}{POSES_HELD}"] = iou(decoder(held).occupied, before)
         rows.append(row)
     summary = {}
-    for t in ts:
-        values = [r[f"iou_t{t}"] for r in rows]
-        summary[f"t{t}"] = {
+    for key in keys:
+        values = [r[f"iou_{key}"] for r in rows]
+        summary[key] = {
             "iou_mean": _mean(values),
             "iou_min": float(min(values)) if values else float("nan"),
             "at_target_fraction": _mean(float(v >= REFINE_IOU) for v in values),

@@ -103,15 +103,22 @@ def _generation(generation: dict[str, Any]) -> list[str]:
 
 def _refine(refine: dict[str, Any]) -> list[str]:
     rows = [
-        (t, refine["shapes"], s["iou_mean"], s["iou_min"], s["at_target_fraction"])
-        for t, s in ((int(key[1:]), s) for key, s in refine["summary"].items())
+        (
+            key[1:].split("_")[0],
+            "every pose held (keep=poses)" if key.endswith("_poses_held") else "none (refine)",
+            refine["shapes"],
+            s["iou_mean"],
+            s["iou_min"],
+            s["at_target_fraction"],
+        )
+        for key, s in refine["summary"].items()
     ]
     return [
         "### Refine of unedited shapes",
         "",
         "IoU of the decoded refined shape to the decoded reconstruction.",
         "",
-    ] + _table(("t", "shapes", "mean IoU", "min IoU", f"share with IoU >= {REFINE_IOU}"), rows)
+    ] + _table(("t", "held", "shapes", "mean IoU", "min IoU", f"share with IoU >= {REFINE_IOU}"), rows)
 
 
 def _extreme(extreme: dict[str, Any]) -> list[str]:

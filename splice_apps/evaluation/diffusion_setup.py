@@ -114,9 +114,10 @@ def generate_group(model: DiffusionModel, config: DiffusionEvalConfig, category:
     return generate_shapes(model, config.n_generate, config.seed, steps=config.steps, category=category)
 
 
-def refine_at(model: DiffusionModel, shape: PartShape, t: int, seed: int) -> PartShape:
-    """``shape`` refined at noise level ``t`` (t denoising steps, the paper's setting)."""
-    return refine_shape(model, shape, t=t, seed=seed)
+def refine_at(model: DiffusionModel, shape: PartShape, t: int, seed: int, keep_poses: bool = False) -> PartShape:
+    """``shape`` refined at noise level ``t`` (t denoising steps, the paper's setting);
+    ``keep_poses`` holds every part's pose (refine ``keep=poses``)."""
+    return refine_shape(model, shape, t=t, seed=seed, keep_poses=keep_poses)
 
 
 def label_words(label: str | None) -> set[str]:

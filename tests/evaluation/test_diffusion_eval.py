@@ -169,7 +169,7 @@ def _check_ranges(results: dict) -> None:
         for row in group["rows"]:
             assert row["valid_parts"] >= 1 and fraction(row["largest_area_fraction"])
     refine = results["refine"]
-    assert refine["shapes"] >= 1 and set(refine["summary"]) == {"t100", "t10"}
+    assert refine["shapes"] >= 1 and set(refine["summary"]) == {"t100", "t10", "t100_poses_held"}
     for summary in refine["summary"].values():
         assert 0.0 <= summary["iou_min"] <= summary["iou_mean"] <= 1.0 and fraction(summary["at_target_fraction"])
     extreme = results["extreme_edit"]["mean"]
