@@ -83,9 +83,9 @@ __all__ = [
     "DEFAULT_MARGIN",
     "DEFAULT_SCALE",
     "DEFAULT_WEIGHT_BOUND",
+    "FULL_DECODE_SHARE",
     "EditColumns",
     "edit_columns",
-    "FULL_DECODE_SHARE",
     "edit_stale_region",
     "ellipsoid_mask",
     "predicted_share",
@@ -102,12 +102,15 @@ CORE_SIGMAS = 3.0
 CORE_MARGIN = 0.02
 #: Sampler runs before giving up and re-querying everything the sampler asks for.
 MAX_ROUNDS = 8
-#: An update that would re-query more than this share of what the previous decode
-#: queried decodes in full instead: the fill's bookkeeping and its many small decoder
-#: calls make an update cost about as much as a full decode at a third of its queries
-#: (``benchmarks/meshing.py``, edit-to-mesh rows). The share is predicted before any
-#: query, from the previous samples where the replaced parts' weight exceeded the bound.
-FULL_DECODE_SHARE = 0.3
+#: An update predicted to re-query more than this share of what the previous decode
+#: queried decodes in full instead: its flood fill and its many small decoder calls make
+#: it cost as much as a full decode once it re-queries about two thirds of the samples.
+#: The prediction (:func:`predicted_share`: the previous samples where the replaced
+#: parts' weight exceeded the bound) runs 0.1-0.2 below the share the update then
+#: re-queries; at 64³ on the shipped checkpoint, update / full decode time was 1.1 at a
+#: prediction of 0.47 (sample chair's back), 0.82 at 0.56 (its seat), 0.77 at 0.44
+#: (partnet_3223's seat) and 1.0 at 0.79 (partnet_3223's back).
+FULL_DECODE_SHARE = 0.6
 #: The analytic region of :func:`edit_stale_region`: radii ``DEFAULT_SCALE * r + DEFAULT_MARGIN``.
 DEFAULT_SCALE = 3.0
 DEFAULT_MARGIN = 0.06

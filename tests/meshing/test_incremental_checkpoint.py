@@ -50,11 +50,12 @@ def test_update_on_the_shipped_checkpoint(shipped, sample, one_torch_thread, lab
 
 @pytest.mark.parametrize("label, updated", [("seat", False), ("leg", True)])
 def test_an_update_that_would_not_pay_decodes_in_full(shipped, sample, one_torch_thread, label, updated) -> None:
+    # The seat's weight reaches about half of the surface samples, a leg's a few percent.
     shape, before = sample
     index = next(i for i, p in enumerate(shape.parts) if p.label == label)
     after = edited(shape, "move", index)
     full = decode_mesh(after, shipped, resolution=64)
-    chosen = decode_mesh(after, shipped, resolution=64, previous=before, previous_shape=shape)
+    chosen = decode_mesh(after, shipped, resolution=64, previous=before, previous_shape=shape, full_share=0.3)
     assert (chosen.grid_queries < full.grid_queries) == updated
     if not updated:  # a full decode, sample for sample
         np.testing.assert_array_equal(chosen.grid.volume, full.grid.volume)
