@@ -104,13 +104,14 @@ CORE_MARGIN = 0.02
 MAX_ROUNDS = 8
 #: An update predicted to re-query more than this share of what the previous decode
 #: queried decodes in full instead: its flood fill and its many small decoder calls make
-#: it cost as much as a full decode once it re-queries about two thirds of the samples.
-#: The prediction (:func:`predicted_share`: the previous samples where the replaced
-#: parts' weight exceeded the bound) runs 0.1-0.2 below the share the update then
-#: re-queries; at 64³ on the shipped checkpoint, update / full decode time was 1.1 at a
-#: prediction of 0.47 (sample chair's back), 0.82 at 0.56 (its seat), 0.77 at 0.44
-#: (partnet_3223's seat) and 1.0 at 0.79 (partnet_3223's back).
-FULL_DECODE_SHARE = 0.6
+#: it cost about as much as a full decode once it re-queries 60-70% of the samples. The
+#: prediction (:func:`predicted_share`: the previous samples where the replaced parts'
+#: weight exceeded the bound) runs 0.1-0.2 below the share the update then re-queries.
+#: At 64³ on the shipped checkpoint, 2 threads (``benchmarks/meshing.py``): the sample
+#: chair's seat (prediction 0.56) took 0.42 s from an editor drag's release to its mesh
+#: as an update against 0.31 s as a full decode, and partnet_3223's seat (0.44) updated
+#: in 0.73-0.92 s against 0.80-1.02 s in full.
+FULL_DECODE_SHARE = 0.5
 #: The analytic region of :func:`edit_stale_region`: radii ``DEFAULT_SCALE * r + DEFAULT_MARGIN``.
 DEFAULT_SCALE = 3.0
 DEFAULT_MARGIN = 0.06
