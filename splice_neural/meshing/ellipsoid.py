@@ -7,6 +7,8 @@ region an edit can change (:mod:`.incremental`).
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+
 import numpy as np
 
 from splice_core.gaussian import Gaussian
@@ -35,4 +37,12 @@ def ellipsoid_mask(spec: GridSpec, gaussian: Gaussian, scale: float, margin: flo
     local = points @ rotation / radii
     inside = np.einsum("...k,...k->...", local, local) <= 1.0
     out[first[0] : last[0] + 1, first[1] : last[1] + 1, first[2] : last[2] + 1] = inside
+    return out
+
+
+def ellipsoids_mask(spec: GridSpec, gaussians: Iterable[Gaussian], scale: float, margin: float) -> np.ndarray:
+    """``spec.shape`` bool: samples inside any of the :func:`ellipsoid_mask` ellipsoids."""
+    out = np.zeros(spec.shape, dtype=bool)
+    for gaussian in gaussians:
+        out |= ellipsoid_mask(spec, gaussian, scale=scale, margin=margin)
     return out

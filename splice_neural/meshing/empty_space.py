@@ -59,7 +59,7 @@ import numpy as np
 
 from splice_core.shape import PartShape
 from splice_neural.meshing.corner_grid import GridSpec
-from splice_neural.meshing.ellipsoid import ellipsoid_mask
+from splice_neural.meshing.ellipsoid import ellipsoids_mask
 
 #: Samples beyond ``EMPTY_SIGMAS * r + EMPTY_MARGIN`` of every part are not queried.
 EMPTY_SIGMAS = 5.0
@@ -70,11 +70,7 @@ def reachable(
     spec: GridSpec, shape: PartShape, sigmas: float = EMPTY_SIGMAS, margin: float = EMPTY_MARGIN
 ) -> np.ndarray:
     """``spec.shape`` bool: samples inside some valid part's grown ellipsoid."""
-    out = np.zeros(spec.shape, dtype=bool)
-    for part in shape.parts:
-        if part.valid:
-            out |= ellipsoid_mask(spec, part.g, scale=sigmas, margin=margin)
-    return out
+    return ellipsoids_mask(spec, (part.g for part in shape.parts if part.valid), scale=sigmas, margin=margin)
 
 
 def empty_space(

@@ -189,9 +189,9 @@ class GridField:
         chunks = []
         previous = None if self._previous is None else self._previous.weights
         if previous is not None:
-            kept = (self.from_previous & evaluated).reshape(-1)
-            found, rows = previous.rows(np.flatnonzero(kept))
-            chunks.append((np.flatnonzero(kept)[found], rows[found]))
+            kept = np.flatnonzero(self.from_previous & evaluated)
+            found, rows = previous.rows(kept)
+            chunks.append((kept[found], rows[found]))
         chunks.extend(self._chunks)
         weights = SampleWeights.from_chunks(chunks, self._n_parts)
         # Samples queried for the update's fill but not kept by the sampler are dropped.

@@ -70,11 +70,12 @@ from collections.abc import Callable, Iterable
 
 import attrs
 import numpy as np
+from scipy.ndimage import maximum_filter
 
 from splice_core.part import Part
 from splice_core.shape import PartShape
 from splice_neural.meshing.corner_grid import GridLogits, GridSpec
-from splice_neural.meshing.ellipsoid import ellipsoid_mask
+from splice_neural.meshing.ellipsoid import ellipsoid_mask, ellipsoids_mask
 from splice_neural.meshing.grid_field import GridField
 
 __all__ = [
@@ -154,10 +155,7 @@ def stale_region(
     margin: float = DEFAULT_MARGIN,
 ) -> np.ndarray:
     """``spec.shape`` bool: samples inside any of ``parts``' ellipsoids at ``scale`` σ + ``margin``."""
-    out = np.zeros(spec.shape, dtype=bool)
-    for part in parts:
-        out |= ellipsoid_mask(spec, part.g, scale=scale, margin=margin)
-    return out
+    return ellipsoids_mask(spec, (part.g for part in parts), scale=scale, margin=margin)
 
 
 def edit_stale_region(
@@ -188,8 +186,6 @@ def neighbours(spec: GridSpec, flat: np.ndarray, lattice_step: int) -> np.ndarra
     ``(2s+1)³`` maximum filter of the samples' mask is set, so each level is one
     separable filter, over the samples' bounding box only (grown by the largest spacing
     and aligned to it, so every level's lattice lines up with the grid's)."""
-    from scipy.ndimage import maximum_filter
-
     flat = np.asarray(flat, np.int64).reshape(-1)
     if flat.size == 0:
         return flat
@@ -249,8 +245,7 @@ def resample_after_edit(
     # A reusable sample without a weight row is one nothing is known about: stale.
     seeds = reusable & ((old_weight > weight_bound) | ~previous.weights.known(spec.size))
     if predicted_share(previous, seeds) > full_share:
-        wrapper.invalidate(np.flatnonzero(reusable))
-        return sample(wrapper)
+        return _decode_in_full(wrapper, sample)
     for part in columns.added_parts:
         seeds |= reusable & ellipsoid_mask(spec, part.g, scale=CORE_SIGMAS, margin=CORE_MARGIN).reshape(-1)
     fill = _Fill(wrapper, lattice_step, weight_bound)
@@ -263,6 +258,11 @@ def resample_after_edit(
         if not wrapper.answered_from_previous.reshape(-1)[stale].any():
             return grid
     # The fill did not settle: nothing answers from the old field any more.
+    return _decode_in_full(wrapper, sample)
+
+
+def _decode_in_full(wrapper: GridField, sample: Callable[[GridField], GridLogits]) -> GridLogits:
+    """Run the sampler with nothing answered from the old field (weights still recorded)."""
     wrapper.invalidate(np.flatnonzero(wrapper.from_previous.reshape(-1)))
     return sample(wrapper)
 
