@@ -7,8 +7,9 @@ Two measurements on real shapes encoded by the autoencoder, with one diffusion m
   beside ``identity``, the error of taking the noisy input ``x_t / sqrt(ᾱ_t)`` as the
   answer. A model no better than identity on a component cannot denoise it.
 * ``refine_held``: mean IoU of refined shapes to the input's decode when a set of
-  components is held during refine (RePaint replacement at every step, copied back at
-  the end), so that the component whose noise loses the shape shows.
+  components is held during refine (``refine_shape(hold=...)``: RePaint replacement at
+  every step, copied back at the end), so that the component whose noise loses the
+  shape shows.
 
     python benchmarks/diffusion_components.py --data CACHE [--diffusion DIR] [--shapes 8]
 """
@@ -18,19 +19,11 @@ from __future__ import annotations
 import argparse
 import json
 
-import attrs
 import numpy as np
 import torch
 
-from splice_core.gaussian import Gaussian
-from splice_neural.diffusion.conditioning import (
-    column_mask,
-    decode_tokens,
-    generator_for,
-    shape_category,
-    slot_tensor,
-)
-from splice_neural.diffusion.sampler import Known, ddim_sample, noise_tokens
+from splice_neural.diffusion.conditioning import column_mask, generator_for, shape_category, slot_tensor
+from splice_neural.diffusion.refine import refine_shape
 from splice_neural.diffusion.tokens import shape_slots
 
 COMPONENTS = ("center", "radii", "rotation", "z")
@@ -77,39 +70,6 @@ def one_step_errors(model, shapes, ts: list[int]) -> dict:
     return out
 
 
-def refine_holding(model, shape, t: int, held: tuple[str, ...], seed: int):
-    """``shape`` refined at ``t`` (t steps, eta 1) with the ``held`` components fixed."""
-    config = model.config
-    indices = shape.valid_indices
-    x0, n = clean_tokens(model, shape)
-    mask = column_mask(model, ["valid"]).expand(config.max_parts, -1).clone()
-    mask[n:] = True
-    if held:
-        mask[:n] |= column_mask(model, list(held))
-    generator = generator_for(seed)
-    x = ddim_sample(
-        model,
-        noise_tokens(model, x0, t, generator),
-        t,
-        t,
-        generator,
-        eta=1.0,
-        known=Known(values=x0, mask=mask[None]),
-        category=shape_category(model, shape),
-    )
-    decoded = decode_tokens(model, x[0])
-    replacements = {}
-    for slot, index in enumerate(indices):
-        part = shape.parts[index]
-        new_z, new_g, _ = decoded[slot]
-        values = {"z": new_z, "center": new_g.center, "radii": new_g.radii, "rotation": new_g.rotation}
-        for name in held:
-            values[name] = part.z if name == "z" else getattr(part.g, name)
-        g = Gaussian(center=values["center"], radii=values["radii"], rotation=values["rotation"])
-        replacements[index] = attrs.evolve(part, z=values["z"], g=g)
-    return shape.replace_parts(replacements)
-
-
 def main() -> None:
     from splice_apps.evaluation.decoded_shapes import ShapeDecoder
     from splice_apps.evaluation.diffusion_setup import fits, load_real_shapes
@@ -142,7 +102,7 @@ def main() -> None:
     for t in args.refine_ts:
         for name, held in HELD.items():
             scores = [
-                iou(decoder(refine_holding(model, shape, t, held, seed=k)).occupied, decoder(shape).occupied)
+                iou(decoder(refine_shape(model, shape, t=t, seed=k, hold=held)).occupied, decoder(shape).occupied)
                 for k, shape in enumerate(test_shapes)
             ]
             held_iou.setdefault(str(t), {})[name] = round(float(np.mean(scores)), 3)

@@ -11,7 +11,7 @@ sources survive.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 
 import attrs
 
@@ -29,6 +29,10 @@ from splice_neural.diffusion.model import DiffusionModel
 from splice_neural.diffusion.sampler import Known, ddim_sample, noise_tokens
 from splice_neural.diffusion.tokens import shape_slots
 
+#: The pose components of a part token, and every component ``hold`` may name.
+POSE_COMPONENTS = ("center", "radii", "rotation")
+COMPONENTS = (*POSE_COMPONENTS, "z")
+
 
 def refine_shape(
     model: DiffusionModel,
@@ -40,6 +44,7 @@ def refine_shape(
     seed: int = 0,
     eta: float = 1.0,
     keep_poses: bool = False,
+    hold: Collection[str] = (),
 ) -> PartShape:
     """Noise ``shape`` to step ``t`` and denoise it.
 
@@ -56,12 +61,15 @@ def refine_shape(
             the codes. The shipped model denoises part centres no better than the noise
             it is given (``benchmarks/diffusion_components.py``), so a full refine at
             t=100 moves parts apart; with the poses held an unedited shape keeps its
-            shape (IoU 0.94 to the input against 0.23).
+            shape (IoU 0.95 to the input against 0.25).
+        hold: components of every valid part to hold, any of :data:`COMPONENTS`
+            (``keep_positions`` is ``hold=("center",)``, ``keep_poses`` the three pose
+            components); what ``benchmarks/diffusion_components.py`` varies.
     Returns:
         a new shape with the same parts (same indices, labels, validity).
     Raises:
-        InvalidValueError: bad ``t``/``steps``, a latent size mismatch, too many parts, or
-            a kept index that is not a valid part.
+        InvalidValueError: bad ``t``/``steps``, a latent size mismatch, too many parts, a
+            kept index that is not a valid part, or an unknown ``hold`` component.
     """
     config = model.config
     try:
@@ -74,6 +82,9 @@ def refine_shape(
         raise InvalidValueError(
             f"refine: the shape's latent size {shape.dim_z} does not match the diffusion model's {config.latent_dim}"
         )
+    held = set(hold) | ({"center"} if keep_positions else set()) | (set(POSE_COMPONENTS) if keep_poses else set())
+    if not held <= set(COMPONENTS):
+        raise InvalidValueError(f"refine: hold {sorted(held - set(COMPONENTS))}: expected some of {list(COMPONENTS)}")
     indices = shape.valid_indices
     kept = set(keep_parts)
     if not kept <= set(indices):
@@ -86,10 +97,8 @@ def refine_shape(
     slots = len(indices)
     mask = column_mask(model, ["valid"]).expand(config.max_parts, -1).clone()
     mask[slots:] = True  # padding stays canonical
-    if keep_poses:
-        mask[:slots] |= column_mask(model, ["gaussian"])
-    elif keep_positions:
-        mask[:slots] |= column_mask(model, ["center"])
+    if held:
+        mask[:slots] |= column_mask(model, sorted(held))
     for slot, index in enumerate(indices):
         if index in kept:
             mask[slot] = True
@@ -107,9 +116,11 @@ def refine_shape(
             continue
         part = shape.parts[index]
         new_z, new_g, _ = decoded[slot]
-        if keep_poses:
+        if "z" in held:
+            new_z = part.z
+        if held >= set(POSE_COMPONENTS):
             new_g = part.g
-        elif keep_positions:
-            new_g = Gaussian(center=part.g.center, radii=new_g.radii, rotation=new_g.rotation)
+        elif held & set(POSE_COMPONENTS):
+            new_g = Gaussian(**{name: getattr(part.g if name in held else new_g, name) for name in POSE_COMPONENTS})
         replacements[index] = attrs.evolve(part, z=new_z, g=new_g)
     return shape.replace_parts(replacements)

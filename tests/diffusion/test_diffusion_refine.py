@@ -59,6 +59,19 @@ def test_keep_poses_refines_only_the_codes(model, chairs):
     assert out.labels == shape.labels
 
 
+def test_hold_keeps_exactly_the_named_components(model, chairs):
+    from splice_neural.diffusion.refine import refine_shape
+
+    shape = chairs[2]
+    out = refine_shape(model, shape, t=80, steps=8, hold=("z", "radii"))
+    for before, after in zip(shape.parts, out.parts, strict=True):
+        assert np.array_equal(after.z, before.z) and np.array_equal(after.g.radii, before.g.radii)
+        assert not np.array_equal(after.g.center, before.g.center)
+    _assert_valid(out)
+    with pytest.raises(InvalidValueError, match="hold"):
+        refine_shape(model, shape, t=10, hold=("centre",))
+
+
 class _ServiceWithoutKeepPoses:
     """A diffusion service written before ``keep_poses`` existed."""
 
