@@ -48,6 +48,12 @@ def part_volumes(shape) -> dict[int, float]:
     return {i: float(np.prod(shape.parts[i].g.radii)) for i in shape.valid_indices}
 
 
+def smallest_and_largest(shape) -> dict[str, int]:
+    """Indices of the valid parts with the smallest and the largest :func:`part_volumes`."""
+    volumes = part_volumes(shape)
+    return {"smallest": min(volumes, key=volumes.get), "largest": max(volumes, key=volumes.get)}
+
+
 def release_to_mesh(backend, shape, name: str, resolution: int = 64, repeats: int = 5) -> list[dict]:
     """Release-to-mesh rows for the smallest and the largest part of ``shape``.
 
@@ -61,8 +67,7 @@ def release_to_mesh(backend, shape, name: str, resolution: int = 64, repeats: in
     from splice_apps.server.state import EditorState
     from splice_core.editor import Editor
 
-    volumes = part_volumes(shape)
-    chosen = {"smallest": min(volumes, key=volumes.get), "largest": max(volumes, key=volumes.get)}
+    chosen = smallest_and_largest(shape)
     state = EditorState(Editor(shape), backend, resolution=resolution)
     rows = []
     with EditorServer(EditorApp(state), port=0) as server:

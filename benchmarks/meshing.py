@@ -53,6 +53,7 @@ from pathlib import Path
 import attrs
 import numpy as np
 import torch
+from editor_latency import part_volumes, release_to_mesh, smallest_and_largest
 
 from splice_core.errors import InvalidValueError, MissingDependencyError
 from splice_neural.decoding import decode_mesh, load_model, make_backend
@@ -198,12 +199,12 @@ def sign_comparison(update, full) -> dict:
 
 def edit_picks(shape) -> dict[str, int]:
     """Parts to edit: the smallest and largest by Gaussian volume, and the largest seat and leg by label."""
-    volumes = [float(np.prod(p.g.radii)) if p.valid else -1.0 for p in shape.parts]
-    picks = {"smallest": int(np.argmin([v if v >= 0 else np.inf for v in volumes])), "largest": int(np.argmax(volumes))}
+    volumes = part_volumes(shape)
+    picks = smallest_and_largest(shape)
     for word in ("seat", "leg"):
-        labelled = [i for i, p in enumerate(shape.parts) if p.valid and word in str(p.label)]
+        labelled = [i for i in volumes if word in str(shape.parts[i].label)]
         if labelled:
-            picks[word] = max(labelled, key=lambda i: volumes[i])
+            picks[word] = max(labelled, key=volumes.get)
     return picks
 
 
@@ -398,8 +399,6 @@ def main() -> None:
             ],
         }
     if "editor" in args.only:
-        from editor_latency import release_to_mesh
-
         from splice_neural.samples import encode_sample
 
         editor_shapes = [("sample-chair", encode_sample(model))]
