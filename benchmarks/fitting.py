@@ -19,6 +19,7 @@ import time
 from collections import defaultdict
 from pathlib import Path
 
+import attrs
 import numpy as np
 import torch
 
@@ -54,6 +55,17 @@ def picture(gt_path: Path, shapes: dict, backend, path: Path) -> None:
     save_png(np.concatenate(tiles, axis=1), path)
 
 
+def _field_value(item: str) -> tuple[str, object]:
+    """``"attention_weight=0.01"`` -> ``("attention_weight", 0.01)`` (JSON values; bare words as text)."""
+    name, _, text = item.partition("=")
+    if name not in attrs.fields_dict(FitConfig):
+        raise SystemExit(f"--set {item}: FitConfig has no field {name!r}")
+    try:
+        return name, json.loads(text)
+    except json.JSONDecodeError:
+        return name, text
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data", required=True)
@@ -69,6 +81,13 @@ def main(argv: list[str] | None = None) -> int:
         "--z-prior-weight", type=float, default=FitConfig().z_prior_weight, help="L2 pull towards the encoder's z"
     )
     parser.add_argument("--fit-pose", action="store_true", help="also fit centre offsets and radii changes")
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="any other FitConfig field, e.g. --set attention_weight=0.01 --set max_steps=200",
+    )
     parser.add_argument("--pictures", type=Path, default=None, help="render GT / feed-forward / fitted here")
     parser.add_argument("--shared-data", type=Path, default=Path("../shared/data"))
     args = parser.parse_args(argv)
@@ -81,6 +100,13 @@ def main(argv: list[str] | None = None) -> int:
         real = [i for i in real if str(dataset.entries[i]["key"]).rsplit("/", 1)[-1] in set(args.keys)]
     if args.limit:
         real = real[: args.limit]
+    config = FitConfig(
+        seconds=args.seconds,
+        z_prior_weight=args.z_prior_weight,
+        moved_share=args.moved_share,
+        fit_pose=args.fit_pose,
+        **dict(_field_value(item) for item in args.set),
+    )
     rows: dict[str, dict[str, list]] = defaultdict(lambda: defaultdict(list))
     for index in real:
         key = str(dataset.entries[index]["key"])
@@ -90,12 +116,7 @@ def main(argv: list[str] | None = None) -> int:
             model,
             shape,
             record,
-            FitConfig(
-                seconds=args.seconds,
-                z_prior_weight=args.z_prior_weight,
-                moved_share=args.moved_share,
-                fit_pose=args.fit_pose,
-            ),
+            config,
         )
         category = record.category
         for name, state in (("feed_forward", shape), ("fitted", result.shape)):
@@ -127,9 +148,7 @@ def main(argv: list[str] | None = None) -> int:
                 k: round(float(np.nanmean([r[k] for r in groups[name]])), 4) for k in groups[name][0]
             }
     summary["threads"] = torch.get_num_threads()
-    summary["z_prior_weight"] = args.z_prior_weight
-    summary["moved_share"] = args.moved_share
-    summary["fit_pose"] = args.fit_pose
+    summary["config"] = attrs.asdict(config)
     summary["seconds"] = round(time.perf_counter() - started, 1)
     print(json.dumps(summary, indent=2))
     return 0

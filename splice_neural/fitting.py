@@ -33,6 +33,7 @@ from splice_core.geometry import PACKED_LAYOUT
 from splice_core.shape import PartShape
 from splice_neural.data.record_query import sample_training_points
 from splice_neural.fit_budget import DEFAULT_FIT_SECONDS
+from splice_neural.train.losses import attention_guiding_loss
 
 #: Distinct point batches drawn once: 24 cycled by the optimiser (sampling every step costs
 #: more than a step) and one held out to judge the result.
@@ -67,6 +68,12 @@ class FitConfig:
             neighbours' codes fill a part's volume, which then stays behind (a ghost)
             when the part is moved.
         move_distance: length of those moves (shape units).
+        attention_weight: weight of the attention-guiding term (training's
+            :func:`~splice_neural.train.losses.attention_guiding_loss`: every inside
+            point's attention pulled towards the part it belongs to), so that a part's
+            volume stays described by that part's code and not by its neighbours'.
+            Relative to the occupancy term this is training's own balance (0.1 against
+            10) at 0.01.
         bf16: run the network under bf16 autocast (fast on CPUs with AMX / AVX512-BF16).
         seed: seeds the point pool.
     """
@@ -83,6 +90,7 @@ class FitConfig:
     stall_steps: int = attrs.field(default=80, validator=v.ge(1))
     moved_share: float = attrs.field(default=0.4, validator=[v.ge(0.0), v.le(1.0)])
     move_distance: float = attrs.field(default=0.15, validator=_finite_positive)
+    attention_weight: float = attrs.field(default=0.0, validator=v.ge(0.0))
     bf16: bool = True
     seed: int = 0
 
@@ -138,7 +146,7 @@ def fit_shape(
     held_out = pool.pop()  # judges the result; never trained on
 
     def held_out_loss(codes: torch.Tensor, poses: torch.Tensor) -> float:
-        points, occupancy, _ = held_out
+        points, occupancy, _, _ = held_out
         with torch.no_grad(), torch.autocast(device.type, dtype=torch.bfloat16, enabled=config.bf16):
             logits, _ = model.decode(model.embed(codes, poses, valid), valid, points)
         return float(torch.nn.functional.binary_cross_entropy_with_logits(logits.float(), occupancy))
@@ -159,16 +167,19 @@ def fit_shape(
             if config.max_steps and steps >= config.max_steps:
                 stopped = "steps"
                 break
-            points, occupancy, moved = pool[steps % len(pool)]
+            points, occupancy, point_part, moved = pool[steps % len(pool)]
             g = _corrected_pose(g0, offset, log_scale) if config.fit_pose else g0
             if moved is not None:
                 g = g.clone()
                 g[0, moved[0], CENTER] += moved[1]
             with torch.autocast(device.type, dtype=torch.bfloat16, enabled=config.bf16):
                 h = model.embed(z, g, valid)
-                logits, _ = model.decode(h, valid, points)
+                logits, attention = model.decode(h, valid, points)
             data = torch.nn.functional.binary_cross_entropy_with_logits(logits.float(), occupancy)
             loss = data + config.z_prior_weight * (z - z0).pow(2).mean()
+            if config.attention_weight > 0:
+                guide = attention_guiding_loss(attention, point_part, occupancy > 0.5)
+                loss = loss + config.attention_weight * guide
             if config.fit_pose:
                 loss = loss + config.pose_prior_weight * (offset.pow(2).mean() + log_scale.pow(2).mean())
             optimizer.zero_grad(set_to_none=True)
@@ -223,10 +234,11 @@ def fit_shape(
 
 def _point_pool(
     record: Any, config: FitConfig, device: torch.device
-) -> list[tuple[torch.Tensor, torch.Tensor, tuple[int, torch.Tensor] | None]]:
+) -> list[tuple[torch.Tensor, torch.Tensor, torch.Tensor, tuple[int, torch.Tensor] | None]]:
     """:data:`POINT_POOL` seeded batches of balanced targets: (1, N, 3) points, (1, N)
-    occupancy, and ``(part, (3,) offset)`` when the batch shows that part moved (None
-    otherwise). The last batch, the held-out one, is never moved."""
+    occupancy, (1, N) int64 part of each point (-1 outside), and ``(part, (3,) offset)``
+    when the batch shows that part moved (None otherwise). The last batch, the held-out
+    one, is never moved."""
     rng = np.random.default_rng(config.seed)
     n_surface = int(round(config.points * config.surface_share))
     n_moved = int(round(config.moved_share * (POINT_POOL - 1))) if record.n_parts > 1 else 0
@@ -240,10 +252,10 @@ def _point_pool(
             transforms = np.tile(np.eye(4), (record.n_parts, 1, 1))
             transforms[part, :3, 3] = shift
             moved = (part, torch.tensor(shift, dtype=torch.float32, device=device))
-        points, occupancy, _ = sample_training_points(
+        points, occupancy, part_of_point = sample_training_points(
             record, rng, part_transforms=transforms, n_uniform=config.points - n_surface, n_surface=n_surface
         )
-        batch = (torch.from_numpy(points)[None].to(device), torch.from_numpy(occupancy)[None].to(device))
+        batch = tuple(torch.from_numpy(a)[None].to(device) for a in (points, occupancy, part_of_point))
         pool.append((*batch, moved))
     return pool
 

@@ -128,13 +128,39 @@ def test_moved_batches_move_the_part_and_its_targets(two_part_record, trained_mo
 
     config = FitConfig(points=512, moved_share=0.5, seed=3)
     pool = _point_pool(two_part_record, config, torch.device("cpu"))
-    moved = [batch for batch in pool if batch[2] is not None]
-    assert len(moved) == round(0.5 * (POINT_POOL - 1)) and pool[-1][2] is None
-    points, occupancy, (part, shift) = moved[0]
+    moved = [batch for batch in pool if batch[3] is not None]
+    assert len(moved) == round(0.5 * (POINT_POOL - 1)) and pool[-1][3] is None
+    points, occupancy, point_part, (part, shift) = moved[0]
     assert np.isclose(float(shift.norm()), config.move_distance)
     transforms = np.tile(np.eye(4), (two_part_record.n_parts, 1, 1))
     transforms[part, :3, 3] = shift.numpy()
-    expected, _ = occupancy_at(two_part_record, points[0].numpy(), transforms)
+    expected, expected_part = occupancy_at(two_part_record, points[0].numpy(), transforms)
     assert np.array_equal(expected, occupancy[0].numpy() > 0.5)
+    inside = occupancy[0].numpy() > 0.5
+    assert np.array_equal(expected_part[inside], point_part[0].numpy()[inside])
+    assert np.all(point_part[0].numpy()[~inside] == -1)
     _, _, result = _fit(two_part_record, trained_model, steps=30, moved_share=0.5)
     assert result.final_loss < result.initial_loss
+
+
+def test_attention_guidance_keeps_each_part_attending_to_itself(two_part_record, trained_model):
+    """With the guiding term, inside points attend more to their own part than without."""
+    from splice_neural.fitting import _point_pool
+    from splice_neural.train.losses import attention_guiding_loss
+
+    points, occupancy, point_part, _ = _point_pool(
+        two_part_record, FitConfig(points=1024, seed=7), torch.device("cpu")
+    )[-1]
+
+    def guiding_loss(shape) -> float:
+        z, g, valid = (torch.as_tensor(a)[None] for a in shape.to_padded())
+        with torch.no_grad():
+            _, attention = trained_model.decode(trained_model.embed(z.float(), g.float(), valid), valid, points)
+        return float(attention_guiding_loss(attention, point_part, occupancy > 0.5))
+
+    _, _, plain = _fit(two_part_record, trained_model, steps=40, attention_weight=0.0)
+    _, _, guided = _fit(two_part_record, trained_model, steps=40, attention_weight=1.0)
+    assert guiding_loss(guided.shape) < 0.9 * guiding_loss(plain.shape)  # 0.12 against 0.18 when written
+    assert guided.final_loss < guided.initial_loss
+    with pytest.raises(ValueError):
+        FitConfig(attention_weight=-0.1)
