@@ -19,6 +19,7 @@ overshoot), the encoder's shape is returned unchanged (``fit_kept`` says which).
 from __future__ import annotations
 
 import json
+import math
 import time
 from typing import Any
 
@@ -38,6 +39,8 @@ from splice_neural.train.losses import attention_guiding_loss
 #: Distinct point batches drawn once: 24 cycled by the optimiser (sampling every step costs
 #: more than a step) and one held out to judge the result.
 POINT_POOL = 25
+#: Where the cosine schedule ends, as a share of the starting learning rate.
+COSINE_FINAL = 0.05
 #: Columns of a packed pose holding the centre.
 CENTER = PACKED_LAYOUT["center"]
 
@@ -55,6 +58,10 @@ class FitConfig:
         seconds: wall-clock budget (> 0; default :data:`~splice_neural.fit_budget.DEFAULT_FIT_SECONDS`).
         max_steps: also stop after this many steps (0 = only the other criteria).
         lr: Adam learning rate of the codes.
+        lr_schedule: ``"constant"``, or ``"cosine"``: every learning rate decays to
+            :data:`COSINE_FINAL` of itself over the budget (the time budget, or the step
+            budget when that comes first), so the last steps settle instead of jittering
+            at the full rate.
         points: query points per step (half inside, half outside, like training).
         surface_share: share of the candidate points drawn near the surface.
         z_prior_weight: weight of the mean squared distance to the encoder's codes.
@@ -81,6 +88,7 @@ class FitConfig:
     seconds: float = attrs.field(default=DEFAULT_FIT_SECONDS, validator=_finite_positive)
     max_steps: int = attrs.field(default=0, validator=v.ge(0))
     lr: float = attrs.field(default=3e-2, validator=_finite_positive)
+    lr_schedule: str = attrs.field(default="constant", validator=v.in_(("constant", "cosine")))
     points: int = attrs.field(default=6144, validator=v.ge(16))
     surface_share: float = attrs.field(default=0.6, validator=[v.ge(0.0), v.le(1.0)])
     z_prior_weight: float = attrs.field(default=1e-2, validator=v.ge(0.0))
@@ -167,6 +175,8 @@ def fit_shape(
             if config.max_steps and steps >= config.max_steps:
                 stopped = "steps"
                 break
+            if config.lr_schedule == "cosine":
+                _set_cosine_rate(optimizer, _budget_share(config, time.monotonic() - start, steps))
             points, occupancy, point_part, moved = pool[steps % len(pool)]
             g = _corrected_pose(g0, offset, log_scale) if config.fit_pose else g0
             if moved is not None:
@@ -230,6 +240,22 @@ def fit_shape(
         "fit_config": json.dumps(attrs.asdict(config), sort_keys=True),
     }
     return FitResult(fitted.with_metadata(**summary), steps, seconds, initial, last, stopped)
+
+
+def _budget_share(config: FitConfig, seconds: float, steps: int) -> float:
+    """How much of the fit's budget is spent, in [0, 1]: the larger of time and steps."""
+    share = seconds / config.seconds
+    if config.max_steps:
+        share = max(share, steps / config.max_steps)
+    return min(share, 1.0)
+
+
+def _set_cosine_rate(optimizer: torch.optim.Optimizer, share: float) -> None:
+    """Every group's rate at ``share`` of a cosine from its ``initial_lr`` to :data:`COSINE_FINAL` of it."""
+    factor = COSINE_FINAL + (1.0 - COSINE_FINAL) * 0.5 * (1.0 + math.cos(math.pi * share))
+    for group in optimizer.param_groups:
+        group.setdefault("initial_lr", group["lr"])
+        group["lr"] = group["initial_lr"] * factor
 
 
 def _point_pool(

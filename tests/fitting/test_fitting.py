@@ -164,3 +164,27 @@ def test_attention_guidance_keeps_each_part_attending_to_itself(two_part_record,
     assert guided.final_loss < guided.initial_loss
     with pytest.raises(ValueError):
         FitConfig(attention_weight=-0.1)
+
+
+def test_the_cosine_schedule_decays_every_rate_over_the_budget():
+    from splice_neural.fitting import COSINE_FINAL, _budget_share, _set_cosine_rate
+
+    z = torch.zeros(2, requires_grad=True)
+    pose = torch.zeros(2, requires_grad=True)
+    optimizer = torch.optim.Adam([{"params": [z], "lr": 0.03}, {"params": [pose], "lr": 0.003}])
+    config = FitConfig(seconds=10.0, max_steps=100)
+    assert _budget_share(config, 5.0, 10) == 0.5 and _budget_share(config, 1.0, 80) == 0.8
+    assert _budget_share(config, 50.0, 0) == 1.0
+    _set_cosine_rate(optimizer, 0.0)
+    assert [g["lr"] for g in optimizer.param_groups] == pytest.approx([0.03, 0.003])
+    _set_cosine_rate(optimizer, 0.5)
+    assert optimizer.param_groups[0]["lr"] == pytest.approx(0.03 * (1 + COSINE_FINAL) / 2)
+    _set_cosine_rate(optimizer, 1.0)
+    assert [g["lr"] for g in optimizer.param_groups] == pytest.approx([0.03 * COSINE_FINAL, 0.003 * COSINE_FINAL])
+    with pytest.raises(ValueError):
+        FitConfig(lr_schedule="linear")
+
+
+def test_a_cosine_fit_still_fits(two_part_record, trained_model):
+    _, _, result = _fit(two_part_record, trained_model, steps=40, lr_schedule="cosine")
+    assert result.final_loss < result.initial_loss and result.shape.metadata["fit_kept"] == "fitted"
