@@ -11,8 +11,20 @@ Training validation (:mod:`splice_neural.train.validate`), ``splice eval``
 * ``rotate``: :data:`ROTATE_DEGREES` about y around the part's centre;
 * ``scale``: ×:data:`SCALE_FACTOR` about the part's centre.
 
-Ground truth is exact under edits: ``OR_i occ_i(T_i⁻¹ x)`` from the per-part occupancy
-grids (:func:`~splice_neural.data.record_query.occupancy_under_transforms`). Here the
+Ground truth is exact under edits: ``OR_i occ_i(T_i⁻¹ x)`` from the per-part grids
+(:func:`~splice_neural.data.record_query.occupancy_under_transforms`), read one of two
+ways (``truth``):
+
+* ``"voxels"``: the nearest cell of the occupancy grids. A cell the surface passes
+  through counts as inside, so this truth is fat by up to half a cell on every side: on
+  the real test split its volume is 1.5× the surface's (chairs: IoU 0.665 against the
+  ``surface`` truth, tables 0.607, airplanes 0.610; partnet_3223 0.285).
+* ``"surface"``: the sign of the trilinearly interpolated signed distance grids (the
+  sub-voxel targets the network trains on; the record must have them, see
+  ``splice data prepare --distance-grids``). Their surface is CD 0.08 from the real
+  mesh against 0.23 for the voxels (``docs/training/diagnosis``), so this is the truth
+  to measure against; ``"voxels"`` stays for records without distance grids and for
+  comparison with numbers measured before it. Here the
 network decodes the record directly (encoder → Gaussians transformed → decoder, dense
 grid); the report also runs the same edits through the editor's ops and a backend.
 """
@@ -45,6 +57,33 @@ SCALE_FACTOR = 1.3
 COPY_OFFSET = 0.25
 #: The edits :func:`evaluate_record` can apply (named as the ops that make them).
 TRANSFORM_EDITS = (MoveOp.name, RotateOp.name, ScaleOp.name)
+#: How the ground truth is read (see module notes).
+TRUTHS = ("voxels", "surface")
+
+
+def check_truth(truth: str, record: Any) -> None:
+    """Raise :class:`InvalidValueError` for an unknown ``truth`` or ``"surface"`` without distance grids."""
+    if truth not in TRUTHS:
+        raise InvalidValueError(f"truth must be one of {', '.join(TRUTHS)}, got {truth!r}")
+    if truth == "surface" and getattr(record, "distance_grids", None) is None:
+        raise InvalidValueError(
+            f"{getattr(record, 'source', '') or 'record'}: truth 'surface' needs signed distance grids "
+            "(prepare the data cache with --distance-grids), or use truth 'voxels'"
+        )
+
+
+def part_truth(record: Any, points: np.ndarray, transforms: np.ndarray | None, truth: str) -> np.ndarray:
+    """(P, N) bool: is ``points[n]`` inside part ``p`` after ``transforms[p]`` (None: unedited)."""
+    if truth == "surface":
+        return occupancy_under_transforms(
+            record.occupancy_grids,
+            record_bounds(record),
+            points,
+            transforms,
+            part_boxes=record.distance_boxes,
+            distance_grids=record.distance_grids,
+        )
+    return occupancy_under_transforms(np.asarray(record.occupancy_grids), record_bounds(record), points, transforms)
 
 
 def largest_part(record: Any) -> int:
@@ -128,17 +167,15 @@ def decode_record(
 
 
 def _measurement_grid(
-    record: Any, resolution: int, grid_sample: int | None, seed: int
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Box (2, 3), part grids (P, G, G, G), the measured points (N, 3) (the ``resolution``³
-    cell centres, or ``grid_sample`` of them drawn with ``seed``) and every part's
-    untransformed occupancy there (P, N)."""
-    bounds = record_bounds(record)
-    points = grid_points(bounds, resolution)
+    record: Any, resolution: int, grid_sample: int | None, seed: int, truth: str
+) -> tuple[np.ndarray, np.ndarray]:
+    """The measured points (N, 3) (the ``resolution``³ cell centres, or ``grid_sample`` of
+    them drawn with ``seed``) and every part's unedited ``truth`` there (P, N)."""
+    check_truth(truth, record)
+    points = grid_points(record_bounds(record), resolution)
     if grid_sample is not None and grid_sample < len(points):
         points = points[np.random.default_rng(seed).choice(len(points), grid_sample, replace=False)]
-    grids = np.asarray(record.occupancy_grids)
-    return bounds, grids, points, occupancy_under_transforms(grids, bounds, points)
+    return points, part_truth(record, points, None, truth)
 
 
 def evaluate_record(
@@ -149,18 +186,20 @@ def evaluate_record(
     bf16: bool = False,
     grid_sample: int | None = None,
     seed: int = 0,
+    truth: str = "voxels",
 ) -> dict[str, float]:
     """``iou`` of the reconstruction, the IoU of each edit in ``edits`` (keyed by its name)
     and, when ``move`` is among them, the ``ghost`` fraction after the move.
 
     With ``grid_sample`` the metrics are computed on that many points drawn uniformly
     (seeded) from the ``resolution``³ grid: an unbiased estimate at a fraction of the cost.
+    ``truth``: ``"voxels"`` or ``"surface"`` (see module notes).
     """
-    bounds, grids, points, truth_parts = _measurement_grid(record, resolution, grid_sample, seed)
+    points, truth_parts = _measurement_grid(record, resolution, grid_sample, seed, truth)
     row = {"iou": iou(decode_record(model, record, points, bf16=bf16) > 0, truth_parts.any(axis=0))}
     part, transforms = edit_transforms(record, edits)
     for name, t in transforms.items():
-        edited_truth = occupancy_under_transforms(grids, bounds, points, t).any(axis=0)
+        edited_truth = part_truth(record, points, t, truth).any(axis=0)
         decoded = decode_record(model, record, points, t, bf16=bf16) > 0
         row[name] = iou(decoded, edited_truth)
         if name == MoveOp.name:
@@ -176,6 +215,7 @@ def evaluate_shape(
     edits: Sequence[str] = TRANSFORM_EDITS,
     grid_sample: int | None = None,
     seed: int = 0,
+    truth: str = "voxels",
 ) -> dict[str, float]:
     """:func:`evaluate_record` for a given shape of the record (e.g. a fitted one), decoded
     by ``backend`` and edited by the editor's ops, as a user's shape is.
@@ -185,7 +225,7 @@ def evaluate_shape(
     """
     from splice_core.editor import Editor
 
-    bounds, grids, points, truth_parts = _measurement_grid(record, resolution, grid_sample, seed)
+    points, truth_parts = _measurement_grid(record, resolution, grid_sample, seed, truth)
 
     def occupied(state: Any) -> np.ndarray:
         return backend.field(state, with_attention=False)(points)[0] > 0
@@ -202,9 +242,9 @@ def evaluate_shape(
         }[name]
         editor = Editor(shape)
         editor.apply(name, parts=part, **params)
-        transforms = np.tile(np.eye(4), (len(grids), 1, 1))
+        transforms = np.tile(np.eye(4), (record.n_parts, 1, 1))
         transforms[part] = matrix
-        edited_truth = occupancy_under_transforms(grids, bounds, points, transforms).any(axis=0)
+        edited_truth = part_truth(record, points, transforms, truth).any(axis=0)
         decoded = occupied(editor.shape)
         row[name] = iou(decoded, edited_truth)
         if name == MoveOp.name:

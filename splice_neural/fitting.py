@@ -75,6 +75,10 @@ class FitConfig:
             neighbours' codes fill a part's volume, which then stays behind (a ghost)
             when the part is moved.
         move_distance: length of those moves (shape units).
+        moved_choice: which part a moved batch moves: ``"uniform"`` (every part alike) or
+            ``"volume"`` (in proportion to its occupied volume, since the ghost a move
+            leaves is a share of the part's volume: with uniform picks a 19-part chair's
+            seat is moved in about one batch of the pool).
         attention_weight: weight of the attention-guiding term (training's
             :func:`~splice_neural.train.losses.attention_guiding_loss`: every inside
             point's attention pulled towards the part it belongs to), so that a part's
@@ -98,6 +102,7 @@ class FitConfig:
     stall_steps: int = attrs.field(default=80, validator=v.ge(1))
     moved_share: float = attrs.field(default=0.4, validator=[v.ge(0.0), v.le(1.0)])
     move_distance: float = attrs.field(default=0.15, validator=_finite_positive)
+    moved_choice: str = attrs.field(default="uniform", validator=v.in_(("uniform", "volume")))
     attention_weight: float = attrs.field(default=0.0, validator=v.ge(0.0))
     bf16: bool = True
     seed: int = 0
@@ -268,11 +273,13 @@ def _point_pool(
     rng = np.random.default_rng(config.seed)
     n_surface = int(round(config.points * config.surface_share))
     n_moved = int(round(config.moved_share * (POINT_POOL - 1))) if record.n_parts > 1 else 0
+    volumes = record.occupancy_grids.reshape(record.n_parts, -1).sum(axis=1).astype(np.float64)
+    odds = volumes / volumes.sum() if config.moved_choice == "volume" and volumes.sum() > 0 else None
     pool = []
     for index in range(POINT_POOL):
         transforms, moved = None, None
         if index < n_moved:
-            part = int(rng.integers(record.n_parts))
+            part = int(rng.choice(record.n_parts, p=odds)) if odds is not None else int(rng.integers(record.n_parts))
             direction = rng.normal(size=3)
             shift = config.move_distance * direction / np.linalg.norm(direction)
             transforms = np.tile(np.eye(4), (record.n_parts, 1, 1))
