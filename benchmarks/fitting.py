@@ -80,6 +80,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--z-prior-weight", type=float, default=FitConfig().z_prior_weight, help="L2 pull towards the encoder's z"
     )
+    parser.add_argument("--truth", choices=("voxels", "surface"), default="voxels", help="see splice_neural.fidelity")
     parser.add_argument("--fit-pose", action="store_true", help="also fit centre offsets and radii changes")
     parser.add_argument(
         "--set",
@@ -120,7 +121,7 @@ def main(argv: list[str] | None = None) -> int:
         )
         category = record.category
         for name, state in (("feed_forward", shape), ("fitted", result.shape)):
-            row = evaluate_shape(backend, state, record, grid_sample=args.grid_sample)
+            row = evaluate_shape(backend, state, record, grid_sample=args.grid_sample, truth=args.truth)
             rows[category][name].append(row)
         rows[category]["fit_seconds"].append(result.seconds)
         rows[category]["fit_steps"].append(result.steps)
@@ -149,6 +150,7 @@ def main(argv: list[str] | None = None) -> int:
             }
     summary["threads"] = torch.get_num_threads()
     summary["config"] = attrs.asdict(config)
+    summary["truth"] = args.truth
     summary["seconds"] = round(time.perf_counter() - started, 1)
     print(json.dumps(summary, indent=2))
     return 0

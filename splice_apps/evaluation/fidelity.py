@@ -10,6 +10,9 @@ For each held-out record (the real test split per category, and procedural test 
 * ``ghost``: after the move, the fraction of the part's vacated volume (not covered by
   the edited ground truth) still decoded as occupied.
 
+``--truth surface`` measures against the sub-voxel surface of the signed distance grids
+instead of the nearest occupancy cell (see :mod:`splice_neural.fidelity`).
+
 Usage: ``splice eval --data cache/data [--checkpoint DIR] [--procedural 40]`` (or
 ``python benchmarks/reconstruction.py`` with the same arguments). With ``--diffusion DIR
 --out OUTDIR`` it evaluates a diffusion checkpoint instead
@@ -33,12 +36,14 @@ from splice_neural.data.sources import is_procedural
 RESOLUTION = 64
 
 
-def evaluate_record(model, record, bf16: bool, grid_sample: int | None = None, seed: int = 0) -> dict[str, float]:
+def evaluate_record(
+    model, record, bf16: bool, grid_sample: int | None = None, seed: int = 0, truth: str = "voxels"
+) -> dict[str, float]:
     """IoU of the reconstruction and of each edit, and the ghost fraction after the move
-    (:func:`splice_neural.fidelity.evaluate_record` at 64³)."""
+    (:func:`splice_neural.fidelity.evaluate_record` at 64³, against ``truth``)."""
     from splice_neural.fidelity import evaluate_record as evaluate_fidelity
 
-    return evaluate_fidelity(model, record, RESOLUTION, bf16=bf16, grid_sample=grid_sample, seed=seed)
+    return evaluate_fidelity(model, record, RESOLUTION, bf16=bf16, grid_sample=grid_sample, seed=seed, truth=truth)
 
 
 def summarize(rows: list[dict[str, float]]) -> dict[str, float]:
@@ -88,6 +93,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         metavar="N",
         help="estimate the 64³ metrics on N random grid points per shape (default: the full grid)",
+    )
+    parser.add_argument(
+        "--truth",
+        choices=("voxels", "surface"),
+        default="voxels",
+        help="ground truth: the nearest occupancy cell (default, fat by up to half a cell) or the "
+        "sub-voxel surface of the signed distance grids (needs a cache prepared with --distance-grids)",
     )
     report = parser.add_argument_group(
         "report",
@@ -248,7 +260,8 @@ def run(args: argparse.Namespace) -> int:
         record = dataset[index]
         source = record.source
         group = "procedural" if is_procedural(source) else f"real/{record.category}"
-        groups[group].append(evaluate_record(model, record, bf16=not args.fp32, grid_sample=args.grid_sample))
+        row = evaluate_record(model, record, bf16=not args.fp32, grid_sample=args.grid_sample, truth=args.truth)
+        groups[group].append(row)
         print(f"{group} {source}: {groups[group][-1]}", file=sys.stderr, flush=True)
     report = {group: summarize(rows) for group, rows in sorted(groups.items())}
     if args.rotation:
@@ -256,6 +269,7 @@ def run(args: argparse.Namespace) -> int:
     report["seconds"] = round(time.perf_counter() - start, 1)
     report["resolution"] = RESOLUTION
     report["grid_sample"] = args.grid_sample
+    report["truth"] = args.truth
     text = json.dumps(report, indent=2)
     print(text)
     if args.out:
