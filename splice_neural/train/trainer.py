@@ -48,7 +48,7 @@ from splice_neural.train.batch import (
 from splice_neural.train.config import TrainConfig
 from splice_neural.train.distributed import DistributedContext, available_cpus
 from splice_neural.train.objective import LOSS_NAMES, TrainingObjective, batch_arguments
-from splice_neural.train.validate import evaluate
+from splice_neural.train.validate import evaluate, validation_truths
 
 CHECKPOINT_DIR = "checkpoint"
 OPTIMIZER_FILE = "optimizer.pt"
@@ -290,7 +290,11 @@ class Trainer:
         try:
             with self._averaged_weights():
                 metrics = evaluate(
-                    self.model, self.val_records, resolution or self.config.val_resolution, self.config.bf16
+                    self.model,
+                    self.val_records,
+                    resolution or self.config.val_resolution,
+                    self.config.bf16,
+                    validation_truths(self.val_records, self.config.subvoxel_targets),
                 )
         finally:
             self.model.train()
