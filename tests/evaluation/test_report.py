@@ -165,3 +165,24 @@ def test_report_on_a_procedural_only_cache(tmp_path) -> None:
     path = write_report(tmp_path / "report", dataset, {"tiny": EagerBackend(tiny_model(seed=1))}, quick_config())
     assert "procedural/chair" in path.read_text()
     assert (tmp_path / "report" / "qualitative.png").stat().st_size > 0
+
+
+def test_eval_cli_against_the_surface_truth(tiny_dataset, tmp_path, capsys) -> None:
+    from splice_apps.cli.main import main
+    from splice_neural.model.checkpoint import save_checkpoint
+
+    model = tiny_model(seed=3)
+    save_checkpoint(model, model.config, tmp_path / "ckpt")
+    common = ["--checkpoint", str(tmp_path / "ckpt"), "--procedural", "1", "--grid-sample", "2000"]
+    # the fixture cache has no distance grids: a clear error, not a voxel result
+    assert main(["eval", "--data", str(tiny_dataset.root), *common, "--truth", "surface"]) == 2
+    assert "--distance-grids" in capsys.readouterr().err
+    items = procedural_items(1, categories=["chair"], seed=100_000, split="test")
+    cache = tmp_path / "sdf"
+    prepare_dataset(
+        items, cache, voxel_resolution=8, occupancy_resolution=24, n_surface=1024, progress=False, distance_grids=True
+    )
+    out = tmp_path / "eval.json"
+    assert main(["eval", "--data", str(cache), *common, "--truth", "surface", "--out", str(out)]) == 0
+    report = json.loads(out.read_text())
+    assert report["truth"] == "surface" and report["procedural"]["shapes"] == 1
