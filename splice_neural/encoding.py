@@ -50,7 +50,12 @@ def encode_mesh(model: Any, mesh: Any, seed: int = 0, fit: Any | None = None, pr
     """
     from splice_neural.data import build_record
 
-    record = build_record(mesh, voxel_resolution=model.config.voxel_resolution, rng=np.random.default_rng(seed))
+    record = build_record(
+        mesh,
+        voxel_resolution=model.config.voxel_resolution,
+        rng=np.random.default_rng(seed),
+        distance_grids=bool(getattr(fit, "subvoxel_targets", False)),
+    )
     shape = encode_record(model, record)
     if mesh.part_names:  # before fitting, which keeps everything but the codes
         named = zip(shape, mesh.part_names, strict=True)

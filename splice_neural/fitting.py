@@ -85,6 +85,10 @@ class FitConfig:
             volume stays described by that part's code and not by its neighbours'.
             Relative to the occupancy term this is training's own balance (0.1 against
             10) at 0.01.
+        subvoxel_targets: label the points by the record's signed distance grids (the
+            sub-voxel surface, as training with ``subvoxel_targets`` does) instead of the
+            nearest occupancy cell; the record must have them (``encode_mesh`` builds
+            them when this is on).
         bf16: run the network under bf16 autocast (fast on CPUs with AMX / AVX512-BF16).
         seed: seeds the point pool.
     """
@@ -104,6 +108,7 @@ class FitConfig:
     move_distance: float = attrs.field(default=0.15, validator=_finite_positive)
     moved_choice: str = attrs.field(default="uniform", validator=v.in_(("uniform", "volume")))
     attention_weight: float = attrs.field(default=0.0, validator=v.ge(0.0))
+    subvoxel_targets: bool = False
     bf16: bool = True
     seed: int = 0
 
@@ -143,6 +148,11 @@ def fit_shape(
     config = config or FitConfig()
     if len(shape) != record.n_parts:
         raise InvalidValueError(f"fit: the shape has {len(shape)} parts, the record {record.n_parts}")
+    if config.subvoxel_targets and getattr(record, "distance_grids", None) is None:
+        raise InvalidValueError(
+            f"fit: subvoxel_targets needs the record's signed distance grids, and {record.source or 'this record'} "
+            "has none (build it with distance_grids=True, or prepare the cache with --distance-grids)"
+        )
     device = next(model.parameters()).device
     z0, g0, valid = shape.to_padded()
     z0 = torch.as_tensor(z0, dtype=torch.float32, device=device)[None]
@@ -286,7 +296,12 @@ def _point_pool(
             transforms[part, :3, 3] = shift
             moved = (part, torch.tensor(shift, dtype=torch.float32, device=device))
         points, occupancy, part_of_point = sample_training_points(
-            record, rng, part_transforms=transforms, n_uniform=config.points - n_surface, n_surface=n_surface
+            record,
+            rng,
+            part_transforms=transforms,
+            n_uniform=config.points - n_surface,
+            n_surface=n_surface,
+            use_distance=config.subvoxel_targets,
         )
         batch = tuple(torch.from_numpy(a)[None].to(device) for a in (points, occupancy, part_of_point))
         pool.append((*batch, moved))

@@ -15,7 +15,7 @@ from splice_neural.fitting import FitConfig, fit_shape
 from tests.tiny_models import TINY_MODEL, tiny_model
 
 
-def _stool(seat=(0.5, 0.08, 0.45), post=0.4):
+def _stool(seat=(0.5, 0.08, 0.45), post=0.4, distance_grids=False):
     seat_box = trimesh.creation.box(extents=seat)
     post_box = trimesh.creation.box(extents=(0.08, post, 0.08))
     post_box.apply_translation((0.0, -(seat[1] + post) / 2, 0.0))
@@ -23,7 +23,9 @@ def _stool(seat=(0.5, 0.08, 0.45), post=0.4):
     faces = np.concatenate([seat_box.faces, post_box.faces + len(seat_box.vertices)])
     face_part = np.concatenate([np.zeros(len(seat_box.faces), int), np.ones(len(post_box.faces), int)])
     mesh = SegmentedMesh(vertices, faces, face_part, ["seat", "post"], "test", "test:stool")
-    return build_record(mesh, voxel_resolution=8, occupancy_resolution=24, n_surface=2048)
+    return build_record(
+        mesh, voxel_resolution=8, occupancy_resolution=24, n_surface=2048, distance_grids=distance_grids
+    )
 
 
 @pytest.fixture(scope="module")
@@ -188,3 +190,20 @@ def test_the_cosine_schedule_decays_every_rate_over_the_budget():
 def test_a_cosine_fit_still_fits(two_part_record, trained_model):
     _, _, result = _fit(two_part_record, trained_model, steps=40, lr_schedule="cosine")
     assert result.final_loss < result.initial_loss and result.shape.metadata["fit_kept"] == "fitted"
+
+
+def test_sub_voxel_targets_label_the_pool_by_the_distance_grids(two_part_record, trained_model):
+    from splice_neural.data.record_query import occupancy_at
+    from splice_neural.fitting import _point_pool
+
+    record = _stool(seat=(0.55, 0.1, 0.3), post=0.35, distance_grids=True)
+    config = FitConfig(points=512, moved_share=0.0, subvoxel_targets=True, seed=4)
+    points, occupancy, _, _ = _point_pool(record, config, torch.device("cpu"))[0]
+    expected, _ = occupancy_at(record, points[0].numpy(), use_distance=True)
+    assert np.array_equal(expected, occupancy[0].numpy() > 0.5)
+    voxel_labels, _ = occupancy_at(record, points[0].numpy())
+    assert not np.array_equal(voxel_labels, expected)  # near-surface points tell the two apart
+    _, _, result = _fit(record, trained_model, steps=20, subvoxel_targets=True)
+    assert result.final_loss < result.initial_loss
+    with pytest.raises(InvalidValueError, match="distance grids"):
+        _fit(two_part_record, trained_model, steps=1, subvoxel_targets=True)
