@@ -5,27 +5,18 @@ import pytest
 import trimesh
 
 from splice_core.errors import InvalidValueError
-from splice_neural.data.record import build_record
-from splice_neural.data.segmented_mesh import SegmentedMesh
 from splice_neural.fidelity import check_truth, evaluate_record, part_truth
 from splice_neural.metrics.iou import grid_points
 from splice_neural.train.targets import record_bounds
+from tests.box_records import box_record, translation
 from tests.tiny_models import tiny_model
 
 
 def _plank_and_block(distance_grids: bool):
     """A thin tilted plank (under two cells of the 24³ grid thick) and a block above it."""
-    rotation = trimesh.transformations.rotation_matrix(np.radians(17.0), [1, 0, 0])
-    plank = trimesh.creation.box(extents=(0.6, 0.07, 0.5), transform=rotation)
-    block = trimesh.creation.box(extents=(0.12, 0.12, 0.12))
-    block.apply_translation((0.0, 0.3, 0.0))
-    vertices = np.concatenate([plank.vertices, block.vertices])
-    faces = np.concatenate([plank.faces, block.faces + len(plank.vertices)])
-    face_part = np.concatenate([np.zeros(len(plank.faces), int), np.ones(len(block.faces), int)])
-    mesh = SegmentedMesh(vertices, faces, face_part, ["plank", "block"], "test", "test:plank")
-    return build_record(
-        mesh, voxel_resolution=8, occupancy_resolution=24, n_surface=2048, distance_grids=distance_grids
-    )
+    tilt = trimesh.transformations.rotation_matrix(np.radians(17.0), [1, 0, 0])
+    boxes = [("plank", (0.6, 0.07, 0.5), tilt), ("block", (0.12, 0.12, 0.12), translation((0.0, 0.3, 0.0)))]
+    return box_record(boxes, distance_grids=distance_grids)
 
 
 @pytest.fixture(scope="module")

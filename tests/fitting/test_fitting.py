@@ -3,29 +3,20 @@
 import numpy as np
 import pytest
 import torch
-import trimesh
 
 from splice_backends.eager import EagerBackend
 from splice_core.errors import InvalidValueError
-from splice_neural.data.record import build_record
-from splice_neural.data.segmented_mesh import SegmentedMesh
 from splice_neural.encoding import encode_record
 from splice_neural.fidelity import evaluate_shape
 from splice_neural.fitting import FitConfig, fit_shape
+from tests.box_records import box_record, translation
 from tests.tiny_models import TINY_MODEL, tiny_model
 
 
 def _stool(seat=(0.5, 0.08, 0.45), post=0.4, distance_grids=False):
-    seat_box = trimesh.creation.box(extents=seat)
-    post_box = trimesh.creation.box(extents=(0.08, post, 0.08))
-    post_box.apply_translation((0.0, -(seat[1] + post) / 2, 0.0))
-    vertices = np.concatenate([seat_box.vertices, post_box.vertices])
-    faces = np.concatenate([seat_box.faces, post_box.faces + len(seat_box.vertices)])
-    face_part = np.concatenate([np.zeros(len(seat_box.faces), int), np.ones(len(post_box.faces), int)])
-    mesh = SegmentedMesh(vertices, faces, face_part, ["seat", "post"], "test", "test:stool")
-    return build_record(
-        mesh, voxel_resolution=8, occupancy_resolution=24, n_surface=2048, distance_grids=distance_grids
-    )
+    seat_box = ("seat", seat, np.eye(4))
+    post_box = ("post", (0.08, post, 0.08), translation((0.0, -(seat[1] + post) / 2, 0.0)))
+    return box_record([seat_box, post_box], distance_grids=distance_grids)
 
 
 @pytest.fixture(scope="module")

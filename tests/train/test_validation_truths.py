@@ -1,25 +1,15 @@
 """Validation judges a network trained on sub-voxel targets by the surface truth too."""
 
 import numpy as np
-import trimesh
 
-from splice_neural.data.record import build_record
-from splice_neural.data.segmented_mesh import SegmentedMesh
 from splice_neural.train.validate import evaluate, validation_truths
+from tests.box_records import box_record, translation
 from tests.tiny_models import tiny_model
 
 
 def _stool(distance_grids: bool):
-    seat = trimesh.creation.box(extents=(0.5, 0.06, 0.4))
-    post = trimesh.creation.box(extents=(0.06, 0.35, 0.06))
-    post.apply_translation((0.0, -0.2, 0.0))
-    vertices = np.concatenate([seat.vertices, post.vertices])
-    faces = np.concatenate([seat.faces, post.faces + len(seat.vertices)])
-    face_part = np.concatenate([np.zeros(len(seat.faces), int), np.ones(len(post.faces), int)])
-    mesh = SegmentedMesh(vertices, faces, face_part, ["seat", "post"], "test", "test:stool")
-    return build_record(
-        mesh, voxel_resolution=8, occupancy_resolution=16, n_surface=1024, distance_grids=distance_grids
-    )
+    boxes = [("seat", (0.5, 0.06, 0.4), np.eye(4)), ("post", (0.06, 0.35, 0.06), translation((0.0, -0.2, 0.0)))]
+    return box_record(boxes, occupancy_resolution=16, n_surface=1024, distance_grids=distance_grids)
 
 
 def test_sub_voxel_training_is_validated_against_both_truths():
