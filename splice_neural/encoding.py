@@ -54,7 +54,7 @@ def encode_mesh(model: Any, mesh: Any, seed: int = 0, fit: Any | None = None, pr
         mesh,
         voxel_resolution=model.config.voxel_resolution,
         rng=np.random.default_rng(seed),
-        distance_grids=bool(getattr(fit, "subvoxel_targets", False)),
+        distance_grids=fit is not None and getattr(fit, "targets", "voxels") != "voxels",
     )
     shape = encode_record(model, record)
     if mesh.part_names:  # before fitting, which keeps everything but the codes

@@ -85,10 +85,15 @@ class FitConfig:
             volume stays described by that part's code and not by its neighbours'.
             Relative to the occupancy term this is training's own balance (0.1 against
             10) at 0.01.
-        subvoxel_targets: label the points by the record's signed distance grids (the
-            sub-voxel surface, as training with ``subvoxel_targets`` does) instead of the
-            nearest occupancy cell; the record must have them (``encode_mesh`` builds
-            them when this is on).
+        targets: how the fit's points are labelled: ``"surface"`` by the record's signed
+            distance grids (the sub-voxel surface, as training with ``subvoxel_targets``
+            does; the record must have them), ``"voxels"`` by the nearest occupancy
+            cell, ``"auto"`` (default) the surface when the record has distance grids
+            (``encode_mesh`` builds them for a fit). Measured against the surface truth
+            on six real test shapes, 30 s each: voxel targets took IoU 0.485 -> 0.455 and
+            the move ghost 0.371 -> 0.396, surface targets 0.485 -> 0.596 and 0.371 ->
+            0.307 (``docs/fitting/ab_december2``). The voxel truth is fat, and fitting to
+            it fattens every part.
         bf16: run the network under bf16 autocast (fast on CPUs with AMX / AVX512-BF16).
         seed: seeds the point pool.
     """
@@ -108,7 +113,7 @@ class FitConfig:
     move_distance: float = attrs.field(default=0.15, validator=_finite_positive)
     moved_choice: str = attrs.field(default="uniform", validator=v.in_(("uniform", "volume")))
     attention_weight: float = attrs.field(default=0.0, validator=v.ge(0.0))
-    subvoxel_targets: bool = False
+    targets: str = attrs.field(default="auto", validator=v.in_(("auto", "surface", "voxels")))
     bf16: bool = True
     seed: int = 0
 
@@ -148,11 +153,13 @@ def fit_shape(
     config = config or FitConfig()
     if len(shape) != record.n_parts:
         raise InvalidValueError(f"fit: the shape has {len(shape)} parts, the record {record.n_parts}")
-    if config.subvoxel_targets and getattr(record, "distance_grids", None) is None:
+    has_distances = getattr(record, "distance_grids", None) is not None
+    if config.targets == "surface" and not has_distances:
         raise InvalidValueError(
-            f"fit: subvoxel_targets needs the record's signed distance grids, and {record.source or 'this record'} "
+            f"fit: targets 'surface' need the record's signed distance grids, and {record.source or 'this record'} "
             "has none (build it with distance_grids=True, or prepare the cache with --distance-grids)"
         )
+    surface = config.targets == "surface" or (config.targets == "auto" and has_distances)
     device = next(model.parameters()).device
     z0, g0, valid = shape.to_padded()
     z0 = torch.as_tensor(z0, dtype=torch.float32, device=device)[None]
@@ -165,7 +172,7 @@ def fit_shape(
     if config.fit_pose:
         groups.append({"params": [offset, log_scale], "lr": config.pose_lr})
     optimizer = torch.optim.Adam(groups)
-    pool = _point_pool(record, config, device)
+    pool = _point_pool(record, config, device, surface)
     held_out = pool.pop()  # judges the result; never trained on
 
     def held_out_loss(codes: torch.Tensor, poses: torch.Tensor) -> float:
@@ -250,6 +257,7 @@ def fit_shape(
         "fit_initial_loss": round(initial, 5),
         "fit_final_loss": round(last, 5),
         "fit_stopped": stopped,
+        "fit_targets": "surface" if surface else "voxels",
         "fit_kept": "fitted" if kept else "encoder",
         "fit_held_out_loss": f"{before:.5f} -> {after:.5f}",
         "fit_config": json.dumps(attrs.asdict(config), sort_keys=True),
@@ -274,12 +282,12 @@ def _set_cosine_rate(optimizer: torch.optim.Optimizer, share: float) -> None:
 
 
 def _point_pool(
-    record: Any, config: FitConfig, device: torch.device
+    record: Any, config: FitConfig, device: torch.device, surface: bool = False
 ) -> list[tuple[torch.Tensor, torch.Tensor, torch.Tensor, tuple[int, torch.Tensor] | None]]:
     """:data:`POINT_POOL` seeded batches of balanced targets: (1, N, 3) points, (1, N)
     occupancy, (1, N) int64 part of each point (-1 outside), and ``(part, (3,) offset)``
     when the batch shows that part moved (None otherwise). The last batch, the held-out
-    one, is never moved."""
+    one, is never moved. ``surface``: labels from the signed distance grids."""
     rng = np.random.default_rng(config.seed)
     n_surface = int(round(config.points * config.surface_share))
     n_moved = int(round(config.moved_share * (POINT_POOL - 1))) if record.n_parts > 1 else 0
@@ -301,7 +309,7 @@ def _point_pool(
             part_transforms=transforms,
             n_uniform=config.points - n_surface,
             n_surface=n_surface,
-            use_distance=config.subvoxel_targets,
+            use_distance=surface,
         )
         batch = tuple(torch.from_numpy(a)[None].to(device) for a in (points, occupancy, part_of_point))
         pool.append((*batch, moved))

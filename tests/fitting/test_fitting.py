@@ -188,13 +188,19 @@ def test_sub_voxel_targets_label_the_pool_by_the_distance_grids(two_part_record,
     from splice_neural.fitting import _point_pool
 
     record = _stool(seat=(0.55, 0.1, 0.3), post=0.35, distance_grids=True)
-    config = FitConfig(points=512, moved_share=0.0, subvoxel_targets=True, seed=4)
-    points, occupancy, _, _ = _point_pool(record, config, torch.device("cpu"))[0]
+    config = FitConfig(points=512, moved_share=0.0, seed=4)
+    points, occupancy, _, _ = _point_pool(record, config, torch.device("cpu"), surface=True)[0]
     expected, _ = occupancy_at(record, points[0].numpy(), use_distance=True)
     assert np.array_equal(expected, occupancy[0].numpy() > 0.5)
     voxel_labels, _ = occupancy_at(record, points[0].numpy())
     assert not np.array_equal(voxel_labels, expected)  # near-surface points tell the two apart
-    _, _, result = _fit(record, trained_model, steps=20, subvoxel_targets=True)
-    assert result.final_loss < result.initial_loss
+    _, _, result = _fit(record, trained_model, steps=20)  # "auto": the record has distance grids
+    assert result.final_loss < result.initial_loss and result.shape.metadata["fit_targets"] == "surface"
+    _, _, plain = _fit(two_part_record, trained_model, steps=1)  # "auto" without them: the voxels
+    assert plain.shape.metadata["fit_targets"] == "voxels"
+    _, _, forced = _fit(record, trained_model, steps=1, targets="voxels")
+    assert forced.shape.metadata["fit_targets"] == "voxels"
     with pytest.raises(InvalidValueError, match="distance grids"):
-        _fit(two_part_record, trained_model, steps=1, subvoxel_targets=True)
+        _fit(two_part_record, trained_model, steps=1, targets="surface")
+    with pytest.raises(ValueError):
+        FitConfig(targets="mesh")
