@@ -12,7 +12,7 @@ Training validation (:mod:`splice_neural.train.validate`), ``splice eval``
 * ``scale``: ×:data:`SCALE_FACTOR` about the part's centre.
 
 Ground truth is exact under edits: ``OR_i occ_i(T_i⁻¹ x)`` from the per-part grids
-(:func:`~splice_neural.data.record_query.occupancy_under_transforms`), read one of two
+(:func:`~splice_neural.data.record_query.part_occupancy`), read one of two
 ways (``truth``):
 
 * ``"voxels"``: the nearest cell of the occupancy grids. A cell the surface passes
@@ -39,7 +39,7 @@ import torch
 
 from splice_core.errors import InvalidValueError
 from splice_core.geometry import axis_angle_to_matrix, similarity_matrix
-from splice_neural.data.record_query import occupancy_under_transforms
+from splice_neural.data.record_query import part_occupancy
 from splice_neural.metrics.iou import ghost_fraction, grid_points, iou
 from splice_neural.model.pose import transform_gaussians
 from splice_neural.train.targets import record_bounds
@@ -74,16 +74,7 @@ def check_truth(truth: str, record: Any) -> None:
 
 def part_truth(record: Any, points: np.ndarray, transforms: np.ndarray | None, truth: str) -> np.ndarray:
     """(P, N) bool: is ``points[n]`` inside part ``p`` after ``transforms[p]`` (None: unedited)."""
-    if truth == "surface":
-        return occupancy_under_transforms(
-            record.occupancy_grids,
-            record_bounds(record),
-            points,
-            transforms,
-            part_boxes=record.distance_boxes,
-            distance_grids=record.distance_grids,
-        )
-    return occupancy_under_transforms(np.asarray(record.occupancy_grids), record_bounds(record), points, transforms)
+    return part_occupancy(record, points, transforms, use_distance=truth == "surface")
 
 
 def largest_part(record: Any) -> int:

@@ -106,12 +106,14 @@ def occupancy_under_transforms(
     return inside
 
 
-def _lookup(
+def part_occupancy(
     record: TrainingRecord, points: np.ndarray, transforms: np.ndarray | None, use_distance: bool = False
 ) -> np.ndarray:
     """(P, N) bool: is point n inside part p (after part p's inverse transform)?
 
     With ``use_distance`` the record's signed distance grids decide (sub-voxel surface).
+    Any record with the grids and ``occupancy_bounds`` will do; its ``part_boxes``, when
+    it has them (a :class:`TrainingRecord` does), only skip points far from a part.
     """
     if use_distance:
         return occupancy_under_transforms(
@@ -123,7 +125,11 @@ def _lookup(
             distance_grids=record.distance_grids,
         )
     return occupancy_under_transforms(
-        record.occupancy_grids, record.occupancy_bounds, points, transforms, part_boxes=record.part_boxes
+        record.occupancy_grids,
+        record.occupancy_bounds,
+        points,
+        transforms,
+        part_boxes=getattr(record, "part_boxes", None),
     )
 
 
@@ -197,11 +203,11 @@ def _occupancy(
         part[valid] = record.label_grid.reshape(-1)[flat[valid]]
         conflict = np.flatnonzero(part == -2)
         if len(conflict):
-            inside = _lookup(record, points[conflict], None)
+            inside = part_occupancy(record, points[conflict], None)
             samples = transformed_samples(record, None)
             part[conflict] = _nearest_owner(record, points[conflict], inside, samples)
         return part >= 0, part
-    inside = _lookup(record, points, transforms, use_distance)  # (P, N)
+    inside = part_occupancy(record, points, transforms, use_distance)  # (P, N)
     count = inside.sum(axis=0)
     occ = count > 0
     part = np.where(occ, np.argmax(inside, axis=0), -1).astype(np.int64)
