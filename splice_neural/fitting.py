@@ -281,6 +281,12 @@ def _set_cosine_rate(optimizer: torch.optim.Optimizer, share: float) -> None:
         group["lr"] = group["initial_lr"] * factor
 
 
+def _volume_odds(record: Any) -> np.ndarray | None:
+    """(P,) each part's share of the occupied cells (None when there are none)."""
+    volumes = record.occupancy_grids.reshape(record.n_parts, -1).sum(axis=1).astype(np.float64)
+    return volumes / volumes.sum() if volumes.sum() > 0 else None
+
+
 def _point_pool(
     record: Any, config: FitConfig, device: torch.device, surface: bool = False
 ) -> list[tuple[torch.Tensor, torch.Tensor, torch.Tensor, tuple[int, torch.Tensor] | None]]:
@@ -291,8 +297,7 @@ def _point_pool(
     rng = np.random.default_rng(config.seed)
     n_surface = int(round(config.points * config.surface_share))
     n_moved = int(round(config.moved_share * (POINT_POOL - 1))) if record.n_parts > 1 else 0
-    volumes = record.occupancy_grids.reshape(record.n_parts, -1).sum(axis=1).astype(np.float64)
-    odds = volumes / volumes.sum() if config.moved_choice == "volume" and volumes.sum() > 0 else None
+    odds = _volume_odds(record) if config.moved_choice == "volume" else None
     pool = []
     for index in range(POINT_POOL):
         transforms, moved = None, None
