@@ -17,6 +17,33 @@ from splice_core.errors import InvalidValueError
 MASKED_SCORE = -1.0e9
 #: softplus(-1.4) ≈ 0.22: at the endpoint radius (d² = 1.75² ≈ 3) the bias is about -0.7.
 INITIAL_BIAS_RAW = -1.4
+#: torch's CPU softmax over a last axis shorter than this is not vectorised.
+CPU_SOFTMAX_LANES = 16
+#: Shifted scores are clamped here before exp: exp(-80) is still a normal float32, and
+#: denormal results (far parts, scores down to -2000) make exp 3-10× slower.
+SOFTMAX_FLOOR = -80.0
+
+
+def softmax_last(scores: torch.Tensor, lanes: int = 16, floor: float = -80.0) -> torch.Tensor:
+    """Softmax over the last axis (the parts), written out where torch's own is slow.
+
+    On a CPU with fewer than 16 parts, torch's softmax over ``(8192, 8, P)`` scores takes
+    4.2 ms at P = 6 (2 threads) against 0.8 ms written out (max shift, clamp, exp and
+    normalise in place); from 16 parts on the two are level. The clamp changes a weight
+    by at most e⁻⁸⁰ of the largest (a masked part gets at most that, not exactly 0).
+    Under autograd torch's own is used: its fused backward makes a training step faster
+    than the written-out one would, and so is an
+    ONNX export (the trace would fix the branch for the example's part count; ONNX
+    Runtime has its own softmax).
+
+    ``lanes`` and ``floor`` are :data:`CPU_SOFTMAX_LANES` and :data:`SOFTMAX_FLOOR`
+    (arguments because TorchScript cannot read module constants).
+    """
+    if scores.is_cuda or scores.requires_grad or torch.jit.is_tracing() or scores.shape[-1] >= lanes:
+        return torch.softmax(scores, dim=-1)
+    shifted = scores - scores.amax(dim=-1, keepdim=True)
+    shifted.clamp_min_(floor).exp_()
+    return shifted.div_(shifted.sum(dim=-1, keepdim=True))
 
 
 class MultiHeadAttention(nn.Module):
@@ -26,10 +53,13 @@ class MultiHeadAttention(nn.Module):
     Scores and softmax are computed in float32 even under bf16 autocast.
 
     Implementation: with few keys (parts) per query, per-head batched matrix products
-    are tiny and a softmax over a last dimension of size P is slow on CPU. Instead the
-    keys and values are laid out block-diagonally over heads, ``(B, H·P, Dq)``, so
-    scores for all heads are one batched GEMM giving ``(B, H, P, N)`` (softmax over a
-    middle dimension, contiguous in N), and the weighted sum is another GEMM.
+    are tiny. Instead the keys and values are laid out block-diagonally over heads,
+    ``(B, H·P, Dq)``, so the scores of all heads are one GEMM and the weighted sum is
+    another. Everything stays point-major, ``(B, N, H, P)``: the scores come out of the
+    GEMM in that layout and the weights go back into it without a transpose, which on a
+    CPU saves a copy of the (N, H·P) weights per layer. With :func:`softmax_last`, a
+    decoder call is 1.10-1.13× faster at bf16 and 1.3× at fp32 than the part-major
+    layout it replaced, on 6 and 19 parts (``benchmarks/decoder_layout.py``).
     """
 
     def __init__(
@@ -42,6 +72,8 @@ class MultiHeadAttention(nn.Module):
         self.head_dim = query_dim // heads
         self.scale = self.head_dim**-0.5
         self.masked_score = MASKED_SCORE
+        self.softmax_lanes = CPU_SOFTMAX_LANES
+        self.softmax_floor = SOFTMAX_FLOOR
         self.to_q = nn.Linear(query_dim, query_dim, bias=False)
         self.to_k = nn.Linear(kv_dim, query_dim, bias=False)
         self.to_v = nn.Linear(kv_dim, query_dim, bias=False)
@@ -69,6 +101,12 @@ class MultiHeadAttention(nn.Module):
         blocks = per_head.unsqueeze(3) * eye  # (B, H, P, H, d)
         return blocks.reshape(batch, self.heads * parts, self.heads * self.head_dim)
 
+    def _local_projection(self) -> torch.Tensor:
+        """``local_proj`` (H, F, d) as one block-diagonal (H·F, H·d) matrix."""
+        heads, features, dim = self.local_proj.shape
+        eye = self.head_eye.to(self.local_proj.dtype).reshape(heads, 1, heads, 1)
+        return (self.local_proj.unsqueeze(2) * eye).reshape(heads * features, heads * dim)
+
     def forward(
         self,
         queries: torch.Tensor,
@@ -82,9 +120,9 @@ class MultiHeadAttention(nn.Module):
             queries: (B, N, Dq)
             keys: (B, P, Dkv) (also the values)
             valid: (B, P) bool; False keys get no weight.
-            distance: optional (B, P, N) float32 squared distances; adds ``-w_h·d`` to
+            distance: optional (B, N, P) float32 squared distances; adds ``-w_h·d`` to
                 head h's scores.
-            local: optional (B, P, N, F) per point-and-part features; each head adds
+            local: optional (B, N, P, F) per point-and-part features; each head adds
                 ``(Σ_p w_hp · local_p) @ local_proj[h]`` to its output.
         Returns:
             output (B, N, Dq), weights (B, N, P) float32 (mean over heads).
@@ -94,20 +132,20 @@ class MultiHeadAttention(nn.Module):
         q = self.to_q(queries)  # (B, N, Dq)
         k = self._block_diagonal(self.to_k(keys))  # (B, H·P, Dq)
         v = self._block_diagonal(self.to_v(keys))
-        scores = torch.matmul(k, q.transpose(1, 2)).float() * self.scale  # (B, H·P, N)
-        scores = scores.reshape(batch, self.heads, parts, length)
+        scores = torch.matmul(q, k.transpose(1, 2)).float()  # (B, N, H·P)
+        scores = scores.reshape(batch, length, self.heads, parts) * self.scale
         if distance is not None:
-            weight = F.softplus(self.bias_weight_raw).reshape(1, self.heads, 1, 1)
-            scores = scores - weight * distance.unsqueeze(1)
-        scores = scores.masked_fill(~valid[:, None, :, None], self.masked_score)
-        weights = torch.softmax(scores, dim=2)  # (B, H, P, N)
-        flat = weights.to(v.dtype).reshape(batch, self.heads * parts, length)
-        out = torch.matmul(flat.transpose(1, 2), v)  # (B, N, Dq)
+            weight = F.softplus(self.bias_weight_raw).reshape(1, 1, self.heads, 1)
+            scores = torch.addcmul(scores, distance.unsqueeze(2), weight, value=-1.0)
+        scores = scores.masked_fill(~valid[:, None, None, :], self.masked_score)
+        weights = softmax_last(scores, self.softmax_lanes, self.softmax_floor)  # (B, N, H, P)
+        out = torch.matmul(weights.reshape(batch, length, self.heads * parts).to(v.dtype), v)  # (B, N, Dq)
         if self.use_local and local is not None:
-            mixed = torch.einsum("bhpn,bpnf->bhnf", weights.to(local.dtype), local)
-            extra = torch.einsum("bhnf,hfd->bnhd", mixed, self.local_proj.to(mixed.dtype))
-            out = out + extra.reshape(batch, length, self.heads * self.head_dim).to(out.dtype)
-        return self.to_out(out), weights.mean(dim=1).transpose(1, 2)
+            mixed = torch.matmul(weights.to(local.dtype), local)  # (B, N, H, F): Σ_p w_hp · local_p
+            projection = self._local_projection()
+            extra = torch.matmul(mixed.reshape(batch, length, -1), projection)
+            out = out + extra.to(out.dtype)
+        return self.to_out(out), weights.mean(dim=2)
 
 
 class FeedForward(nn.Module):
@@ -150,8 +188,8 @@ class CrossAttentionBlock(nn.Module):
         distance: torch.Tensor | None = None,
         local: torch.Tensor | None = None,
     ) -> tuple[torch.Tensor, torch.Tensor]:
-        """x (B, N, D), parts (B, P, Dkv), valid (B, P), distance (B, P, N) or None,
-        local (B, P, N, F) or None -> x (B, N, D), weights (B, N, P)."""
+        """x (B, N, D), parts (B, P, Dkv), valid (B, P), distance (B, N, P) or None,
+        local (B, N, P, F) or None -> x (B, N, D), weights (B, N, P)."""
         attended, weights = self.attention(self.norm_q(x), self.norm_kv(parts), valid, distance, local)
         x = x + attended
         x = x + self.ffn(x)

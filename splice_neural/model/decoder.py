@@ -75,17 +75,19 @@ class OccupancyDecoder(nn.Module):
         """Coordinates of every point in every part's Gaussian frame, ``diag(1/r) Rᵀ (x - c)``.
 
         Element-wise float32 maths (no matmul, so bf16 autocast does not touch it).
+        Point-major, like every per-point-and-part tensor in the decoder (see
+        :class:`~splice_neural.model.attention.MultiHeadAttention`).
 
         Args:
             g_packed: (B, P, 15); points: (B, N, 3).
         Returns:
-            (B, P, N, 3) float32, in standard deviations along each principal axis.
+            (B, N, P, 3) float32, in standard deviations along each principal axis.
         """
         center, radii, rotation = self.gaussian.unpack(g_packed.float())
         # Row k of `to_local` is axis k over its radius: local_k = a_k·(x - c) / r_k.
         to_local = rotation.transpose(-1, -2) / radii.clamp_min(1e-4).unsqueeze(-1)  # (B, P, 3, 3)
-        offset = points.float().unsqueeze(1) - center.unsqueeze(2)  # (B, P, N, 3)
-        return torch.stack([(offset * to_local[:, :, k].unsqueeze(2)).sum(-1) for k in range(3)], dim=-1)
+        offset = points.float().unsqueeze(2) - center.unsqueeze(1)  # (B, N, P, 3)
+        return torch.stack([(offset * to_local[:, :, k].unsqueeze(1)).sum(-1) for k in range(3)], dim=-1)
 
     def mahalanobis(self, g_packed: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
         """Squared Mahalanobis distance of every point to every part's Gaussian.
@@ -93,7 +95,7 @@ class OccupancyDecoder(nn.Module):
         Args:
             g_packed: (B, P, 15); points: (B, N, 3).
         Returns:
-            (B, P, N) float32, clamped to [0, MAX_DISTANCE].
+            (B, N, P) float32, clamped to [0, MAX_DISTANCE].
         """
         return self.part_frame(g_packed, points).pow(2).sum(-1).clamp_max(self.max_distance)
 

@@ -154,7 +154,7 @@ def test_mahalanobis_distance(model):
     points = torch.rand(1, 20, 3) - 0.5
     local = (points[0] - g[0, 0, :3]) @ rotation[0] / torch.tensor([0.2, 0.05, 0.1])
     expected = (local**2).sum(-1)
-    torch.testing.assert_close(model.decoder.mahalanobis(g, points)[0, 0], expected, rtol=1e-5, atol=1e-5)
+    torch.testing.assert_close(model.decoder.mahalanobis(g, points)[0, :, 0], expected, rtol=1e-5, atol=1e-5)
 
 
 def test_gaussian_bias_makes_attention_follow_the_part(model, tiny_inputs):
