@@ -63,7 +63,7 @@ from splice_neural.meshing.grid_field import GridField
 from splice_neural.metrics.iou import iou
 
 #: The coarse-to-fine settings before the 16³ start (for the "legacy" columns).
-LEGACY_C2F = {"coarse_resolution": 32, "band": 4.0, "slope_band": 0.0, "final_dilation": 1}
+LEGACY_C2F = {"coarse_resolution": 32, "band": 4.0, "slope_band": 0.0, "final_dilation": 1, "follow_surface": False}
 #: |logit| below which a sign flip counts as inside the surface band (the update's bound).
 SURFACE_BAND = 0.6
 SECTIONS = ("throughput", "meshing", "profile", "colouring", "edits", "editor")

@@ -31,9 +31,10 @@ itself for a field whose slope is what the corners see). Where the field is flat
 inside or far outside) only straddling cells refine; where it slopes towards the
 level, the band widens with it.
 
-The defaults (16³ start, ``band`` 1 halving per level, ``slope_band`` 0.5, one cell of
-dilation at every level but the last and none at the last, where a surface that no
-corner of a cell two fine voxels wide sees is a sub-voxel feature) are measured
+The defaults (16³ start, ``band`` 1 halving per level, ``slope_band`` 0.5 at every
+level but the last (below), one cell of dilation at every level but the last and none
+at the last, where a surface that no corner of a cell two fine voxels wide sees is a
+sub-voxel feature) are measured
 (``benchmarks/meshing.py``): on the sample chair and real test chairs partnet_2320,
 3223 and 37107, on the checkpoint shipped before v2 and on v2, at 64³ and 128³, the
 decoded grid disagrees in sign with a dense one at no more than 30 of the 2.1 M samples
@@ -42,6 +43,21 @@ of a 128³ grid (0.0014 %) besides the floaters :mod:`.empty_space` skips, and a
 also dilated its last level). An 8³ start lost a whole part of the v2 sample chair
 (v2 at step 4802, 0.97 % of the 64³ grid); the analytic legs stay whole
 (``tests/meshing``).
+
+The last level follows the surface instead of the slope. There the band is the halving
+one alone (0.5 logits at 64³, 0.25 at 128³, ``final_slope_band`` 0), and after the
+marked cells are refined, any coarse cell the fine surface enters through a face of a
+refined cell (:func:`surface_exits`: the face's 3 × 3 fine samples lie on both sides of
+the level) is refined too, until the surface enters no new cell. A surface the coarse
+corners saw is so traced to its end however thin it gets, which is what the slope band
+had bought at the last level; features no coarse corner sees at all are found by the
+earlier levels' slope band, as before. On plain MISE (no band) this closes every
+surface of the analytic boxes and a 0.024-thick plate exactly (dense agreement in the
+tests). On the v2 checkpoint (2 threads, bf16, no empty-space skip), the sample chair,
+partnet_2320 and partnet_3223 asked 11-12 % fewer queries at 64³ and 12-21 % fewer at
+128³ than with the slope band at the last level, with the same sign disagreement
+against a dense grid (8 / 0 / 1 samples of 274,625 at 64³; 114 / 1 / 1 of 2.1 M at
+128³, the sample's being floaters). Following added 2-4 rounds of 1-100 cells.
 """
 
 from __future__ import annotations
@@ -69,6 +85,9 @@ DEFAULT_SLOPE_BAND = 0.5
 #: Cells by which the marked set grows at every level but the last, and at the last.
 DEFAULT_DILATION = 1
 DEFAULT_FINAL_DILATION = 0
+#: Weight of the slope in the band at the last level, where the surface is followed
+#: instead (see module notes).
+DEFAULT_FINAL_SLOPE_BAND = 0.0
 
 
 def coarse_start(resolution: int) -> int:
@@ -167,6 +186,39 @@ def cell_samples(cells: np.ndarray) -> np.ndarray:
     return out
 
 
+def surface_exits(inside: np.ndarray, active: np.ndarray) -> np.ndarray:
+    """Inactive coarse cells the surface enters through a face of an active one.
+
+    Args:
+        inside: (2n+1, 2m+1, 2l+1) bool, fine samples above the level (only the samples
+            of active cells are read).
+        active: (n, m, l) bool coarse cells whose fine samples were evaluated.
+    Returns:
+        (n, m, l) bool: inactive cells sharing a face with an active cell on which the
+        face's 3 x 3 fine samples are not all on one side of the level.
+    """
+    grow = np.zeros_like(active)
+    for axis in range(3):
+        planes = np.moveaxis(inside, axis, 0)[2:-1:2]  # the faces between coarse cells i and i+1
+        count = planes.shape[0]
+        rows, cols = (size // 2 for size in planes.shape[1:])
+        some = np.zeros((count, rows, cols), dtype=bool)
+        every = np.ones((count, rows, cols), dtype=bool)
+        for a in range(3):
+            for b in range(3):
+                block = planes[:, a : a + 2 * rows : 2, b : b + 2 * cols : 2]
+                some |= block
+                every &= block
+        crossed = np.moveaxis(some & ~every, 0, axis)
+        low = [slice(None)] * 3
+        high = [slice(None)] * 3
+        low[axis], high[axis] = slice(0, -1), slice(1, None)
+        below, above = active[tuple(low)], active[tuple(high)]
+        grow[tuple(high)] |= crossed & below & ~above
+        grow[tuple(low)] |= crossed & above & ~below
+    return grow
+
+
 def _levels(resolution: int, coarse_resolution: int) -> int:
     if int(coarse_resolution) != coarse_resolution or coarse_resolution < 1:
         raise InvalidValueError(f"coarse_resolution must be a positive integer, got {coarse_resolution!r}")
@@ -191,6 +243,8 @@ def coarse_to_fine_logits(
     batch_size: int = DEFAULT_BATCH_SIZE,
     final_dilation: int = DEFAULT_FINAL_DILATION,
     slope_band: float = DEFAULT_SLOPE_BAND,
+    final_slope_band: float | None = DEFAULT_FINAL_SLOPE_BAND,
+    follow_surface: bool = True,
 ) -> GridLogits:
     """Evaluate a field on the ``resolution`` grid, querying only near the surface.
 
@@ -211,6 +265,10 @@ def coarse_to_fine_logits(
             ``resolution`` grid); 0 by default, see the module notes.
         slope_band: each cell's band is at least this times its steepest corner
             gradient times ``sqrt(3) / 2``; 0 keeps the band fixed (plain banded MISE).
+        final_slope_band: the same for the last subdivision; None means ``slope_band``.
+        follow_surface: at the last subdivision, keep refining the coarse cells the
+            surface enters through a face of a refined one (:func:`surface_exits`)
+            until it enters no more.
     Returns:
         :class:`~splice_neural.meshing.corner_grid.GridLogits` on the ``resolution`` grid, with
         ``queries`` the number of field queries over all levels.
@@ -220,9 +278,12 @@ def coarse_to_fine_logits(
     if coarse_resolution is None:
         coarse_resolution = coarse_start(resolution)
     steps = _levels(resolution, coarse_resolution)
-    if not band >= 0 or not band_decay >= 0 or not slope_band >= 0:
+    if final_slope_band is None:
+        final_slope_band = slope_band
+    if not band >= 0 or not band_decay >= 0 or not slope_band >= 0 or not final_slope_band >= 0:
         raise InvalidValueError(
-            f"band, band_decay and slope_band must be >= 0, got {band!r}, {band_decay!r}, {slope_band!r}"
+            "band, band_decay, slope_band and final_slope_band must be >= 0, got "
+            f"{band!r}, {band_decay!r}, {slope_band!r}, {final_slope_band!r}"
         )
     for name, value in (("dilation", dilation), ("final_dilation", final_dilation)):
         if int(value) != value or value < 0:
@@ -233,22 +294,31 @@ def coarse_to_fine_logits(
     structure = np.ones((3, 3, 3), dtype=bool)
 
     for step in range(steps):
+        last = step == steps - 1
         margin = band * band_decay**step
-        if slope_band:
-            margin = np.maximum(margin, slope_band * (np.sqrt(3.0) / 2.0) * cell_slope(volume))
+        slope_weight = final_slope_band if last else slope_band
+        if slope_weight:
+            margin = np.maximum(margin, slope_weight * (np.sqrt(3.0) / 2.0) * cell_slope(volume))
         cells = active_cells(volume, level, margin)
-        grow = int(final_dilation if step == steps - 1 else dilation)
+        grow = int(final_dilation if last else dilation)
         if grow and cells.any():
             cells = ndimage.binary_dilation(cells, structure=structure, iterations=grow)
         spec = GridSpec(bounds=spec.bounds, resolution=2 * spec.resolution)
         volume = upsample_trilinear(volume)
-        known = np.zeros(spec.shape, dtype=bool)
-        known[0::2, 0::2, 0::2] = evaluated
-        wanted = cell_samples(cells)
-        todo = np.flatnonzero(wanted & ~known)
-        if todo.size:
-            volume.reshape(-1)[todo] = evaluate_on_grid(field_fn, spec, todo, batch_size=batch_size)
-        queries += int(todo.size)
-        evaluated = known | wanted
+        evaluated_fine = np.zeros(spec.shape, dtype=bool)
+        evaluated_fine[0::2, 0::2, 0::2] = evaluated
+        refined, new_cells = np.zeros_like(cells), cells
+        while new_cells.any():
+            wanted = cell_samples(new_cells)
+            todo = np.flatnonzero(wanted & ~evaluated_fine)
+            if todo.size:
+                volume.reshape(-1)[todo] = evaluate_on_grid(field_fn, spec, todo, batch_size=batch_size)
+            queries += int(todo.size)
+            evaluated_fine |= wanted
+            refined |= new_cells
+            if not (last and follow_surface):
+                break
+            new_cells = surface_exits(volume > level, refined)
+        evaluated = evaluated_fine
 
     return GridLogits(spec=spec, volume=volume, evaluated=evaluated, queries=queries)

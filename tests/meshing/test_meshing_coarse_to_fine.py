@@ -16,6 +16,7 @@ from splice_neural.meshing.coarse_to_fine import (
     cell_slope,
     coarse_start,
     coarse_to_fine_logits,
+    surface_exits,
     upsample_trilinear,
 )
 from splice_neural.meshing.corner_grid import dense_logits
@@ -170,3 +171,49 @@ def test_a_fixed_band_at_a_16_cube_start_loses_thin_legs_the_slope_band_keeps() 
     assert ndimage.label(fixed.volume > 0)[1] < 6
     sloped = coarse_to_fine_logits(field, 128, coarse_resolution=16)
     assert ndimage.label(sloped.volume > 0)[1] == 6
+
+
+def thin_plate(width: float):
+    """A slab 0.024 thick with a leg of radius 0.012 under it: thinner than a 16³ cell."""
+    return union_of(
+        [
+            Box(center=(0.0, 0.0, 0.0), half_extents=(0.35, 0.012, 0.3)),
+            Cylinder(center=(0.1, -0.2, 0.1), radius=0.012, half_height=0.2),
+        ],
+        width=width,
+    )
+
+
+def test_surface_exits_finds_the_neighbour_behind_a_crossed_face() -> None:
+    active = np.zeros((3, 3, 3), dtype=bool)
+    active[1, 1, 1] = True
+    inside = np.zeros((7, 7, 7), dtype=bool)
+    inside[3, 3, 3] = True  # the refined cell's centre: no face crossed
+    assert not surface_exits(inside, active).any()
+    inside[4, 3, 3] = True  # the centre of its +x face
+    grow = surface_exits(inside, active)
+    assert grow.sum() == 1 and grow[2, 1, 1]
+    active[2, 1, 1] = True  # the neighbour already refined: nothing to add
+    assert not surface_exits(inside, active).any()
+
+
+@pytest.mark.parametrize("make_field", [boxes, thin_plate], ids=["boxes", "thin-plate"])
+def test_following_the_surface_closes_what_plain_mise_leaves_open(make_field) -> None:
+    """With no band (plain MISE) the last level misses the surface where it leaves the
+    straddling cells; following it through the faces it crosses recovers all of it."""
+    field = make_field(width=H128)
+    dense = dense_logits(field, 128).volume > 0
+    plain = {"band": 0.0, "dilation": 0, "slope_band": 0.0}
+    unfollowed = coarse_to_fine_logits(field, 128, follow_surface=False, **plain)
+    followed = coarse_to_fine_logits(field, 128, follow_surface=True, **plain)
+    assert np.count_nonzero((unfollowed.volume > 0) != dense) > 0
+    np.testing.assert_array_equal(followed.volume > 0, dense)
+    assert followed.queries == np.count_nonzero(followed.evaluated)
+
+
+def test_the_default_last_level_asks_fewer_queries_than_the_slope_band_and_matches_it() -> None:
+    field = thin_legs(width=H128)
+    sloped = coarse_to_fine_logits(field, 128, final_slope_band=None, follow_surface=False)
+    default = coarse_to_fine_logits(field, 128)
+    np.testing.assert_array_equal(default.volume > 0, sloped.volume > 0)
+    assert default.queries < sloped.queries
