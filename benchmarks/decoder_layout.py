@@ -33,6 +33,7 @@ from pathlib import Path
 import torch
 import torch.nn.functional as F
 
+from splice_backends.hardware import cpu_description
 from splice_neural.model.part_embedding import split_gaussian
 
 
@@ -118,7 +119,13 @@ def main() -> None:
     if real.is_file():
         shapes.append((real.name, encode_file(model, real)))
     generator = torch.Generator().manual_seed(0)
-    report: dict = {"threads": torch.get_num_threads(), "points": args.points, "decode": [], "train": {}}
+    report: dict = {
+        "threads": torch.get_num_threads(),
+        "cpu": cpu_description(),
+        "points": args.points,
+        "decode": [],
+        "train": {},
+    }
 
     for name, shape in shapes:
         h = backend.embed(shape).h

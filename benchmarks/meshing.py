@@ -55,6 +55,7 @@ import numpy as np
 import torch
 from editor_latency import part_volumes, release_to_mesh, smallest_and_largest
 
+from splice_backends.hardware import cpu_description
 from splice_core.errors import InvalidValueError, MissingDependencyError
 from splice_neural.decoding import decode_mesh, load_model, make_backend
 from splice_neural.meshing.coarse_to_fine import coarse_to_fine_logits
@@ -347,6 +348,7 @@ def main() -> None:
     report: dict = {
         "threads": torch.get_num_threads(),
         "checkpoint": args.checkpoint or "default",
+        "cpu": cpu_description(),
         "shapes": names,
         "quick": args.quick,
     }

@@ -25,6 +25,26 @@ def cpu_flags(cpuinfo: Path = Path("/proc/cpuinfo")) -> frozenset[str]:
     return frozenset()
 
 
+def cpu_description(cpuinfo: Path = Path("/proc/cpuinfo")) -> dict[str, object]:
+    """For benchmark reports: the CPU's model name and which bf16 matrix units it has.
+
+    Timings on a CPU with AMX and on one with AVX-512-BF16 only are not comparable
+    (bf16 GEMMs run about 5.6× and 2.4× fp32 on the two this project has met), so every
+    benchmark that reports a bf16 rate says which it ran on.
+    """
+    model = "unknown"
+    try:
+        for line in cpuinfo.read_text().splitlines():
+            key, _, value = line.partition(":")
+            if key.strip() == "model name":
+                model = value.strip()
+                break
+    except OSError:
+        pass
+    flags = cpu_flags(cpuinfo)
+    return {"model": model, "amx_bf16": "amx_bf16" in flags, "avx512_bf16": "avx512_bf16" in flags}
+
+
 def cpu_has_bf16_units() -> bool:
     """True when this CPU has AMX-BF16 or AVX-512-BF16.
 

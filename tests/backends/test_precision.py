@@ -5,7 +5,7 @@ import pytest
 
 import splice_backends.hardware as hardware
 from splice_backends.eager import EagerBackend
-from splice_backends.hardware import cpu_flags
+from splice_backends.hardware import cpu_description, cpu_flags
 from splice_backends.torchscript import TorchScriptBackend
 from splice_core import InvalidValueError, PluginRegistry
 from splice_core.precision import MAX_BF16_SIGN_FLIP_RATE, check_precision, choose_precision
@@ -91,3 +91,10 @@ def test_cpu_flags_parse_cpuinfo(tmp_path):
     assert {"amx_bf16", "avx512f"} <= cpu_flags(info)
     assert cpu_flags(tmp_path / "missing") == frozenset()
     assert isinstance(hardware.cpu_has_bf16_units(), bool)
+
+
+def test_cpu_description_names_the_model_and_its_bf16_units(tmp_path):
+    info = tmp_path / "cpuinfo"
+    info.write_text("processor\t: 0\nmodel name\t: AMD EPYC\nflags\t\t: fpu avx512f avx512_bf16\n")
+    assert cpu_description(info) == {"model": "AMD EPYC", "amx_bf16": False, "avx512_bf16": True}
+    assert cpu_description(tmp_path / "missing") == {"model": "unknown", "amx_bf16": False, "avx512_bf16": False}
