@@ -101,13 +101,13 @@ def main(argv: list[str] | None = None) -> int:
         real = [i for i in real if str(dataset.entries[i]["key"]).rsplit("/", 1)[-1] in set(args.keys)]
     if args.limit:
         real = real[: args.limit]
-    config = FitConfig(
-        seconds=args.seconds,
-        z_prior_weight=args.z_prior_weight,
-        moved_share=args.moved_share,
-        fit_pose=args.fit_pose,
-        **dict(_field_value(item) for item in args.set),
-    )
+    fields = {
+        "seconds": args.seconds,
+        "z_prior_weight": args.z_prior_weight,
+        "moved_share": args.moved_share,
+        "fit_pose": args.fit_pose,
+    }
+    config = FitConfig(**(fields | dict(_field_value(item) for item in args.set)))  # --set wins
     rows: dict[str, dict[str, list]] = defaultdict(lambda: defaultdict(list))
     for index in real:
         key = str(dataset.entries[index]["key"])
