@@ -6,6 +6,10 @@ a list of :class:`TruthPart` — one per part of the edited shape — each a per
 occupancy grid (and its surface samples) with a similarity transform. So the edited
 ground truth is ``OR_i occ_i(T_i^-1 x)`` (docs/architecture.md, "Edit-aware targets"),
 evaluated without re-voxelizing.
+
+Two ground truths, as in :mod:`splice_neural.fidelity` (``truth``): ``"voxels"``, the
+nearest occupancy cell (fat by up to half a cell), and ``"surface"``, the sub-voxel
+surface of the record's signed distance grids (a cache prepared with ``--distance-grids``).
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ from splice_neural.fidelity import (
     ROTATE_DEGREES,
     SCALE_FACTOR,
     TRANSFORM_EDITS,
+    check_truth,
     edit_matrix,
     largest_part,
     towards_centre,
@@ -43,28 +48,56 @@ DONOR = "donor"
 @attrs.frozen(eq=False)
 class TruthPart:
     """One ground-truth part: grid (G, G, G) bool over ``bounds`` (2, 3), surface samples
-    (M, 3), and the (4, 4) similarity placing it in the edited shape."""
+    (M, 3), and the (4, 4) similarity placing it in the edited shape.
+
+    With ``distance_grid`` (G, G, G) and ``distance_box`` (2, 3) (its part's band box,
+    :mod:`splice_neural.data.distance_grid`), occupancy is the sub-voxel surface truth.
+    """
 
     grid: np.ndarray
     bounds: np.ndarray
     surface: np.ndarray
     transform: np.ndarray = attrs.field(factory=lambda: np.eye(4))
+    distance_grid: np.ndarray | None = None
+    distance_box: np.ndarray | None = None
 
     def occupancy(self, points: np.ndarray) -> np.ndarray:
         """(N,) bool occupancy at (N, 3) points after the transform."""
-        return occupancy_under_transforms(self.grid[None], self.bounds, points, self.transform[None])[0]
+        if self.distance_grid is None:
+            return occupancy_under_transforms(self.grid[None], self.bounds, points, self.transform[None])[0]
+        return occupancy_under_transforms(
+            self.grid[None],
+            self.bounds,
+            points,
+            self.transform[None],
+            part_boxes=self.distance_box[None],
+            distance_grids=self.distance_grid[None],
+        )[0]
 
     def placed_surface(self) -> np.ndarray:
         """(M, 3) surface samples after the transform."""
         return self.surface @ self.transform[:3, :3].T + self.transform[:3, 3]
 
 
-def truth_parts(record: Any) -> list[TruthPart]:
-    """Every part of a training record, untransformed."""
+def truth_parts(record: Any, truth: str = "voxels") -> list[TruthPart]:
+    """Every part of a training record, untransformed, against ``truth`` (one of :data:`splice_neural.fidelity.TRUTHS`).
+
+    Raises:
+        InvalidValueError: an unknown truth, or ``"surface"`` for a record without
+            distance grids.
+    """
+    check_truth(truth, record)
     grids = np.asarray(record.occupancy_grids)
     surface = np.asarray(record.surface_points, dtype=np.float64)
     owner = np.asarray(record.surface_part)
     bounds = np.asarray(record.occupancy_bounds, dtype=np.float64)
+    if truth == "surface":
+        distances = np.asarray(record.distance_grids)
+        boxes = np.asarray(record.distance_boxes, dtype=np.float64)
+        return [
+            TruthPart(grids[i], bounds, surface[owner == i], distance_grid=distances[i], distance_box=boxes[i])
+            for i in range(len(grids))
+        ]
     return [TruthPart(grids[i], bounds, surface[owner == i]) for i in range(len(grids))]
 
 
@@ -101,15 +134,17 @@ class EvalEdit:
     removed: list[TruthPart]
 
 
-def make_edit(op: str, shape: PartShape, record: Any, donor: tuple[PartShape, Any] | None = None) -> EvalEdit:
-    """The evaluation's ``op`` on the record's largest part, with its ground truth.
+def make_edit(
+    op: str, shape: PartShape, record: Any, donor: tuple[PartShape, Any] | None = None, truth: str = "voxels"
+) -> EvalEdit:
+    """The evaluation's ``op`` on the record's largest part, with its ground truth (``truth``, see module notes).
 
     Amounts are :mod:`splice_neural.fidelity`'s (move 0.15 along x towards the centre
     line; rotate 30° about y; scale ×1.3 about the part's Gaussian centre, the op's
     default pivot; copy at 0.25 x towards the centre); delete; mix appends the donor's
     largest part where it sits.
     """
-    parts = truth_parts(record)
+    parts = truth_parts(record, truth)
     index = largest_part(record)
     centre = np.asarray(shape.parts[index].g.center, dtype=np.float64)
     direction = towards_centre(centre[0])
@@ -134,5 +169,5 @@ def make_edit(op: str, shape: PartShape, record: Any, donor: tuple[PartShape, An
         donor_record = donor[1]
         take = largest_part(donor_record)
         params = {"source": DONOR, "take": take, "fit": "none"}
-        return EvalEdit(op, params, (len(parts),), [*parts, truth_parts(donor_record)[take]], [])
+        return EvalEdit(op, params, (len(parts),), [*parts, truth_parts(donor_record, truth)[take]], [])
     raise InvalidValueError(f"unknown evaluation op {op!r}; expected one of {EVAL_OPS}")

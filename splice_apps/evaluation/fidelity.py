@@ -177,6 +177,7 @@ def run_report(args: argparse.Namespace) -> int:
         if args.quick
         else ReportConfig(real_per_category=args.real, procedural_per_category=args.procedural_per_category)
     )
+    cfg = attrs.evolve(cfg, truth=args.truth)
     if args.fit:
         if not args.fit > 0 or not math.isfinite(args.fit):
             print(f"error: --fit expects a number of seconds > 0, got {args.fit}")

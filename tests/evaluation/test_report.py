@@ -186,3 +186,61 @@ def test_eval_cli_against_the_surface_truth(tiny_dataset, tmp_path, capsys) -> N
     assert main(["eval", "--data", str(cache), *common, "--truth", "surface", "--out", str(out)]) == 0
     report = json.loads(out.read_text())
     assert report["truth"] == "surface" and report["procedural"]["shapes"] == 1
+    # the markdown report takes --truth too, with the same error on a cache without grids
+    quick = ["--checkpoint", str(tmp_path / "ckpt"), "--quick", "--truth", "surface", "--report"]
+    assert main(["eval", "--data", str(tiny_dataset.root), *quick, str(tmp_path / "r")]) != 0
+    assert "--distance-grids" in capsys.readouterr().out
+
+
+@pytest.fixture(scope="module")
+def surface_dataset(tmp_path_factory):
+    """One procedural chair with signed distance grids (the surface truth)."""
+    out = tmp_path_factory.mktemp("evalset_surface")
+    items = procedural_items(1, categories=["chair"], seed=100_000, split="test")
+    prepare_dataset(
+        items, out, voxel_resolution=8, occupancy_resolution=24, n_surface=1024, progress=False, distance_grids=True
+    )
+    return RecordDataset(out, split="test")
+
+
+def test_surface_truth_of_an_edit_is_the_fidelity_protocols(surface_dataset) -> None:
+    """The report's edited truth under ``truth="surface"`` is ``part_truth``'s, part by part,
+    and lies inside the (fat) voxel truth."""
+    from splice_neural.fidelity import edit_matrix, part_truth
+
+    record = surface_dataset[0]
+    shape = encode_record(tiny_model(seed=0), record)
+    index = largest_part(record)
+    points = corner_points(24)
+    for op in ("move", "rotate", "scale"):
+        edit = make_edit(op, shape, record, truth="surface")
+        transforms = np.stack([np.eye(4)] * len(edit.truth))
+        transforms[index] = edit_matrix(op, np.asarray(shape.parts[index].g.center, dtype=np.float64))
+        expected = part_truth(record, points, transforms, "surface")
+        got = np.stack([part.occupancy(points) for part in edit.truth])
+        np.testing.assert_array_equal(got, expected)
+        voxels = union_occupancy(make_edit(op, shape, record, truth="voxels").truth, points)
+        surface = union_occupancy(edit.truth, points)
+        assert 0 < surface.sum() < voxels.sum() and not np.any(surface & ~voxels)
+
+
+def test_surface_truth_needs_distance_grids_and_a_known_truth(tiny_dataset) -> None:
+    from splice_apps.evaluation.report import ReportConfig
+
+    with pytest.raises(ValueError, match="distance-grids"):
+        truth_parts(tiny_dataset[0], "surface")
+    with pytest.raises(ValueError, match="truth"):
+        truth_parts(tiny_dataset[0], "mesh")
+    with pytest.raises(ValueError, match="truth"):
+        ReportConfig(truth="mesh")
+
+
+def test_quick_report_against_the_surface_truth(surface_dataset, tmp_path) -> None:
+    from splice_backends.eager import EagerBackend
+
+    cfg = attrs.evolve(quick_config(), truth="surface", floors=False)
+    path = write_report(tmp_path / "report", surface_dataset, {"tiny": EagerBackend(tiny_model(seed=1))}, cfg)
+    assert "sub-voxel surface" in path.read_text()
+    payload = json.loads((tmp_path / "report" / "results.json").read_text())
+    assert payload["config"]["truth"] == "surface"
+    assert set(payload["results"]["tiny"]["editing"]["procedural"]) == set(EVAL_OPS)
