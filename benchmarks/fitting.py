@@ -4,8 +4,11 @@ For every real test record of a data cache: encode it, fit it (:mod:`splice_neur
 for ``--seconds``, and measure both shapes by :func:`splice_neural.fidelity.evaluate_shape`
 (64³ grid, ``--grid-sample`` points): reconstruction IoU, IoU after the protocol's
 move / rotate / scale of the largest part (through the editor's ops), and the ghost
-after the move. Prints JSON per category; ``--pictures DIR`` also renders ground truth,
-feed-forward and fitted side by side for the named shapes.
+after the move; and the 64³ mesh's CD and ACC (×1000, both point sets normalised and
+aligned by ICP, as the report measures them) against the record's surface samples, a
+yardstick that depends on neither ground-truth grid (``--no-cd`` skips it). Prints JSON
+per category; ``--pictures DIR`` also renders ground truth, feed-forward and fitted side
+by side for the named shapes.
 
     python benchmarks/fitting.py --data CACHE [--seconds 30] [--pictures docs/fitting]
 """
@@ -30,6 +33,19 @@ from splice_neural.fidelity import evaluate_shape
 from splice_neural.fitting import FitConfig, fit_shape
 
 PICTURED = ("real/chair/partnet_3223", "real/chair/partnet_2320")
+#: Surface samples per point set for the mesh CD.
+CD_POINTS = 4096
+
+
+def mesh_distances(backend, shape, record, seed: int = 0) -> dict[str, float]:
+    """CD and ACC (×1000, ICP-aligned) of ``shape``'s 64³ mesh against the record's surface samples."""
+    from splice_apps.evaluation.report import aligned_metrics, mesh_samples
+
+    truth = np.asarray(record.surface_points, dtype=np.float64)
+    truth = truth[np.random.default_rng(seed).permutation(len(truth))[:CD_POINTS]]
+    mesh = decode_mesh(shape, backend, resolution=64).mesh
+    metrics = aligned_metrics(mesh_samples(mesh, CD_POINTS, seed), truth, n_emd=128, seed=seed)
+    return {"cd": metrics["cd"], "acc": metrics["acc"]}
 
 
 def picture(gt_path: Path, shapes: dict, backend, path: Path) -> None:
@@ -89,6 +105,7 @@ def main(argv: list[str] | None = None) -> int:
         metavar="FIELD=VALUE",
         help="any other FitConfig field, e.g. --set attention_weight=0.01 --set max_steps=200",
     )
+    parser.add_argument("--no-cd", action="store_true", help="skip the mesh CD / ACC (saves a 64³ mesh per state)")
     parser.add_argument("--pictures", type=Path, default=None, help="render GT / feed-forward / fitted here")
     parser.add_argument("--shared-data", type=Path, default=Path("../shared/data"))
     args = parser.parse_args(argv)
@@ -122,6 +139,8 @@ def main(argv: list[str] | None = None) -> int:
         category = record.category
         for name, state in (("feed_forward", shape), ("fitted", result.shape)):
             row = evaluate_shape(backend, state, record, grid_sample=args.grid_sample, truth=args.truth)
+            if not args.no_cd:
+                row |= mesh_distances(backend, state, record)
             rows[category][name].append(row)
         rows[category]["fit_seconds"].append(result.seconds)
         rows[category]["fit_steps"].append(result.steps)
