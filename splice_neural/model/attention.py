@@ -24,20 +24,17 @@ CPU_SOFTMAX_LANES = 16
 SOFTMAX_FLOOR = -80.0
 
 
-def softmax_last(scores: torch.Tensor, lanes: int = 16, floor: float = -80.0) -> torch.Tensor:
+def softmax_last(scores: torch.Tensor, lanes: int = CPU_SOFTMAX_LANES, floor: float = SOFTMAX_FLOOR) -> torch.Tensor:
     """Softmax over the last axis (the parts), written out where torch's own is slow.
 
-    On a CPU with fewer than 16 parts, torch's softmax over ``(8192, 8, P)`` scores takes
-    4.2 ms at P = 6 (2 threads) against 0.8 ms written out (max shift, clamp, exp and
-    normalise in place); from 16 parts on the two are level. The clamp changes a weight
-    by at most e⁻⁸⁰ of the largest (a masked part gets at most that, not exactly 0).
-    Under autograd torch's own is used: its fused backward makes a training step faster
-    than the written-out one would, and so is an
-    ONNX export (the trace would fix the branch for the example's part count; ONNX
-    Runtime has its own softmax).
-
-    ``lanes`` and ``floor`` are :data:`CPU_SOFTMAX_LANES` and :data:`SOFTMAX_FLOOR`
-    (arguments because TorchScript cannot read module constants).
+    On a CPU with fewer than ``lanes`` (16) parts, torch's softmax over ``(8192, 8, P)``
+    scores takes 4.2 ms at P = 6 (2 threads) against 0.8 ms written out (max shift,
+    clamp at ``floor``, exp and normalise in place); from 16 parts on the two are level.
+    The clamp changes a weight by at most e⁻⁸⁰ of the largest (a masked part gets at
+    most that, not exactly 0). Under autograd torch's own is used: its fused backward
+    makes a training step faster than the written-out one would. So is it in an ONNX
+    export: the trace would fix the branch for the example's part count, and ONNX
+    Runtime has its own softmax.
     """
     if scores.is_cuda or scores.requires_grad or torch.jit.is_tracing() or scores.shape[-1] >= lanes:
         return torch.softmax(scores, dim=-1)
@@ -58,8 +55,8 @@ class MultiHeadAttention(nn.Module):
     another. Everything stays point-major, ``(B, N, H, P)``: the scores come out of the
     GEMM in that layout and the weights go back into it without a transpose, which on a
     CPU saves a copy of the (N, H·P) weights per layer. With :func:`softmax_last`, a
-    decoder call is 1.10-1.13× faster at bf16 and 1.3× at fp32 than the part-major
-    layout it replaced, on 6 and 19 parts (``benchmarks/decoder_layout.py``).
+    decoder call is level with the part-major layout it replaced at bf16 on 6 parts,
+    1.17× faster on 19, and 1.3× faster at fp32 (``benchmarks/decoder_layout.py``).
     """
 
     def __init__(
@@ -72,8 +69,6 @@ class MultiHeadAttention(nn.Module):
         self.head_dim = query_dim // heads
         self.scale = self.head_dim**-0.5
         self.masked_score = MASKED_SCORE
-        self.softmax_lanes = CPU_SOFTMAX_LANES
-        self.softmax_floor = SOFTMAX_FLOOR
         self.to_q = nn.Linear(query_dim, query_dim, bias=False)
         self.to_k = nn.Linear(kv_dim, query_dim, bias=False)
         self.to_v = nn.Linear(kv_dim, query_dim, bias=False)
@@ -138,7 +133,7 @@ class MultiHeadAttention(nn.Module):
             weight = F.softplus(self.bias_weight_raw).reshape(1, 1, self.heads, 1)
             scores = torch.addcmul(scores, distance.unsqueeze(2), weight, value=-1.0)
         scores = scores.masked_fill(~valid[:, None, None, :], self.masked_score)
-        weights = softmax_last(scores, self.softmax_lanes, self.softmax_floor)  # (B, N, H, P)
+        weights = softmax_last(scores)  # (B, N, H, P)
         out = torch.matmul(weights.reshape(batch, length, self.heads * parts).to(v.dtype), v)  # (B, N, Dq)
         if self.use_local and local is not None:
             mixed = torch.matmul(weights.to(local.dtype), local)  # (B, N, H, F): Σ_p w_hp · local_p
