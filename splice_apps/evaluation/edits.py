@@ -63,15 +63,14 @@ class TruthPart:
 
     def occupancy(self, points: np.ndarray) -> np.ndarray:
         """(N,) bool occupancy at (N, 3) points after the transform."""
-        if self.distance_grid is None:
-            return occupancy_under_transforms(self.grid[None], self.bounds, points, self.transform[None])[0]
+        surface = self.distance_grid is not None
         return occupancy_under_transforms(
             self.grid[None],
             self.bounds,
             points,
             self.transform[None],
-            part_boxes=self.distance_box[None],
-            distance_grids=self.distance_grid[None],
+            part_boxes=self.distance_box[None] if surface else None,
+            distance_grids=self.distance_grid[None] if surface else None,
         )[0]
 
     def placed_surface(self) -> np.ndarray:
@@ -91,14 +90,12 @@ def truth_parts(record: Any, truth: str = "voxels") -> list[TruthPart]:
     surface = np.asarray(record.surface_points, dtype=np.float64)
     owner = np.asarray(record.surface_part)
     bounds = np.asarray(record.occupancy_bounds, dtype=np.float64)
-    if truth == "surface":
-        distances = np.asarray(record.distance_grids)
-        boxes = np.asarray(record.distance_boxes, dtype=np.float64)
-        return [
-            TruthPart(grids[i], bounds, surface[owner == i], distance_grid=distances[i], distance_box=boxes[i])
-            for i in range(len(grids))
-        ]
-    return [TruthPart(grids[i], bounds, surface[owner == i]) for i in range(len(grids))]
+    distances = np.asarray(record.distance_grids) if truth == "surface" else [None] * len(grids)
+    boxes = np.asarray(record.distance_boxes, dtype=np.float64) if truth == "surface" else [None] * len(grids)
+    return [
+        TruthPart(grids[i], bounds, surface[owner == i], distance_grid=distances[i], distance_box=boxes[i])
+        for i in range(len(grids))
+    ]
 
 
 def union_occupancy(parts: Sequence[TruthPart], points: np.ndarray) -> np.ndarray:
