@@ -55,6 +55,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     train.add_argument("--steps", type=int, help="stop at this total step count")
     train.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     train.add_argument("--config", type=Path, help="JSON file of DiffusionConfig fields (architecture)")
+    train.add_argument(
+        "--init",
+        type=Path,
+        metavar="CHECKPOINT",
+        help="start a new run from this diffusion checkpoint's weights and token statistics (fine-tune, "
+        "e.g. on the codes of a retrained autoencoder); its config is used, so no architecture options",
+    )
     train.add_argument("--train-config", type=Path, help="JSON file of DiffusionTrainConfig fields")
     train.add_argument("--width", type=int, help="override DiffusionConfig.width")
     train.add_argument("--layers", type=int, help="override DiffusionConfig.layers")
@@ -172,8 +179,14 @@ def run_train(args: argparse.Namespace) -> int:
         raise InvalidValueError("give --minutes and/or --steps")
     if (args.data is None) == (args.synthetic is None):
         raise InvalidValueError("give exactly one of --data and --synthetic")
+    architecture = ("width", "layers", "heads", "max_parts", "prediction")
+    if args.init is not None:
+        given = [f"--{name.replace('_', '-')}" for name in architecture if getattr(args, name) is not None]
+        given += ["--config"] * (args.config is not None) + ["--conditioned"] * args.conditioned
+        if given:
+            raise InvalidValueError(f"--init takes the checkpoint's config; drop {', '.join(given)}")
     model_fields = _json_file(args.config)
-    for name in ("width", "layers", "heads", "max_parts", "prediction"):
+    for name in architecture:
         if getattr(args, name) is not None:
             model_fields[name] = getattr(args, name)
     train_fields = _json_file(args.train_config)
@@ -186,7 +199,11 @@ def run_train(args: argparse.Namespace) -> int:
     else:
         shapes = load_training_shapes(args.data)
     model_fields["latent_dim"] = shapes[0].dim_z
-    if args.conditioned:
+    if args.init is not None:
+        from splice_neural.diffusion.checkpoint import read_diffusion_config
+
+        model_fields = read_diffusion_config(args.init)[0].to_dict()
+    elif args.conditioned:
         model_fields["categories"] = list(shape_categories(shapes))
         if not model_fields["categories"]:
             raise InvalidValueError("--conditioned: no training shape has 'category' metadata")
@@ -205,6 +222,7 @@ def run_train(args: argparse.Namespace) -> int:
         train_config=train_config,
         max_steps=args.steps,
         progress=not args.no_progress,
+        init_from=args.init,
     )
     loss = "n/a" if result.loss is None else f"{result.loss:.4f}"
     print(

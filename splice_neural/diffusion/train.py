@@ -23,7 +23,7 @@ from tqdm import tqdm
 
 from splice_core.errors import InvalidValueError
 from splice_core.shape import PartShape
-from splice_neural.diffusion.checkpoint import read_diffusion_config, save_diffusion
+from splice_neural.diffusion.checkpoint import load_diffusion, read_diffusion_config, save_diffusion
 from splice_neural.diffusion.conditioning import CATEGORY_KEY, generator_for
 from splice_neural.diffusion.config import DiffusionConfig, DiffusionTrainConfig
 from splice_neural.diffusion.model import DiffusionModel
@@ -182,6 +182,12 @@ def _config_mismatch(given: DiffusionConfig, saved: DiffusionConfig) -> list[str
     ]
 
 
+def _source_facts(directory: str | os.PathLike[str]) -> dict:
+    """Step and training time of the checkpoint a run is initialised from (for its log)."""
+    _, metadata = read_diffusion_config(directory)
+    return {key: metadata[key] for key in ("step", "elapsed_s") if key in metadata}
+
+
 def _append_log(path: Path, row: dict) -> None:
     with path.open("a", encoding="utf-8") as file:
         file.write(json.dumps(row, sort_keys=True) + "\n")
@@ -196,6 +202,7 @@ def train_diffusion(
     train_config: DiffusionTrainConfig | None = None,
     max_steps: int | None = None,
     progress: bool = True,
+    init_from: str | os.PathLike[str] | None = None,
 ) -> TrainResult:
     """Train (or continue training) the denoiser on encoded shapes.
 
@@ -210,11 +217,18 @@ def train_diffusion(
         train_config: optimisation settings (defaults: :class:`DiffusionTrainConfig`).
         max_steps: stop once the total step count reaches this.
         progress: show a tqdm bar.
+        init_from: a diffusion checkpoint to start a new run from (fine-tuning, e.g. on
+            the codes of a retrained autoencoder): its weights start both the raw and the
+            averaged weights, and its measured token statistics (``z_std``, log radii) are
+            kept, so the tokens mean what they meant to it; the optimiser, step count and
+            warm-up start afresh. ``config`` must match its config (measured fields may be
+            None). Ignored when ``out_dir`` already holds a run: that one is resumed, so
+            the same call continues a fine-tune in sittings.
     Returns:
         :class:`TrainResult`. The EMA weights are in ``out_dir`` (``load_diffusion(out_dir)``).
     Raises:
         InvalidValueError: no usable shapes, neither ``minutes`` nor ``max_steps``, or a
-            config that does not match the checkpoint being resumed.
+            config that does not match the checkpoint being resumed or initialised from.
     """
     if minutes is None and max_steps is None:
         raise InvalidValueError("train_diffusion: give minutes and/or max_steps")
@@ -230,7 +244,17 @@ def train_diffusion(
 
     resumed = has_train_state(out)
     state: TrainState | None = None
+    initial: dict[str, torch.Tensor] | None = None
     if resumed:
+        init_from = None  # as in the autoencoder's training, a run to resume wins over init
+    if init_from is not None:
+        source = load_diffusion(init_from)
+        mismatch = _config_mismatch(config, source.config)
+        if mismatch:
+            raise InvalidValueError(f"train_diffusion: {init_from} has a different config ({mismatch})")
+        config = source.config
+        initial = _float_state(source)
+    elif resumed:
         saved, _ = read_diffusion_config(out)
         mismatch = _config_mismatch(config, saved)
         if mismatch:
@@ -257,6 +281,8 @@ def train_diffusion(
         optimizer.load_state_dict(state.optimizer)
         generator.set_state(state.generator)
         step, elapsed_before = state.step, state.elapsed_s
+    if initial is not None:
+        model.load_state_dict(initial)
     ema = state.ema if state is not None else _float_state(model)
     model.train()
 
@@ -265,6 +291,8 @@ def train_diffusion(
     any_category = config.category_index(None)
     log_path = out / LOG_FILE
     info = {"train": train_config.to_dict(), "shapes_used": len(data), "shapes_skipped": skipped, "seed": seed}
+    if init_from is not None:
+        info["init_from"] = {"checkpoint": str(init_from), **_source_facts(init_from)}
     _append_log(log_path, {"event": "resume" if resumed else "start", "step": step, **info})
 
     old_threads = torch.get_num_threads()

@@ -56,6 +56,21 @@ def test_conditioned_training_and_generation_by_category(tmp_path, chairs):
         _run(["diffusion-train", "--data", str(bare), "--out", str(tmp_path / "c2"), "--steps", "1", "--conditioned"])
 
 
+def test_fine_tune_from_a_checkpoint_keeps_its_config(tmp_path, chairs):
+    from splice_neural.diffusion import load_diffusion
+
+    shapes = [c.with_metadata(category="chair") for c in chairs]
+    data = save_shape_set(shapes, tmp_path / "encoded.npz")
+    source, tuned = tmp_path / "source", tmp_path / "tuned"
+    tiny = ["--width", "32", "--layers", "1", "--heads", "4", "--max-parts", "12", "--threads", "1"]
+    common = ["diffusion-train", "--data", str(data), "--steps", "2", "--no-progress"]
+    assert _run([*common, "--out", str(source), *tiny, "--conditioned"]) == 0
+    assert _run([*common, "--out", str(tuned), "--init", str(source), "--threads", "1"]) == 0
+    assert load_diffusion(tuned).config == load_diffusion(source).config
+    with pytest.raises(InvalidValueError, match="--init takes the checkpoint's config; drop --width"):
+        _run([*common, "--out", str(tmp_path / "x"), "--init", str(source), "--width", "64"])
+
+
 def test_clear_errors(tmp_path):
     with pytest.raises(InvalidValueError, match="no diffusion checkpoint"):
         _run(["generate", "--checkpoint", str(tmp_path), "--out", str(tmp_path / "x.shape.npz")])

@@ -58,3 +58,60 @@ def test_too_many_parts_are_skipped(tmp_path):
 def test_shape_set_round_trip(tmp_path, chairs):
     path = save_shape_set(chairs, tmp_path / "set.npz")
     assert load_shape_set(path) == list(chairs)
+
+
+def test_init_from_a_checkpoint_starts_from_its_weights_and_token_statistics(tmp_path, chairs):
+    source = tmp_path / "source"
+    train_diffusion(chairs, tiny_config(z_std=None), source, seed=1, train_config=FAST, max_steps=20, progress=False)
+    trained = load_diffusion(source)
+    # A different data set would measure other statistics; the fine-tune keeps the source's.
+    others = random_box_chairs(6, latent_dim=LATENT, seed=9)
+    result = train_diffusion(
+        others,
+        tiny_config(z_std=None),
+        tmp_path / "tuned",
+        seed=2,
+        train_config=FAST,
+        max_steps=1,
+        progress=False,
+        init_from=source,
+    )
+    tuned = load_diffusion(tmp_path / "tuned")
+    assert result.step == 1 and not result.resumed
+    assert tuned.config == trained.config
+    before, after = trained.state_dict(), tuned.state_dict()
+    # one small step away from the source, nowhere near a fresh initialisation
+    fresh = train_diffusion(
+        others, tiny_config(z_std=None), tmp_path / "fresh", seed=2, train_config=FAST, max_steps=1, progress=False
+    )
+    assert fresh.step == 1
+    scratch = load_diffusion(tmp_path / "fresh").state_dict()
+    distance = sum((after[k] - before[k]).norm() for k in before)
+    assert distance < 0.1 * sum((scratch[k] - before[k]).norm() for k in before)
+    start = json.loads((tmp_path / "tuned" / "train_log.jsonl").read_text().splitlines()[0])
+    assert start["init_from"]["checkpoint"] == str(source) and start["init_from"]["step"] == 20
+
+
+def test_init_is_refused_for_another_architecture_and_ignored_by_a_resume(tmp_path, chairs):
+    import pytest
+
+    from splice_core.errors import InvalidValueError
+
+    source = tmp_path / "source"
+    train_diffusion(chairs, tiny_config(), source, train_config=FAST, max_steps=2, progress=False)
+    with pytest.raises(InvalidValueError, match="different config.*width"):
+        train_diffusion(
+            chairs,
+            tiny_config(width=64),
+            tmp_path / "x",
+            train_config=FAST,
+            max_steps=1,
+            progress=False,
+            init_from=source,
+        )
+    run = tmp_path / "run"
+    train_diffusion(chairs, tiny_config(), run, train_config=FAST, max_steps=3, progress=False, init_from=source)
+    again = train_diffusion(
+        chairs, tiny_config(), run, train_config=FAST, max_steps=5, progress=False, init_from=source
+    )
+    assert again.resumed and again.step == 5
