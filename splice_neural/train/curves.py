@@ -26,17 +26,23 @@ def plot_curves(metrics: str | Path, out: str | Path) -> Path:
     left, right = fig.subplots(1, 2)
     minutes = [r["elapsed_s"] / 60 for r in train]
     for key in ("occupancy", "attention", "total"):
-        left.plot(minutes, [r[key] for r in train], label=key)
+        values = [r[key] for r in train if key in r]
+        # the total holds the pose NLL, negative once the poses fit: no place on a log axis
+        if len(values) == len(train) and min(values, default=0.0) > 0:
+            left.plot(minutes, values, label=key)
     left.set_yscale("log")
     left.set_xlabel("minutes")
     left.set_title("training losses")
     left.legend()
     vmin = [r["elapsed_s"] / 60 for r in val]
-    for key in ("iou", "edit_iou", "ghost"):
-        right.plot(vmin, [r[key] for r in val], marker="o", label=key)
+    for key in ("iou", "edit_iou", "ghost", "surface_iou", "surface_ghost"):
+        rows = [(m, r[key]) for m, r in zip(vmin, val, strict=True) if key in r]
+        if rows:
+            style = "--" if key.startswith("surface") else "-"
+            right.plot(*zip(*rows, strict=True), style, marker="o", label=key.replace("_", " "))
     right.set_ylim(0, 1)
     right.set_xlabel("minutes")
-    right.set_title("validation (held-out shapes, 64³)")
+    right.set_title("validation (held-out shapes, 64³; dashed: surface truth)")
     right.legend()
     fig.tight_layout()
     out = Path(out)
