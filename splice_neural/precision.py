@@ -18,7 +18,11 @@ from splice_neural.checkpoint_files import WEIGHTS_FILE
 #: weights.safetensors sha256 -> share of 64³ grid samples (bundled samples) whose sign
 #: differs between bf16 and fp32 (eager backend, CPU autocast on AMX, one thread).
 MEASURED_SIGN_FLIP_RATES: dict[str, float] = {
-    # splice_neural/assets/checkpoints/default since December (the v2 run, step 8111):
+    # splice_neural/assets/checkpoints/default since December 20 (the v2 run, step 11,999;
+    # measured on an AMD EPYC with AVX-512-BF16, two threads): 7 of 274,625 samples
+    # (0.44 % of the 1,595 with |logit| < 1); largest logit change 0.16.
+    "18461d45b5d8ea405bd309aa03d901e7000bc500726de2466e663f9a604c2fea": 7 / 274625,
+    # the v2 run at step 8111, shipped before it:
     # 6 of 274,625 samples (0.43 % of the 1,401 with |logit| < 1); largest logit change 0.16.
     "4099c0ace7cbe882856dcb83f2a573f787a84fdf0aa1c2cf053a1c6f733c10c9": 6 / 274625,
     # the checkpoint shipped before it: 88 of 274,625 samples (1.1 % of the
