@@ -32,7 +32,7 @@ from splice_core.errors import InvalidValueError
 from splice_core.gaussian import Gaussian
 from splice_core.geometry import PACKED_LAYOUT
 from splice_core.shape import PartShape
-from splice_neural.data.record_query import sample_training_points
+from splice_neural.data.record_query import occupancy_at, sample_training_points, transformed_samples
 from splice_neural.fit_budget import DEFAULT_FIT_SECONDS
 from splice_neural.train.losses import attention_guiding_loss
 
@@ -41,6 +41,9 @@ from splice_neural.train.losses import attention_guiding_loss
 POINT_POOL = 25
 #: Where the cosine schedule ends, as a share of the starting learning rate.
 COSINE_FINAL = 0.05
+#: Jitter of :attr:`FitConfig.per_part_points` (shape units): about a third of a 64³ cell,
+#: so that a part a few thousandths thick still gets inside points.
+PART_POINT_SIGMA = 0.006
 #: Columns of a packed pose holding the centre.
 CENTER = PACKED_LAYOUT["center"]
 
@@ -64,6 +67,15 @@ class FitConfig:
             at the full rate.
         points: query points per step (half inside, half outside, like training).
         surface_share: share of the candidate points drawn near the surface.
+        surface_sigma: standard deviation of the jitter of those points (shape units;
+            training's is 0.02). Tightening it to 0.008 did not keep thin legs from
+            eroding and lowered IoU and CD on 8 real test shapes
+            (``docs/fitting/ab_december20b``).
+        per_part_points: extra points per part and batch, drawn within
+            :data:`PART_POINT_SIGMA` of that part's own surface samples and labelled like
+            the rest, so that every part, however thin or small, is supervised at its
+            surface (0: off; the other points fall on parts in proportion to their area).
+            96 a part was no better on 8 real test shapes (``docs/fitting/ab_december20b``).
         z_prior_weight: weight of the mean squared distance to the encoder's codes.
         fit_pose: also fit centre offsets and log-radius changes.
         pose_lr: their learning rate.
@@ -104,6 +116,8 @@ class FitConfig:
     lr_schedule: str = attrs.field(default="constant", validator=v.in_(("constant", "cosine")))
     points: int = attrs.field(default=6144, validator=v.ge(16))
     surface_share: float = attrs.field(default=0.6, validator=[v.ge(0.0), v.le(1.0)])
+    surface_sigma: float = attrs.field(default=0.02, validator=_finite_positive)
+    per_part_points: int = attrs.field(default=0, validator=v.ge(0))
     z_prior_weight: float = attrs.field(default=1e-2, validator=v.ge(0.0))
     fit_pose: bool = False
     pose_lr: float = attrs.field(default=3e-3, validator=_finite_positive)
@@ -314,11 +328,38 @@ def _point_pool(
             part_transforms=transforms,
             n_uniform=config.points - n_surface,
             n_surface=n_surface,
+            sigma=config.surface_sigma,
             use_distance=surface,
         )
+        if config.per_part_points:
+            extra = _per_part_points(record, rng, transforms, config.per_part_points, surface)
+            points, occupancy, part_of_point = (
+                np.concatenate(pair) for pair in zip((points, occupancy, part_of_point), extra, strict=True)
+            )
         batch = tuple(torch.from_numpy(a)[None].to(device) for a in (points, occupancy, part_of_point))
         pool.append((*batch, moved))
     return pool
+
+
+def _per_part_points(
+    record: Any, rng: np.random.Generator, transforms: np.ndarray | None, count: int, surface: bool
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``count`` points per part within :data:`PART_POINT_SIGMA` of its (moved) surface
+    samples: (M, 3) float32 points, (M,) float32 occupancy, (M,) int64 owning part (-1
+    outside)."""
+    samples = transformed_samples(record, transforms)
+    starts = np.searchsorted(record.surface_part, np.arange(record.n_parts + 1))
+    chosen = [
+        samples[rng.integers(starts[p], starts[p + 1], count)]
+        for p in range(record.n_parts)
+        if starts[p + 1] > starts[p]
+    ]
+    if not chosen:
+        return np.zeros((0, 3), np.float32), np.zeros(0, np.float32), np.zeros(0, np.int64)
+    base = np.concatenate(chosen)
+    points = base + rng.normal(0.0, PART_POINT_SIGMA, base.shape)
+    occupancy, part = occupancy_at(record, points, transforms, use_distance=surface)
+    return points.astype(np.float32), occupancy.astype(np.float32), np.where(occupancy, part, -1).astype(np.int64)
 
 
 def _corrected_pose(g0: torch.Tensor, offset: torch.Tensor, log_scale: torch.Tensor) -> torch.Tensor:

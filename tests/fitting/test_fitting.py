@@ -204,3 +204,41 @@ def test_sub_voxel_targets_label_the_pool_by_the_distance_grids(two_part_record,
         _fit(two_part_record, trained_model, steps=1, targets="surface")
     with pytest.raises(ValueError):
         FitConfig(targets="mesh")
+
+
+def test_surface_sigma_sets_how_far_the_near_surface_points_stray(two_part_record):
+    """A tighter jitter puts the pool's points closer to the surface (more inside points of thin parts)."""
+    from splice_neural.fitting import _point_pool
+
+    def outside_distance(sigma: float) -> float:
+        config = FitConfig(points=2048, surface_share=1.0, moved_share=0.0, surface_sigma=sigma, seed=5)
+        points, _, _, _ = _point_pool(two_part_record, config, torch.device("cpu"))[0]
+        samples = two_part_record.surface_points[:: max(1, len(two_part_record.surface_points) // 2000)]
+        gaps = np.linalg.norm(points[0].numpy()[:, None, :] - samples[None, :, :], axis=-1).min(axis=1)
+        return float(np.median(gaps))
+
+    assert outside_distance(0.005) < 0.5 * outside_distance(0.02)
+    with pytest.raises(InvalidValueError, match="surface_sigma"):
+        FitConfig(surface_sigma=0.0)
+
+
+def test_per_part_points_reach_every_part_and_carry_exact_labels(two_part_record):
+    from splice_neural.data.record_query import occupancy_at
+    from splice_neural.fitting import _point_pool
+
+    base = FitConfig(points=256, moved_share=0.0, seed=6)
+    plain = _point_pool(two_part_record, base, torch.device("cpu"))[0]
+    extra = _point_pool(
+        two_part_record, FitConfig(points=256, moved_share=0.0, seed=6, per_part_points=40), torch.device("cpu")
+    )[0]
+    points, occupancy, point_part, _ = extra
+    assert points.shape[1] == plain[0].shape[1] + 40 * two_part_record.n_parts
+    added = points[0, -40 * two_part_record.n_parts :].numpy()
+    expected, owner = occupancy_at(two_part_record, added)
+    assert np.array_equal(expected, occupancy[0, -len(added) :].numpy() > 0.5)
+    assert np.array_equal(np.where(expected, owner, -1), point_part[0, -len(added) :].numpy())
+    for part in range(two_part_record.n_parts):  # each part's block lies on that part's surface
+        block = added[40 * part : 40 * (part + 1)]
+        samples = two_part_record.surface_points[two_part_record.surface_part == part]
+        gaps = np.linalg.norm(block[:, None, :] - samples[None, :, :], axis=-1).min(axis=1)
+        assert np.median(gaps) < 0.02
