@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from collections import defaultdict
 
@@ -75,7 +76,7 @@ def main() -> None:
                 scores["voxel_ceiling"] = voxel_ceiling(record)
                 for name, value in scores.items():
                     rows[f"{group}/{split}"][name].append(float(value))
-            print(f"{split} {group}: {len(rows[f'{group}/{split}']['iou'])} records", flush=True)
+            print(f"{split} {group}: {len(rows[f'{group}/{split}']['iou'])} records", file=sys.stderr, flush=True)
     report = {
         name: {key: round(float(np.nanmean(values)), 3) for key, values in columns.items()}
         | {"records": len(columns["iou"])}
