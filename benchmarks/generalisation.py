@@ -36,14 +36,9 @@ def spread(indices: list[int], count: int) -> list[int]:
     return [indices[i] for i in picks]
 
 
-def voxel_ceiling(record) -> float:
-    """IoU of the surface truth against the voxel truth on the record's occupancy grid."""
-    voxels = record.occupancy_grids.any(axis=0)
-    surface = (record.distance_grids.astype(np.float32) < 0).any(axis=0)
-    return float((voxels & surface).sum() / max((voxels | surface).sum(), 1))
-
-
 def main() -> None:
+    from truth_floor import voxel_ceiling  # beside this script
+
     from splice_backends.hardware import cpu_description
     from splice_neural.data import RecordDataset
     from splice_neural.decoding import load_model
@@ -73,7 +68,7 @@ def main() -> None:
                         f"{dataset.entries[index]['key']}: no distance grids (prepare with --distance-grids)"
                     )
                 scores = evaluate_record(model, record, args.resolution, bf16=True, truths=("voxels", "surface"))
-                scores["voxel_ceiling"] = voxel_ceiling(record)
+                scores["voxel_ceiling"] = voxel_ceiling(record)[0]
                 for name, value in scores.items():
                     rows[f"{group}/{split}"][name].append(float(value))
             print(f"{split} {group}: {len(rows[f'{group}/{split}']['iou'])} records", file=sys.stderr, flush=True)

@@ -17,6 +17,16 @@ from collections import defaultdict
 import numpy as np
 
 
+def voxel_ceiling(record) -> tuple[float, float]:
+    """(IoU of the surface truth against the voxel truth, surface volume / voxel volume) on
+    the record's occupancy grid: what a decoder of the exact surface scores under the voxel truth."""
+    voxels = record.occupancy_grids.any(axis=0)
+    surface = (record.distance_grids.astype(np.float32) < 0).any(axis=0)
+    return float((voxels & surface).sum() / max((voxels | surface).sum(), 1)), float(
+        surface.sum() / max(voxels.sum(), 1)
+    )
+
+
 def main() -> None:
     from splice_neural.data import RecordDataset
 
@@ -31,11 +41,10 @@ def main() -> None:
             record = dataset[index]
             if record.distance_grids is None:
                 continue
-            voxels = record.occupancy_grids.any(axis=0)
-            surface = (record.distance_grids.astype(np.float32) < 0).any(axis=0)
+            ceiling, volume_ratio = voxel_ceiling(record)
             group = groups[f"{split}/" + "/".join(str(entry["key"]).split("/")[:2])]
-            group["iou"].append(float((voxels & surface).sum() / max((voxels | surface).sum(), 1)))
-            group["volume_ratio"].append(float(surface.sum() / max(voxels.sum(), 1)))
+            group["iou"].append(ceiling)
+            group["volume_ratio"].append(volume_ratio)
     report = {
         name: {
             "shapes": len(values["iou"]),

@@ -358,8 +358,8 @@ def _per_part_points(
         return np.zeros((0, 3), np.float32), np.zeros(0, np.float32), np.zeros(0, np.int64)
     base = np.concatenate(chosen)
     points = base + rng.normal(0.0, PART_POINT_SIGMA, base.shape)
-    occupancy, part = occupancy_at(record, points, transforms, use_distance=surface)
-    return points.astype(np.float32), occupancy.astype(np.float32), np.where(occupancy, part, -1).astype(np.int64)
+    occupancy, part = occupancy_at(record, points, transforms, use_distance=surface)  # part: -1 outside
+    return points.astype(np.float32), occupancy.astype(np.float32), part.astype(np.int64)
 
 
 def _corrected_pose(g0: torch.Tensor, offset: torch.Tensor, log_scale: torch.Tensor) -> torch.Tensor:

@@ -182,12 +182,6 @@ def _config_mismatch(given: DiffusionConfig, saved: DiffusionConfig) -> list[str
     ]
 
 
-def _source_facts(directory: str | os.PathLike[str]) -> dict:
-    """Step and training time of the checkpoint a run is initialised from (for its log)."""
-    _, metadata = read_diffusion_config(directory)
-    return {key: metadata[key] for key in ("step", "elapsed_s") if key in metadata}
-
-
 def _append_log(path: Path, row: dict) -> None:
     with path.open("a", encoding="utf-8") as file:
         file.write(json.dumps(row, sort_keys=True) + "\n")
@@ -245,15 +239,17 @@ def train_diffusion(
     resumed = has_train_state(out)
     state: TrainState | None = None
     initial: dict[str, torch.Tensor] | None = None
+    source_facts: dict = {}
     if resumed:
         init_from = None  # as in the autoencoder's training, a run to resume wins over init
     if init_from is not None:
-        source = load_diffusion(init_from)
-        mismatch = _config_mismatch(config, source.config)
+        source_config, metadata = read_diffusion_config(init_from)
+        mismatch = _config_mismatch(config, source_config)
         if mismatch:
             raise InvalidValueError(f"train_diffusion: {init_from} has a different config ({mismatch})")
-        config = source.config
-        initial = _float_state(source)
+        config = source_config
+        initial = _float_state(load_diffusion(init_from))
+        source_facts = {key: metadata[key] for key in ("step", "elapsed_s") if key in metadata}
     elif resumed:
         saved, _ = read_diffusion_config(out)
         mismatch = _config_mismatch(config, saved)
@@ -292,7 +288,7 @@ def train_diffusion(
     log_path = out / LOG_FILE
     info = {"train": train_config.to_dict(), "shapes_used": len(data), "shapes_skipped": skipped, "seed": seed}
     if init_from is not None:
-        info["init_from"] = {"checkpoint": str(init_from), **_source_facts(init_from)}
+        info["init_from"] = {"checkpoint": str(init_from), **source_facts}
     _append_log(log_path, {"event": "resume" if resumed else "start", "step": step, **info})
 
     old_threads = torch.get_num_threads()
