@@ -44,6 +44,8 @@ COSINE_FINAL = 0.05
 #: Jitter of :attr:`FitConfig.per_part_points` (shape units): about a third of a 64³ cell,
 #: so that a part a few thousandths thick still gets inside points.
 PART_POINT_SIGMA = 0.006
+#: Exact surface samples per batch for :attr:`FitConfig.surface_weight`.
+SURFACE_POINTS = 1024
 #: Columns of a packed pose holding the centre.
 CENTER = PACKED_LAYOUT["center"]
 
@@ -51,6 +53,11 @@ CENTER = PACKED_LAYOUT["center"]
 def _finite_positive(instance: Any, attribute: Any, value: float) -> None:
     if not (isinstance(value, int | float) and np.isfinite(value) and value > 0):
         raise InvalidValueError(f"fit {attribute.name}: expected a finite number > 0, got {value!r}")
+
+
+def _finite_non_negative(instance: Any, attribute: Any, value: float) -> None:
+    if not (isinstance(value, int | float) and np.isfinite(value) and value >= 0):
+        raise InvalidValueError(f"fit {attribute.name}: expected a finite number >= 0, got {value!r}")
 
 
 @attrs.frozen(kw_only=True)
@@ -76,6 +83,12 @@ class FitConfig:
             the rest, so that every part, however thin or small, is supervised at its
             surface (0: off; the other points fall on parts in proportion to their area).
             96 a part was no better on 8 real test shapes (``docs/fitting/ab_december20b``).
+        surface_weight: weight of a level-set term: the mean ``|logit|`` at
+            :data:`SURFACE_POINTS` of the record's own surface samples per batch (moved
+            with their part in a moved batch), so that the decoded surface passes
+            through the true one. The occupancy term alone lets a leg thinner than the
+            decoder can draw break (breaking it mislabels fewer points than keeping it
+            fat); a broken leg leaves its surface samples far outside (0: off).
         z_prior_weight: weight of the mean squared distance to the encoder's codes.
         fit_pose: also fit centre offsets and log-radius changes.
         pose_lr: their learning rate.
@@ -118,6 +131,7 @@ class FitConfig:
     surface_share: float = attrs.field(default=0.6, validator=[v.ge(0.0), v.le(1.0)])
     surface_sigma: float = attrs.field(default=0.02, validator=_finite_positive)
     per_part_points: int = attrs.field(default=0, validator=v.ge(0))
+    surface_weight: float = attrs.field(default=0.0, validator=_finite_non_negative)
     z_prior_weight: float = attrs.field(default=1e-2, validator=v.ge(0.0))
     fit_pose: bool = False
     pose_lr: float = attrs.field(default=3e-3, validator=_finite_positive)
@@ -130,6 +144,25 @@ class FitConfig:
     targets: str = attrs.field(default="auto", validator=v.in_(("auto", "surface", "voxels")))
     bf16: bool = True
     seed: int = 0
+
+
+@attrs.frozen(eq=False)
+class PointBatch:
+    """One batch of the fit's point pool.
+
+    Attributes:
+        points: (1, N, 3) query points; occupancy: (1, N) their targets; part: (1, N)
+            int64 part of each point (-1 outside).
+        moved: ``(part, (3,) offset)`` when the batch shows that part moved, else None.
+        surface: (1, S, 3) exact surface samples of the (moved) shape when
+            :attr:`FitConfig.surface_weight` is on, else None.
+    """
+
+    points: torch.Tensor
+    occupancy: torch.Tensor
+    part: torch.Tensor
+    moved: tuple[int, torch.Tensor] | None = None
+    surface: torch.Tensor | None = None
 
 
 @attrs.frozen
@@ -190,7 +223,7 @@ def fit_shape(
     held_out = pool.pop()  # judges the result; never trained on
 
     def held_out_loss(codes: torch.Tensor, poses: torch.Tensor) -> float:
-        points, occupancy, _, _ = held_out
+        points, occupancy = held_out.points, held_out.occupancy
         with torch.no_grad(), torch.autocast(device.type, dtype=torch.bfloat16, enabled=config.bf16):
             logits, _ = model.decode(model.embed(codes, poses, valid), valid, points)
         return float(torch.nn.functional.binary_cross_entropy_with_logits(logits.float(), occupancy))
@@ -213,18 +246,24 @@ def fit_shape(
                 break
             if config.lr_schedule == "cosine":
                 _set_cosine_rate(optimizer, _budget_share(config, time.monotonic() - start, steps))
-            points, occupancy, point_part, moved = pool[steps % len(pool)]
+            batch = pool[steps % len(pool)]
+            points, occupancy, moved = batch.points, batch.occupancy, batch.moved
+            queries = points if batch.surface is None else torch.cat([points, batch.surface], dim=1)
             g = _corrected_pose(g0, offset, log_scale) if config.fit_pose else g0
             if moved is not None:
                 g = g.clone()
                 g[0, moved[0], CENTER] += moved[1]
             with torch.autocast(device.type, dtype=torch.bfloat16, enabled=config.bf16):
                 h = model.embed(z, g, valid)
-                logits, attention = model.decode(h, valid, points)
+                every, attention = model.decode(h, valid, queries)
+            count = points.shape[1]
+            logits, attention = every[:, :count], attention[:, :count]
             data = torch.nn.functional.binary_cross_entropy_with_logits(logits.float(), occupancy)
             loss = data + config.z_prior_weight * (z - z0).pow(2).mean()
+            if batch.surface is not None:
+                loss = loss + config.surface_weight * every[:, count:].float().abs().mean()
             if config.attention_weight > 0:
-                guide = attention_guiding_loss(attention, point_part, occupancy > 0.5)
+                guide = attention_guiding_loss(attention, batch.part, occupancy > 0.5)
                 loss = loss + config.attention_weight * guide
             if config.fit_pose:
                 loss = loss + config.pose_prior_weight * (offset.pow(2).mean() + log_scale.pow(2).mean())
@@ -303,11 +342,10 @@ def _volume_odds(record: Any) -> np.ndarray | None:
 
 def _point_pool(
     record: Any, config: FitConfig, device: torch.device, surface: bool = False
-) -> list[tuple[torch.Tensor, torch.Tensor, torch.Tensor, tuple[int, torch.Tensor] | None]]:
-    """:data:`POINT_POOL` seeded batches of balanced targets: (1, N, 3) points, (1, N)
-    occupancy, (1, N) int64 part of each point (-1 outside), and ``(part, (3,) offset)``
-    when the batch shows that part moved (None otherwise). The last batch, the held-out
-    one, is never moved. ``surface``: labels from the signed distance grids."""
+) -> list[PointBatch]:
+    """:data:`POINT_POOL` seeded :class:`PointBatch` es of balanced targets. The last
+    batch, the held-out one, is never moved. ``surface``: labels from the signed
+    distance grids."""
     rng = np.random.default_rng(config.seed)
     n_surface = int(round(config.points * config.surface_share))
     n_moved = int(round(config.moved_share * (POINT_POOL - 1))) if record.n_parts > 1 else 0
@@ -336,8 +374,13 @@ def _point_pool(
             points, occupancy, part_of_point = (
                 np.concatenate(pair) for pair in zip((points, occupancy, part_of_point), extra, strict=True)
             )
-        batch = tuple(torch.from_numpy(a)[None].to(device) for a in (points, occupancy, part_of_point))
-        pool.append((*batch, moved))
+        tensors = (torch.from_numpy(a)[None].to(device) for a in (points, occupancy, part_of_point))
+        on_surface = None
+        if config.surface_weight > 0 and len(record.surface_points):
+            samples = transformed_samples(record, transforms)
+            chosen = samples[rng.integers(0, len(samples), SURFACE_POINTS)].astype(np.float32)
+            on_surface = torch.from_numpy(chosen)[None].to(device)
+        pool.append(PointBatch(*tensors, moved=moved, surface=on_surface))
     return pool
 
 

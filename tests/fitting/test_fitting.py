@@ -1,5 +1,7 @@
 """Fitting part codes to an imported shape: the loss falls, the shape gets closer, runs repeat."""
 
+import json
+
 import numpy as np
 import pytest
 import torch
@@ -121,9 +123,9 @@ def test_moved_batches_move_the_part_and_its_targets(two_part_record, trained_mo
 
     config = FitConfig(points=512, moved_share=0.5, seed=3)
     pool = _point_pool(two_part_record, config, torch.device("cpu"))
-    moved = [batch for batch in pool if batch[3] is not None]
-    assert len(moved) == round(0.5 * (POINT_POOL - 1)) and pool[-1][3] is None
-    points, occupancy, point_part, (part, shift) = moved[0]
+    moved = [batch for batch in pool if batch.moved is not None]
+    assert len(moved) == round(0.5 * (POINT_POOL - 1)) and pool[-1].moved is None
+    points, occupancy, point_part, (part, shift) = moved[0].points, moved[0].occupancy, moved[0].part, moved[0].moved
     assert np.isclose(float(shift.norm()), config.move_distance)
     transforms = np.tile(np.eye(4), (two_part_record.n_parts, 1, 1))
     transforms[part, :3, 3] = shift.numpy()
@@ -141,9 +143,8 @@ def test_attention_guidance_keeps_each_part_attending_to_itself(two_part_record,
     from splice_neural.fitting import _point_pool
     from splice_neural.train.losses import attention_guiding_loss
 
-    points, occupancy, point_part, _ = _point_pool(
-        two_part_record, FitConfig(points=1024, seed=7), torch.device("cpu")
-    )[-1]
+    batch = _point_pool(two_part_record, FitConfig(points=1024, seed=7), torch.device("cpu"))[-1]
+    points, occupancy, point_part = batch.points, batch.occupancy, batch.part
 
     def guiding_loss(shape) -> float:
         z, g, valid = (torch.as_tensor(a)[None] for a in shape.to_padded())
@@ -189,7 +190,8 @@ def test_sub_voxel_targets_label_the_pool_by_the_distance_grids(two_part_record,
 
     record = _stool(seat=(0.55, 0.1, 0.3), post=0.35, distance_grids=True)
     config = FitConfig(points=512, moved_share=0.0, seed=4)
-    points, occupancy, _, _ = _point_pool(record, config, torch.device("cpu"), surface=True)[0]
+    batch = _point_pool(record, config, torch.device("cpu"), surface=True)[0]
+    points, occupancy = batch.points, batch.occupancy
     expected, _ = occupancy_at(record, points[0].numpy(), use_distance=True)
     assert np.array_equal(expected, occupancy[0].numpy() > 0.5)
     voxel_labels, _ = occupancy_at(record, points[0].numpy())
@@ -212,7 +214,7 @@ def test_surface_sigma_sets_how_far_the_near_surface_points_stray(two_part_recor
 
     def outside_distance(sigma: float) -> float:
         config = FitConfig(points=2048, surface_share=1.0, moved_share=0.0, surface_sigma=sigma, seed=5)
-        points, _, _, _ = _point_pool(two_part_record, config, torch.device("cpu"))[0]
+        points = _point_pool(two_part_record, config, torch.device("cpu"))[0].points
         samples = two_part_record.surface_points[:: max(1, len(two_part_record.surface_points) // 2000)]
         gaps = np.linalg.norm(points[0].numpy()[:, None, :] - samples[None, :, :], axis=-1).min(axis=1)
         return float(np.median(gaps))
@@ -231,8 +233,8 @@ def test_per_part_points_reach_every_part_and_carry_exact_labels(two_part_record
     extra = _point_pool(
         two_part_record, FitConfig(points=256, moved_share=0.0, seed=6, per_part_points=40), torch.device("cpu")
     )[0]
-    points, occupancy, point_part, _ = extra
-    assert points.shape[1] == plain[0].shape[1] + 40 * two_part_record.n_parts
+    points, occupancy, point_part = extra.points, extra.occupancy, extra.part
+    assert points.shape[1] == plain.points.shape[1] + 40 * two_part_record.n_parts
     added = points[0, -40 * two_part_record.n_parts :].numpy()
     expected, owner = occupancy_at(two_part_record, added)
     assert np.array_equal(expected, occupancy[0, -len(added) :].numpy() > 0.5)
@@ -242,3 +244,25 @@ def test_per_part_points_reach_every_part_and_carry_exact_labels(two_part_record
         samples = two_part_record.surface_points[two_part_record.surface_part == part]
         gaps = np.linalg.norm(block[:, None, :] - samples[None, :, :], axis=-1).min(axis=1)
         assert np.median(gaps) < 0.02
+
+
+def test_surface_weight_adds_the_shapes_own_surface_samples_moved_with_their_part(two_part_record, trained_model):
+    from splice_neural.data.record_query import transformed_samples
+    from splice_neural.fitting import SURFACE_POINTS, _point_pool
+
+    pool = _point_pool(two_part_record, FitConfig(points=256, moved_share=0.5, seed=8), torch.device("cpu"))
+    assert all(batch.surface is None for batch in pool)  # off by default: nothing extra decoded
+    config = FitConfig(points=256, moved_share=0.5, seed=8, surface_weight=0.1)
+    moved = next(batch for batch in _point_pool(two_part_record, config, torch.device("cpu")) if batch.moved)
+    assert moved.surface.shape == (1, SURFACE_POINTS, 3)
+    part, shift = moved.moved
+    transforms = np.tile(np.eye(4), (two_part_record.n_parts, 1, 1))
+    transforms[part, :3, 3] = shift.numpy()
+    truth = transformed_samples(two_part_record, transforms)
+    gaps = np.linalg.norm(moved.surface[0].numpy()[:, None, :] - truth[None], axis=-1).min(axis=1)
+    assert gaps.max() < 1e-5  # every point is one of the moved shape's own samples
+    _, _, result = _fit(two_part_record, trained_model, steps=20, surface_weight=0.1)
+    assert result.final_loss < result.initial_loss
+    assert json.loads(result.shape.metadata["fit_config"])["surface_weight"] == 0.1
+    with pytest.raises(InvalidValueError, match="surface_weight"):
+        FitConfig(surface_weight=-1.0)
