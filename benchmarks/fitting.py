@@ -144,9 +144,12 @@ def main(argv: list[str] | None = None) -> int:
             rows[category][name].append(row)
         rows[category]["fit_seconds"].append(result.seconds)
         rows[category]["fit_steps"].append(result.steps)
+        rows[category]["fit_kept"].append(result.shape.metadata.get("fit_kept") == "fitted")
+        judged = result.shape.metadata.get("fit_surface_distance") or result.shape.metadata.get("fit_held_out_loss")
         print(
             f"{key}: {rows[category]['feed_forward'][-1]} -> {rows[category]['fitted'][-1]} "
-            f"({result.steps} steps, {result.seconds:.1f} s)",
+            f"({result.steps} steps, {result.seconds:.1f} s, kept {result.shape.metadata.get('fit_kept')}, "
+            f"{result.shape.metadata.get('fit_judge')} {judged})",
             file=sys.stderr,
             flush=True,
         )
@@ -162,6 +165,7 @@ def main(argv: list[str] | None = None) -> int:
             "shapes": len(groups["fitted"]),
             "fit_seconds_mean": round(float(np.mean(groups["fit_seconds"])), 1),
             "fit_steps_mean": round(float(np.mean(groups["fit_steps"])), 1),
+            "fits_kept": int(np.sum(groups["fit_kept"])),
         }
         for name in ("feed_forward", "fitted"):
             summary[category][name] = {

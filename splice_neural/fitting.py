@@ -10,10 +10,14 @@ poses get small corrections too (centre offsets and log-radius changes, pulled t
 the encoder's pose); rotations stay the encoder's.
 
 Deterministic for a seed on one machine (the point pool is seeded; nothing else is
-random). Stops on the time budget, the step budget, or when the loss stalls. A batch of
-points the optimiser never sees decides at the end whether the fit is kept: when its
-loss is not lower than with the encoder's codes (a budget too short to converge, or an
-overshoot), the encoder's shape is returned unchanged (``fit_kept`` says which).
+random). Stops on the time budget, the step budget, or when the loss stalls. At the end
+the fit is judged (:attr:`FitConfig.judge`) and, when it is not better than the
+encoder's shape, that shape is returned unchanged (``fit_kept`` says which). The default
+judge is the mesh itself: the fit is kept when its 64³ mesh is closer to the imported
+surface (Chamfer distance to the record's surface samples) than the encoder's. The
+occupancy loss on held-out points (the other judge) can fall while a thin leg breaks,
+since a broken leg mislabels little volume: on 8 real test shapes it kept 5 fits that
+made the mesh CD worse (psb_115 0.63 -> 2.41, ``docs/fitting/ab_december20b``).
 """
 
 from __future__ import annotations
@@ -44,6 +48,9 @@ COSINE_FINAL = 0.05
 #: Jitter of :attr:`FitConfig.per_part_points` (shape units): about a third of a 64³ cell,
 #: so that a part a few thousandths thick still gets inside points.
 PART_POINT_SIGMA = 0.006
+#: Grid of the meshes the ``"surface"`` judge compares, and the samples it takes of each.
+JUDGE_RESOLUTION = 64
+JUDGE_POINTS = 4096
 #: Exact surface samples per batch for :attr:`FitConfig.surface_weight`.
 SURFACE_POINTS = 1024
 #: Columns of a packed pose holding the centre.
@@ -119,6 +126,11 @@ class FitConfig:
             the move ghost 0.371 -> 0.396, surface targets 0.485 -> 0.596 and 0.371 ->
             0.307 (``docs/fitting/ab_december2``). The voxel truth is fat, and fitting to
             it fattens every part.
+        judge: what decides at the end whether the fit is kept: ``"surface"`` (default)
+            the Chamfer distance of the :data:`JUDGE_RESOLUTION` ³ mesh to
+            :data:`JUDGE_POINTS` of the record's surface samples, fitted against the
+            encoder's (two meshes, about a second or two after the budget); ``"loss"``
+            the occupancy loss on a batch of points the optimiser never saw.
         bf16: run the network under bf16 autocast (fast on CPUs with AMX / AVX512-BF16).
         seed: seeds the point pool.
     """
@@ -142,6 +154,7 @@ class FitConfig:
     moved_choice: str = attrs.field(default="uniform", validator=v.in_(("uniform", "volume")))
     attention_weight: float = attrs.field(default=0.0, validator=v.ge(0.0))
     targets: str = attrs.field(default="auto", validator=v.in_(("auto", "surface", "voxels")))
+    judge: str = attrs.field(default="surface", validator=v.in_(("surface", "loss")))
     bf16: bool = True
     seed: int = 0
 
@@ -297,12 +310,20 @@ def fit_shape(
         after = held_out_loss(z.detach(), g_fit)
     finally:
         model.train(was_training)
-    seconds = time.monotonic() - start
-    kept = after < before
-    if kept:
-        fitted = _shape_with(shape, z.detach()[0].cpu().numpy(), g_fit[0].cpu().numpy() if config.fit_pose else None)
+    candidate = _shape_with(shape, z.detach()[0].cpu().numpy(), g_fit[0].cpu().numpy() if config.fit_pose else None)
+    verdict: dict[str, str] = {}
+    if config.judge == "surface" and len(record.surface_points):
+        truth = np.asarray(record.surface_points, dtype=np.float64)
+        truth = truth[np.random.default_rng(config.seed).permutation(len(truth))[:JUDGE_POINTS]]
+        backend = _judge_backend(model, device, config.bf16)
+        distance_before = _surface_distance(backend, shape, truth, config.seed)
+        distance_after = _surface_distance(backend, candidate, truth, config.seed)
+        kept = distance_after < distance_before
+        verdict["fit_surface_distance"] = f"{distance_before:.6f} -> {distance_after:.6f}"
     else:
-        fitted = shape
+        kept = after < before
+    seconds = time.monotonic() - start
+    fitted = candidate if kept else shape
     summary = {
         "fit_seconds": round(seconds, 2),
         "fit_budget_seconds": float(config.seconds),
@@ -313,9 +334,38 @@ def fit_shape(
         "fit_targets": "surface" if surface else "voxels",
         "fit_kept": "fitted" if kept else "encoder",
         "fit_held_out_loss": f"{before:.5f} -> {after:.5f}",
+        "fit_judge": config.judge,
+        **verdict,
         "fit_config": json.dumps(attrs.asdict(config), sort_keys=True),
     }
     return FitResult(fitted.with_metadata(**summary), steps, seconds, initial, last, stopped)
+
+
+def _judge_backend(model: Any, device: torch.device, bf16: bool) -> Any:
+    """An eager backend around ``model`` for the judge's meshes (bf16 where the fit ran
+    bf16 and the CPU has it)."""
+    from splice_neural.decoding import make_backend
+
+    precision = "auto" if bf16 and device.type == "cpu" else "fp32"
+    return make_backend("eager", model=model, device=str(device), precision=precision)
+
+
+def _surface_distance(backend: Any, shape: PartShape, truth: np.ndarray, seed: int) -> float:
+    """Chamfer distance (raw, shape units squared) between ``shape``'s
+    :data:`JUDGE_RESOLUTION` ³ mesh and ``truth`` (M, 3) surface samples; infinite for
+    an empty mesh."""
+    import trimesh
+
+    from splice_neural.decoding import decode_mesh
+    from splice_neural.metrics.chamfer import chamfer_distance
+
+    if shape.n_valid == 0:
+        return math.inf
+    mesh = decode_mesh(shape, backend, resolution=JUDGE_RESOLUTION).mesh
+    if len(mesh.faces) == 0:
+        return math.inf
+    samples, _ = trimesh.sample.sample_surface(mesh, JUDGE_POINTS, seed=seed)
+    return chamfer_distance(samples, truth)
 
 
 def _budget_share(config: FitConfig, seconds: float, steps: int) -> float:

@@ -125,14 +125,19 @@ class MultiHeadAttention(nn.Module):
         batch, length, _ = queries.shape
         parts = keys.shape[1]
         q = self.to_q(queries)  # (B, N, Dq)
-        k = self._block_diagonal(self.to_k(keys))  # (B, H·P, Dq)
+        # The 1/√d scale goes on the (few) keys, not on the (N, H·P) scores: one pass
+        # over the scores fewer; exact when d is a power of 4 (the shipped d = 16: ×0.25).
+        k = self._block_diagonal(self.to_k(keys) * self.scale)  # (B, H·P, Dq)
         v = self._block_diagonal(self.to_v(keys))
         scores = torch.matmul(q, k.transpose(1, 2)).float()  # (B, N, H·P)
-        scores = scores.reshape(batch, length, self.heads, parts) * self.scale
+        scores = scores.reshape(batch, length, self.heads, parts)
         if distance is not None:
             weight = F.softplus(self.bias_weight_raw).reshape(1, 1, self.heads, 1)
             scores = torch.addcmul(scores, distance.unsqueeze(2), weight, value=-1.0)
-        scores = scores.masked_fill(~valid[:, None, None, :], self.masked_score)
+        # Decoding passes only valid parts, so the mask is skipped when it masks nothing
+        # (a pass over the scores); a trace keeps it, to stay general.
+        if torch.jit.is_tracing() or not bool(valid.all()):
+            scores = scores.masked_fill(~valid[:, None, None, :], self.masked_score)
         weights = softmax_last(scores)  # (B, N, H, P)
         out = torch.matmul(weights.reshape(batch, length, self.heads * parts).to(v.dtype), v)  # (B, N, Dq)
         if self.use_local and local is not None:

@@ -55,7 +55,15 @@ def trained_model(two_part_record, tmp_path_factory):
 
 def _fit(record, model, steps=40, **overrides):
     shape = encode_record(model, record)
-    settings = {"seconds": 600.0, "max_steps": steps, "points": 1024, "lr": 3e-2, "bf16": False, **overrides}
+    settings = {
+        "seconds": 600.0,
+        "max_steps": steps,
+        "points": 1024,
+        "lr": 3e-2,
+        "bf16": False,
+        "judge": "loss",  # the optimiser's own tests; the mesh judge has its own below
+        **overrides,
+    }
     config = FitConfig(**settings)
     return model, shape, fit_shape(model, shape, record, config)
 
@@ -266,3 +274,34 @@ def test_surface_weight_adds_the_shapes_own_surface_samples_moved_with_their_par
     assert json.loads(result.shape.metadata["fit_config"])["surface_weight"] == 0.1
     with pytest.raises(InvalidValueError, match="surface_weight"):
         FitConfig(surface_weight=-1.0)
+
+
+def test_the_mesh_judge_gives_back_the_encoder_shape_when_the_fit_moves_the_mesh_off_the_surface(
+    two_part_record, trained_model
+):
+    # Fitted to voxel targets (fat by up to half a cell), 60 steps lower the held-out
+    # occupancy loss but leave the 64³ mesh farther from the record's surface samples:
+    # the default judge refuses the fit.
+    _, shape, result = _fit(two_part_record, trained_model, steps=60, judge="surface")
+    meta = result.shape.metadata
+    loss_before, loss_after = (float(x) for x in meta["fit_held_out_loss"].split(" -> "))
+    before, after = (float(x) for x in meta["fit_surface_distance"].split(" -> "))
+    assert loss_after < loss_before and after > before
+    assert meta["fit_kept"] == "encoder" and meta["fit_judge"] == "surface"
+    assert all(np.array_equal(a.z, b.z) for a, b in zip(result.shape.parts, shape.parts, strict=True))
+    assert FitConfig().judge == "surface"
+    with pytest.raises(ValueError, match="judge"):
+        FitConfig(judge="iou")
+
+
+def test_the_mesh_judge_keeps_a_fit_that_brings_the_mesh_closer(trained_model):
+    # Sub-voxel (distance-grid) targets pull the mesh onto the surface; the voxel targets
+    # of the test above fatten it (the fat voxel truth), which the judge refuses.
+    record = _stool(seat=(0.55, 0.1, 0.3), post=0.35, distance_grids=True)
+    _, shape, result = _fit(record, trained_model, steps=60, judge="surface")
+    meta = result.shape.metadata
+    before, after = (float(x) for x in meta["fit_surface_distance"].split(" -> "))
+    assert after < 0.8 * before and meta["fit_kept"] == "fitted" and meta["fit_targets"] == "surface"
+    assert not all(np.array_equal(a.z, b.z) for a, b in zip(result.shape.parts, shape.parts, strict=True))
+    again = _fit(record, trained_model, steps=60, judge="surface")[2]
+    assert again.shape.metadata["fit_surface_distance"] == meta["fit_surface_distance"]  # deterministic
