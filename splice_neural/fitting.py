@@ -312,7 +312,9 @@ def fit_shape(
         model.train(was_training)
     candidate = _shape_with(shape, z.detach()[0].cpu().numpy(), g_fit[0].cpu().numpy() if config.fit_pose else None)
     verdict: dict[str, str] = {}
-    if config.judge == "surface" and len(record.surface_points):
+    if steps == 0:  # the budget ran out before a step: nothing to judge
+        kept = False
+    elif config.judge == "surface" and len(record.surface_points):
         truth = np.asarray(record.surface_points, dtype=np.float64)
         truth = truth[np.random.default_rng(config.seed).permutation(len(truth))[:JUDGE_POINTS]]
         backend = _judge_backend(model, device, config.bf16)

@@ -11,6 +11,7 @@ from pathlib import Path
 from splice_apps.cli.arguments import add_precision_option, resolution
 from splice_core.editor import Editor
 from splice_neural.fit_budget import DEFAULT_FIT_SECONDS
+from splice_neural.fit_verdict import fit_verdict
 
 
 def _add_model_options(parser: argparse.ArgumentParser) -> None:
@@ -146,7 +147,7 @@ def run_encode(args: argparse.Namespace) -> int:
         fitted = (
             f"; fitted {meta['fit_steps']} steps in {float(meta['fit_seconds']):.1f} s "
             f"(loss {float(meta['fit_initial_loss']):.4f} -> {float(meta['fit_final_loss']):.4f}, "
-            f"stopped: {meta['fit_stopped']})"
+            f"stopped: {meta['fit_stopped']}); {fit_verdict(meta)}"
         )
     print(f"encoded {len(shape)} parts ({labels}){fitted} -> {args.out}")
     return 0

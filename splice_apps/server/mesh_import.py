@@ -33,6 +33,7 @@ from splice_apps.server.limits import IMPORT_BODY_BYTES, describe_bytes
 from splice_core.errors import InvalidValueError, ShapeDataError
 from splice_core.shape import PartShape
 from splice_neural.fit_budget import DEFAULT_FIT_SECONDS
+from splice_neural.fit_verdict import fit_verdict
 
 
 @attrs.frozen
@@ -63,6 +64,7 @@ class ImportedShape:
                 # "fitted", or "encoder" when the fit did not beat the encoder's codes
                 # (absent from shapes fitted before the fit judged itself)
                 "kept": meta.get("fit_kept"),
+                "verdict": fit_verdict(meta),
             }
         return {"file": self.request.file_name, "parts": len(self.shape), "fit": fit, "note": self.note}
 

@@ -26,7 +26,10 @@ def test_import_decode_export_render(checkpoint, tmp_path, capsys) -> None:
     shape = load_shape(shape_file)
     assert len(shape) >= 2 and shape.dim_z == 8
     assert float(shape.metadata["fit_budget_seconds"]) == 0.5 and int(shape.metadata["fit_steps"]) >= 1
-    assert "fitting the part codes" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "fitting the part codes" in out
+    assert ("kept the fit" if shape.metadata["fit_kept"] == "fitted" else "kept the encoder's codes") in out
+    assert shape.metadata["fit_judge"] == "surface"
     plain = tmp_path / "plain.shape.npz"
     assert main(["import", str(source), "--out", str(plain), "--checkpoint", str(checkpoint), "--no-fit"]) == 0
     assert "fit_steps" not in load_shape(plain).metadata

@@ -305,3 +305,14 @@ def test_the_mesh_judge_keeps_a_fit_that_brings_the_mesh_closer(trained_model):
     assert not all(np.array_equal(a.z, b.z) for a, b in zip(result.shape.parts, shape.parts, strict=True))
     again = _fit(record, trained_model, steps=60, judge="surface")[2]
     assert again.shape.metadata["fit_surface_distance"] == meta["fit_surface_distance"]  # deterministic
+
+
+def test_fit_verdict_says_what_was_kept_and_why():
+    from splice_neural.fit_verdict import fit_verdict
+
+    assert fit_verdict({}) == ""
+    assert "no fitting step" in fit_verdict({"fit_kept": "encoder", "fit_steps": "0"})
+    kept = fit_verdict({"fit_kept": "fitted", "fit_surface_distance": "0.002000 -> 0.001000"})
+    assert kept.startswith("kept the fit") and "encoder 2.00, fitted 1.00" in kept
+    refused = fit_verdict({"fit_kept": "encoder", "fit_held_out_loss": "0.3 -> 0.4"})
+    assert refused.startswith("kept the encoder's codes") and "0.3 -> 0.4" in refused

@@ -105,6 +105,7 @@ def test_the_options_reach_the_reader_and_the_fit(app, state):
     assert fit["steps"] >= 1 and 0 < fit["seconds"] < 5 and fit["stopped"] in ("time", "stalled")
     meta = state.shape.metadata
     assert float(meta["fit_budget_seconds"]) == 0.3 and int(meta["fit_steps"]) == fit["steps"]
+    assert fit["kept"] == meta["fit_kept"] and fit["verdict"].startswith("kept the")
     one_group = boxes_obj([(None, [SEAT, *LEGS])])
     single = upload(app, one_group, "name=stool2.obj&fit=0").json()["imported"]
     assert single["parts"] == 1 and "connected components" in single["note"]
