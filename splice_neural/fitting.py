@@ -95,7 +95,10 @@ class FitConfig:
             with their part in a moved batch), so that the decoded surface passes
             through the true one. The occupancy term alone lets a leg thinner than the
             decoder can draw break (breaking it mislabels fewer points than keeping it
-            fat); a broken leg leaves its surface samples far outside (0: off).
+            fat); a broken leg leaves its surface samples far outside (0: off). On 8
+            real test shapes, 30 s each, 0.2 kept psb_115's legs (mesh CD 2.41 -> 0.67)
+            and with the mesh judge gave IoU 0.599, CD 1.40, ghost 0.263 against 0.559,
+            1.39, 0.306 without it (``docs/fitting/ab_december20c``).
         z_prior_weight: weight of the mean squared distance to the encoder's codes.
         fit_pose: also fit centre offsets and log-radius changes.
         pose_lr: their learning rate.
@@ -143,7 +146,7 @@ class FitConfig:
     surface_share: float = attrs.field(default=0.6, validator=[v.ge(0.0), v.le(1.0)])
     surface_sigma: float = attrs.field(default=0.02, validator=_finite_positive)
     per_part_points: int = attrs.field(default=0, validator=v.ge(0))
-    surface_weight: float = attrs.field(default=0.0, validator=_finite_non_negative)
+    surface_weight: float = attrs.field(default=0.2, validator=_finite_non_negative)
     z_prior_weight: float = attrs.field(default=1e-2, validator=v.ge(0.0))
     fit_pose: bool = False
     pose_lr: float = attrs.field(default=3e-3, validator=_finite_positive)

@@ -258,8 +258,8 @@ def test_surface_weight_adds_the_shapes_own_surface_samples_moved_with_their_par
     from splice_neural.data.record_query import transformed_samples
     from splice_neural.fitting import SURFACE_POINTS, _point_pool
 
-    pool = _point_pool(two_part_record, FitConfig(points=256, moved_share=0.5, seed=8), torch.device("cpu"))
-    assert all(batch.surface is None for batch in pool)  # off by default: nothing extra decoded
+    off = FitConfig(points=256, moved_share=0.5, seed=8, surface_weight=0.0)
+    assert all(batch.surface is None for batch in _point_pool(two_part_record, off, torch.device("cpu")))
     config = FitConfig(points=256, moved_share=0.5, seed=8, surface_weight=0.1)
     moved = next(batch for batch in _point_pool(two_part_record, config, torch.device("cpu")) if batch.moved)
     assert moved.surface.shape == (1, SURFACE_POINTS, 3)
