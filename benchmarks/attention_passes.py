@@ -19,10 +19,8 @@ Timings are only meaningful on a quiet machine.
 
 from __future__ import annotations
 
-import argparse
 import json
 import types
-from pathlib import Path
 
 import torch
 import torch.nn.functional as F
@@ -69,56 +67,18 @@ class PreviousForward:
 
 
 def main() -> None:
-    from decoder_layout import autocast, best_seconds  # beside this script
+    from decoder_layout import benchmark_inputs, compare_decodes  # beside this script
 
-    from splice_neural.decoding import load_model, make_backend
-    from splice_neural.encoding import encode_file
-    from splice_neural.samples import encode_sample
-
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--data", default="../shared/data")
-    parser.add_argument("--checkpoint", default=None)
-    parser.add_argument("--repeats", type=int, default=20)
-    parser.add_argument("--points", type=int, default=8192)
-    args = parser.parse_args()
-
-    model = load_model(args.checkpoint)
+    args, model, backend, shapes = benchmark_inputs(__doc__.splitlines()[0], repeats=20)
     decoder = model.decoder
-    backend = make_backend("eager", model=model, device="cpu")
-    shapes = [("sample-chair", encode_sample(model))]
-    real = Path(args.data) / "chair" / "test" / "partnet_2320.npz"
-    if real.is_file():
-        shapes.append((real.name, encode_file(model, real)))
     generator = torch.Generator().manual_seed(0)
-    report: dict = {"threads": torch.get_num_threads(), "cpu": cpu_description(), "points": args.points, "decode": []}
+    report: dict = {"threads": torch.get_num_threads(), "cpu": cpu_description(), "points": args.points}
 
     def previous(*inputs):
         with PreviousForward(decoder):
             return decoder(*inputs)
 
-    for name, shape in shapes:
-        h = backend.embed(shape).h
-        valid = torch.ones(1, h.shape[1], dtype=torch.bool)
-        points = torch.rand(1, args.points, 3, generator=generator) * 1.1 - 0.55
-        inputs = (h, valid, points)
-        for bf16 in (False, True):
-            with torch.inference_mode(), autocast(bf16):
-                new, old = decoder(*inputs), previous(*inputs)
-                seconds = best_seconds(
-                    {"previous": lambda i=inputs: previous(*i), "now": lambda i=inputs: decoder(*i)}, args.repeats
-                )
-            rates = {key: round(args.points / value) for key, value in seconds.items()}
-            report["decode"].append(
-                {
-                    "shape": name,
-                    "parts": int(h.shape[1]),
-                    "precision": "bf16" if bf16 else "fp32",
-                    "points_per_second": rates,
-                    "speedup": round(rates["now"] / rates["previous"], 3),
-                    "max_logit_difference": float((new[0] - old[0]).abs().max()),
-                    "max_attention_difference": float((new[1] - old[1]).abs().max()),
-                }
-            )
+    report["decode"] = compare_decodes(backend, shapes, ("previous", previous), ("now", decoder), args, generator)
     print(json.dumps(report, indent=2))
 
 

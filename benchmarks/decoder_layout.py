@@ -99,25 +99,65 @@ def autocast(bf16: bool):
     return torch.autocast("cpu", dtype=torch.bfloat16) if bf16 else contextlib.nullcontext()
 
 
-def main() -> None:
+def benchmark_inputs(description: str, repeats: int):
+    """Arguments (``--data``, ``--checkpoint``, ``--repeats``, ``--points``), the shipped
+    model, an eager backend and the benchmark shapes: the bundled sample chair and real
+    test chair ``partnet_2320`` when the data folder has it, as ``(name, shape)``."""
     from splice_neural.decoding import load_model, make_backend
     from splice_neural.encoding import encode_file
     from splice_neural.samples import encode_sample
 
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=description)
     parser.add_argument("--data", default="../shared/data")
     parser.add_argument("--checkpoint", default=None)
-    parser.add_argument("--repeats", type=int, default=10)
+    parser.add_argument("--repeats", type=int, default=repeats)
     parser.add_argument("--points", type=int, default=8192)
     args = parser.parse_args()
-
     model = load_model(args.checkpoint)
-    decoder = model.decoder
     backend = make_backend("eager", model=model, device="cpu")
     shapes = [("sample-chair", encode_sample(model))]
     real = Path(args.data) / "chair" / "test" / "partnet_2320.npz"
     if real.is_file():
         shapes.append((real.name, encode_file(model, real)))
+    return args, model, backend, shapes
+
+
+def decode_row(name: str, bf16: bool, before: tuple, after: tuple, inputs: tuple, repeats: int) -> dict:
+    """One decode comparison: ``before`` and ``after`` are ``(label, decode)`` with
+    ``decode(h, valid, points) -> (logits, attention)``, timed interleaved on ``inputs``."""
+    (old_name, old_decode), (new_name, new_decode) = before, after
+    h, _, points = inputs
+    with torch.inference_mode(), autocast(bf16):
+        old, new = old_decode(*inputs), new_decode(*inputs)
+        seconds = best_seconds({old_name: lambda: old_decode(*inputs), new_name: lambda: new_decode(*inputs)}, repeats)
+    rates = {key: round(points.shape[1] / value) for key, value in seconds.items()}
+    return {
+        "shape": name,
+        "parts": int(h.shape[1]),
+        "precision": "bf16" if bf16 else "fp32",
+        "points_per_second": rates,
+        "speedup": round(rates[new_name] / rates[old_name], 3),
+        "max_logit_difference": float((new[0] - old[0]).abs().max()),
+        "max_attention_difference": float((new[1] - old[1]).abs().max()),
+    }
+
+
+def compare_decodes(backend, shapes, before: tuple, after: tuple, args, generator: torch.Generator) -> list[dict]:
+    """:func:`decode_row` for every shape (``args.points`` uniform points in the
+    decoding box each), fp32 then bf16."""
+    rows = []
+    for name, shape in shapes:
+        h = backend.embed(shape).h
+        valid = torch.ones(1, h.shape[1], dtype=torch.bool)
+        points = torch.rand(1, args.points, 3, generator=generator) * 1.1 - 0.55
+        for bf16 in (False, True):
+            rows.append(decode_row(name, bf16, before, after, (h, valid, points), args.repeats))
+    return rows
+
+
+def main() -> None:
+    args, model, backend, shapes = benchmark_inputs(__doc__.splitlines()[0], repeats=10)
+    decoder = model.decoder
     generator = torch.Generator().manual_seed(0)
     report: dict = {
         "threads": torch.get_num_threads(),
@@ -127,33 +167,8 @@ def main() -> None:
         "train": {},
     }
 
-    for name, shape in shapes:
-        h = backend.embed(shape).h
-        valid = torch.ones(1, h.shape[1], dtype=torch.bool)
-        points = torch.rand(1, args.points, 3, generator=generator) * 1.1 - 0.55
-        for bf16 in (False, True):
-            with torch.inference_mode(), autocast(bf16):
-                new, old = decoder(h, valid, points), part_major_decode(decoder, h, valid, points)
-                inputs = (h, valid, points)
-                seconds = best_seconds(
-                    {
-                        "part_major": lambda inputs=inputs: part_major_decode(decoder, *inputs),
-                        "point_major": lambda inputs=inputs: decoder(*inputs),
-                    },
-                    args.repeats,
-                )
-            rates = {key: round(args.points / value) for key, value in seconds.items()}
-            report["decode"].append(
-                {
-                    "shape": name,
-                    "parts": int(h.shape[1]),
-                    "precision": "bf16" if bf16 else "fp32",
-                    "points_per_second": rates,
-                    "speedup": round(rates["point_major"] / rates["part_major"], 3),
-                    "max_logit_difference": float((new[0] - old[0]).abs().max()),
-                    "max_attention_difference": float((new[1] - old[1]).abs().max()),
-                }
-            )
+    before = ("part_major", lambda *a: part_major_decode(decoder, *a))
+    report["decode"] = compare_decodes(backend, shapes, before, ("point_major", decoder), args, generator)
 
     # Training: forward + backward through the decoder, as a training step runs it.
     h = backend.embed(shapes[-1][1]).h.expand(8, -1, -1).clone().requires_grad_(True)

@@ -16,9 +16,11 @@ def fit_verdict(metadata: dict[str, Any]) -> str:
     distance = metadata.get("fit_surface_distance")
     if distance is not None:
         before, after = (1000.0 * float(x) for x in str(distance).split(" -> "))
-        measure = f"mesh Chamfer distance to your surface ×1000: encoder {before:.2f}, fitted {after:.2f}"
+        measure = f"mesh Chamfer distance to your surface ×1000: encoder {before:.2f}, kept {after:.2f}"
     else:
         measure = f"held-out loss {metadata.get('fit_held_out_loss')}"
     if kept == "fitted":
         return f"kept the fit ({measure})"
+    if kept == "partly":
+        return f"kept the fit for {metadata.get('fit_parts_fitted')} parts, the encoder's codes elsewhere ({measure})"
     return f"kept the encoder's codes, the fit did not come closer ({measure})"

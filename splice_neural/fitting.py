@@ -11,13 +11,14 @@ the encoder's pose); rotations stay the encoder's.
 
 Deterministic for a seed on one machine (the point pool is seeded; nothing else is
 random). Stops on the time budget, the step budget, or when the loss stalls. At the end
-the fit is judged (:attr:`FitConfig.judge`) and, when it is not better than the
-encoder's shape, that shape is returned unchanged (``fit_kept`` says which). The default
-judge is the mesh itself: the fit is kept when its 64³ mesh is closer to the imported
-surface (Chamfer distance to the record's surface samples) than the encoder's. The
-occupancy loss on held-out points (the other judge) can fall while a thin leg breaks,
-since a broken leg mislabels little volume: on 8 real test shapes it kept 5 fits that
-made the mesh CD worse (psb_115 0.63 -> 2.41, ``docs/fitting/ab_december20b``).
+the fit is judged (:attr:`FitConfig.judge`), and where it is not better the encoder's
+codes are kept (``fit_kept`` says what was). The default judge is the mesh itself
+(:mod:`splice_neural.fit_judge`): part by part, a fitted code is kept where it brings
+the 64³ mesh closer to the imported surface, and the whole shape (encoder's, fitted or
+mixed) closest to it is returned. The occupancy loss on held-out points (the other
+judge) can fall while a thin leg breaks, since a broken leg mislabels little volume: on
+8 real test shapes it kept 5 fits that made the mesh CD worse (psb_115 0.63 -> 2.41,
+``docs/fitting/ab_december20b``).
 """
 
 from __future__ import annotations
@@ -38,6 +39,7 @@ from splice_core.geometry import PACKED_LAYOUT
 from splice_core.shape import PartShape
 from splice_neural.data.record_query import occupancy_at, sample_training_points, transformed_samples
 from splice_neural.fit_budget import DEFAULT_FIT_SECONDS
+from splice_neural.fit_judge import JUDGE_POINTS, judge_by_mesh
 from splice_neural.train.losses import attention_guiding_loss
 
 #: Distinct point batches drawn once: 24 cycled by the optimiser (sampling every step costs
@@ -48,9 +50,6 @@ COSINE_FINAL = 0.05
 #: Jitter of :attr:`FitConfig.per_part_points` (shape units): about a third of a 64³ cell,
 #: so that a part a few thousandths thick still gets inside points.
 PART_POINT_SIGMA = 0.006
-#: Grid of the meshes the ``"surface"`` judge compares, and the samples it takes of each.
-JUDGE_RESOLUTION = 64
-JUDGE_POINTS = 4096
 #: Exact surface samples per batch for :attr:`FitConfig.surface_weight`.
 SURFACE_POINTS = 1024
 #: Columns of a packed pose holding the centre.
@@ -129,11 +128,11 @@ class FitConfig:
             the move ghost 0.371 -> 0.396, surface targets 0.485 -> 0.596 and 0.371 ->
             0.307 (``docs/fitting/ab_december2``). The voxel truth is fat, and fitting to
             it fattens every part.
-        judge: what decides at the end whether the fit is kept: ``"surface"`` (default)
-            the Chamfer distance of the :data:`JUDGE_RESOLUTION` ³ mesh to
-            :data:`JUDGE_POINTS` of the record's surface samples, fitted against the
-            encoder's (two meshes, about a second or two after the budget); ``"loss"``
-            the occupancy loss on a batch of points the optimiser never saw.
+        judge: what decides at the end which codes are kept: ``"surface"`` (default)
+            the meshes, part by part (:func:`~splice_neural.fit_judge.judge_by_mesh`:
+            two or three 64³ meshes after the budget, a second or two on a 19-part
+            chair); ``"loss"`` the occupancy loss on a batch of points the optimiser
+            never saw (all fitted codes or none).
         bf16: run the network under bf16 autocast (fast on CPUs with AMX / AVX512-BF16).
         seed: seeds the point pool.
     """
@@ -315,20 +314,26 @@ def fit_shape(
         model.train(was_training)
     candidate = _shape_with(shape, z.detach()[0].cpu().numpy(), g_fit[0].cpu().numpy() if config.fit_pose else None)
     verdict: dict[str, str] = {}
+    fitted = shape
     if steps == 0:  # the budget ran out before a step: nothing to judge
-        kept = False
+        kept = "encoder"
     elif config.judge == "surface" and len(record.surface_points):
-        truth = np.asarray(record.surface_points, dtype=np.float64)
-        truth = truth[np.random.default_rng(config.seed).permutation(len(truth))[:JUDGE_POINTS]]
-        backend = _judge_backend(model, device, config.bf16)
-        distance_before = _surface_distance(backend, shape, truth, config.seed)
-        distance_after = _surface_distance(backend, candidate, truth, config.seed)
-        kept = distance_after < distance_before
-        verdict["fit_surface_distance"] = f"{distance_before:.6f} -> {distance_after:.6f}"
+        order = np.random.default_rng(config.seed).permutation(len(record.surface_points))[:JUDGE_POINTS]
+        judged = judge_by_mesh(
+            _judge_backend(model, device, config.bf16),
+            shape,
+            candidate,
+            np.asarray(record.surface_points, dtype=np.float64)[order],
+            np.asarray(record.surface_part)[order],
+            seed=config.seed,
+        )
+        fitted, kept = judged.shape, judged.choice
+        verdict["fit_surface_distance"] = f"{judged.distances['encoder']:.6f} -> {judged.distances[kept]:.6f}"
+        verdict["fit_parts_fitted"] = f"{len(judged.fitted_parts)} of {shape.n_valid}"
     else:
-        kept = after < before
+        kept = "fitted" if after < before else "encoder"
+        fitted = candidate if kept == "fitted" else shape
     seconds = time.monotonic() - start
-    fitted = candidate if kept else shape
     summary = {
         "fit_seconds": round(seconds, 2),
         "fit_budget_seconds": float(config.seconds),
@@ -337,7 +342,7 @@ def fit_shape(
         "fit_final_loss": round(last, 5),
         "fit_stopped": stopped,
         "fit_targets": "surface" if surface else "voxels",
-        "fit_kept": "fitted" if kept else "encoder",
+        "fit_kept": kept,
         "fit_held_out_loss": f"{before:.5f} -> {after:.5f}",
         "fit_judge": config.judge,
         **verdict,
@@ -353,24 +358,6 @@ def _judge_backend(model: Any, device: torch.device, bf16: bool) -> Any:
 
     precision = "auto" if bf16 and device.type == "cpu" else "fp32"
     return make_backend("eager", model=model, device=str(device), precision=precision)
-
-
-def _surface_distance(backend: Any, shape: PartShape, truth: np.ndarray, seed: int) -> float:
-    """Chamfer distance (raw, shape units squared) between ``shape``'s
-    :data:`JUDGE_RESOLUTION` ³ mesh and ``truth`` (M, 3) surface samples; infinite for
-    an empty mesh."""
-    import trimesh
-
-    from splice_neural.decoding import decode_mesh
-    from splice_neural.metrics.chamfer import chamfer_distance
-
-    if shape.n_valid == 0:
-        return math.inf
-    mesh = decode_mesh(shape, backend, resolution=JUDGE_RESOLUTION).mesh
-    if len(mesh.faces) == 0:
-        return math.inf
-    samples, _ = trimesh.sample.sample_surface(mesh, JUDGE_POINTS, seed=seed)
-    return chamfer_distance(samples, truth)
 
 
 def _budget_share(config: FitConfig, seconds: float, steps: int) -> float:
