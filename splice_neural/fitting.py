@@ -330,6 +330,7 @@ def fit_shape(
         fitted, kept = judged.shape, judged.choice
         verdict["fit_surface_distance"] = f"{judged.distances['encoder']:.6f} -> {judged.distances[kept]:.6f}"
         verdict["fit_parts_fitted"] = f"{len(judged.fitted_parts)} of {shape.n_valid}"
+        verdict["fit_mesh_distances"] = json.dumps({k: round(v, 7) for k, v in judged.distances.items()})
     else:
         kept = "fitted" if after < before else "encoder"
         fitted = candidate if kept == "fitted" else shape

@@ -276,19 +276,22 @@ def test_surface_weight_adds_the_shapes_own_surface_samples_moved_with_their_par
         FitConfig(surface_weight=-1.0)
 
 
-def test_the_mesh_judge_gives_back_the_encoder_shape_when_the_fit_moves_the_mesh_off_the_surface(
-    two_part_record, trained_model
-):
+def test_the_mesh_judge_refuses_a_fit_that_moves_the_mesh_off_the_surface(two_part_record, trained_model):
     # Fitted to voxel targets (fat by up to half a cell), 60 steps lower the held-out
-    # occupancy loss but leave the 64³ mesh farther from the record's surface samples:
-    # the default judge refuses the fit.
-    _, shape, result = _fit(two_part_record, trained_model, steps=60, judge="surface")
+    # occupancy loss but leave the 64³ mesh farther from the record's surface samples
+    # (2.7x). The judge refuses the fit as a whole; one part's fitted code still brings
+    # the mesh a little closer, so that one is kept and the other part's is the encoder's.
+    _, shape, result = _fit(two_part_record, trained_model, steps=60, judge="surface", surface_weight=0.0)
     meta = result.shape.metadata
     loss_before, loss_after = (float(x) for x in meta["fit_held_out_loss"].split(" -> "))
+    distances = json.loads(meta["fit_mesh_distances"])
+    assert loss_after < loss_before and distances["fitted"] > 2 * distances["encoder"]
+    assert meta["fit_kept"] == "partly" and meta["fit_parts_fitted"] == "1 of 2" and meta["fit_judge"] == "surface"
+    assert distances["partly"] < distances["encoder"]
     before, after = (float(x) for x in meta["fit_surface_distance"].split(" -> "))
-    assert loss_after < loss_before and after > before
-    assert meta["fit_kept"] == "encoder" and meta["fit_judge"] == "surface"
-    assert all(np.array_equal(a.z, b.z) for a, b in zip(result.shape.parts, shape.parts, strict=True))
+    assert np.isclose(before, distances["encoder"], atol=2e-6) and np.isclose(after, distances["partly"], atol=2e-6)
+    same = [np.array_equal(a.z, b.z) for a, b in zip(result.shape.parts, shape.parts, strict=True)]
+    assert sorted(same) == [False, True]
     assert FitConfig().judge == "surface"
     with pytest.raises(ValueError, match="judge"):
         FitConfig(judge="iou")
@@ -301,7 +304,7 @@ def test_the_mesh_judge_keeps_a_fit_that_brings_the_mesh_closer(trained_model):
     _, shape, result = _fit(record, trained_model, steps=60, judge="surface")
     meta = result.shape.metadata
     before, after = (float(x) for x in meta["fit_surface_distance"].split(" -> "))
-    assert after < 0.8 * before and meta["fit_kept"] == "fitted" and meta["fit_targets"] == "surface"
+    assert after < 0.8 * before and meta["fit_kept"] in ("fitted", "partly") and meta["fit_targets"] == "surface"
     assert not all(np.array_equal(a.z, b.z) for a, b in zip(result.shape.parts, shape.parts, strict=True))
     again = _fit(record, trained_model, steps=60, judge="surface")[2]
     assert again.shape.metadata["fit_surface_distance"] == meta["fit_surface_distance"]  # deterministic
