@@ -16,6 +16,7 @@ from splice_core.errors import InvalidValueError
 from splice_core.params import parse_value
 from splice_core.shape import PartShape
 from splice_neural.bundled import DEFAULT_DIFFUSION_DIR
+from splice_neural.diffusion_defaults import COMPLETION_RESAMPLE
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -44,7 +45,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     gen.add_argument(
         "--keep", metavar="PARTS", help="with --complete: parts to hold, e.g. 0,1 or seat,back (default all)"
     )
-    gen.add_argument("--resample", type=int, default=1, help="with --complete: RePaint resampling per step (default 1)")
+    gen.add_argument(
+        "--resample",
+        type=int,
+        default=COMPLETION_RESAMPLE,
+        help=f"with --complete: RePaint resampling per step (default {COMPLETION_RESAMPLE}; 1 = none, faster)",
+    )
     gen.set_defaults(func=run_generate)
 
     train = subparsers.add_parser("diffusion-train", help="train the diffusion model on an encoded training set")

@@ -18,6 +18,7 @@ import numpy as np
 
 from splice_core.shape import PartShape
 from splice_neural.diffusion import DiffusionModel, complete_shapes, generate_shapes, refine_shape
+from splice_neural.diffusion_defaults import COMPLETION_RESAMPLE
 
 #: Label words of the parts a completion keeps, and of the part legs must lie below.
 KEEP_WORDS = ("seat", "back")
@@ -38,6 +39,7 @@ class DiffusionEvalConfig:
         n_refine: real test shapes refined (None: all that fit the model).
         n_extreme: real test shapes given the extreme edit.
         completion_tries: completions per chair.
+        completion_resample: RePaint resampling per completion step (the library's default).
         frame_size: pixel size of one frame of the picture.
     """
 
@@ -50,6 +52,7 @@ class DiffusionEvalConfig:
     n_refine: int | None = None
     n_extreme: int = 8
     completion_tries: int = attrs.field(default=4, validator=attrs.validators.ge(1))
+    completion_resample: int = attrs.field(default=COMPLETION_RESAMPLE, validator=attrs.validators.ge(1))
     frame_size: int = 160
 
 
@@ -153,4 +156,12 @@ def complete_chair(
 ) -> list[PartShape]:
     """``config.completion_tries`` completions of chair number ``index`` (seed ``config.seed + index``)."""
     seed = config.seed + index
-    return complete_shapes(model, shape, keep=keep, n=config.completion_tries, seed=seed, steps=config.steps)
+    return complete_shapes(
+        model,
+        shape,
+        keep=keep,
+        n=config.completion_tries,
+        seed=seed,
+        steps=config.steps,
+        resample=config.completion_resample,
+    )

@@ -34,6 +34,7 @@ from splice_neural.diffusion.model import DiffusionModel
 from splice_neural.diffusion.rescale import token_layout
 from splice_neural.diffusion.sampler import Known, ddim_sample
 from splice_neural.diffusion.tokens import pack_slots, shape_slots
+from splice_neural.diffusion_defaults import COMPLETION_RESAMPLE
 
 #: Metadata key recording how a shape was made.
 GENERATOR_KEY = "generator"
@@ -122,7 +123,7 @@ def complete_shapes(
     seed: int = 0,
     steps: int = 100,
     eta: float = 1.0,
-    resample: int = 1,
+    resample: int = COMPLETION_RESAMPLE,
 ) -> list[PartShape]:
     """Hold some parts of ``shape`` and inpaint the rest of the set.
 
@@ -134,7 +135,8 @@ def complete_shapes(
         seed: seeds all randomness.
         steps: DDIM steps from ``T``.
         eta: DDIM stochasticity (stochastic sampling harmonises inpainting better).
-        resample: RePaint resampling jumps per step (1 = none).
+        resample: RePaint resampling jumps per step (1 = none; default
+            :data:`COMPLETION_RESAMPLE`).
     Returns:
         ``n`` shapes: the held parts first (the same ``Part`` objects, so labels and
         values are untouched), then the generated parts (unlabelled).
