@@ -134,7 +134,11 @@ def run_encode(args: argparse.Namespace) -> int:
         )
     model = load_model(args.checkpoint, device=args.device)
     if fit is not None:
-        print(f"fitting the part codes to the mesh for up to {fit.seconds:g} s (--no-fit to skip)", flush=True)
+        print(
+            f"fitting the part codes to the mesh for up to {fit.seconds:g} s, then judging the fit by its mesh "
+            "(--no-fit to skip)",
+            flush=True,
+        )
     try:
         shape = encode_imported(model, mesh, args.mesh, fit=fit, progress=True)
     except ShapeDataError as error:
