@@ -383,10 +383,8 @@ def _volume_odds(record: Any) -> np.ndarray | None:
     return volumes / volumes.sum() if volumes.sum() > 0 else None
 
 
-def _point_pool(
-    record: Any, config: FitConfig, device: torch.device, surface: bool = False
-) -> list[PointBatch]:
-    """:data:`POINT_POOL` seeded :class:`PointBatch` es of balanced targets. The last
+def _point_pool(record: Any, config: FitConfig, device: torch.device, surface: bool = False) -> list[PointBatch]:
+    """:data:`POINT_POOL` seeded point batches (:class:`PointBatch`) of balanced targets. The last
     batch, the held-out one, is never moved. ``surface``: labels from the signed
     distance grids."""
     rng = np.random.default_rng(config.seed)
