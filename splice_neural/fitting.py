@@ -183,7 +183,7 @@ class PointBatch:
 @attrs.frozen
 class FitResult:
     """A fitted shape and how the fit went (also in ``shape.metadata``, as text like every
-    metadata value: ``fit_seconds``, ``fit_budget_seconds``, ``fit_steps``,
+    metadata value: ``fit_seconds`` (judging included), ``fit_judge_seconds``, ``fit_budget_seconds``, ``fit_steps``,
     ``fit_initial_loss``, ``fit_final_loss``, ``fit_stopped``, ``fit_config`` as JSON)."""
 
     shape: PartShape
@@ -192,6 +192,7 @@ class FitResult:
     initial_loss: float
     final_loss: float
     stopped: str  # "time" | "steps" | "stalled"
+    judge_seconds: float = 0.0  # of ``seconds``, spent judging the fit after its budget
 
 
 def fit_shape(
@@ -314,10 +315,11 @@ def fit_shape(
         model.train(was_training)
     candidate = _shape_with(shape, z.detach()[0].cpu().numpy(), g_fit[0].cpu().numpy() if config.fit_pose else None)
     verdict: dict[str, str] = {}
-    fitted = shape
+    fitted, judge_seconds = shape, 0.0
     if steps == 0:  # the budget ran out before a step: nothing to judge
         kept = "encoder"
     elif config.judge == "surface" and len(record.surface_points):
+        judge_start = time.monotonic()
         order = np.random.default_rng(config.seed).permutation(len(record.surface_points))[:JUDGE_POINTS]
         judged = judge_by_mesh(
             _judge_backend(model, device, config.bf16),
@@ -331,12 +333,14 @@ def fit_shape(
         verdict["fit_surface_distance"] = f"{judged.distances['encoder']:.6f} -> {judged.distances[kept]:.6f}"
         verdict["fit_parts_fitted"] = f"{len(judged.fitted_parts)} of {shape.n_valid}"
         verdict["fit_mesh_distances"] = json.dumps({k: round(v, 7) for k, v in judged.distances.items()})
+        judge_seconds = time.monotonic() - judge_start
     else:
         kept = "fitted" if after < before else "encoder"
         fitted = candidate if kept == "fitted" else shape
     seconds = time.monotonic() - start
     summary = {
         "fit_seconds": round(seconds, 2),
+        "fit_judge_seconds": round(judge_seconds, 2),
         "fit_budget_seconds": float(config.seconds),
         "fit_steps": steps,
         "fit_initial_loss": round(initial, 5),
@@ -349,7 +353,7 @@ def fit_shape(
         **verdict,
         "fit_config": json.dumps(attrs.asdict(config), sort_keys=True),
     }
-    return FitResult(fitted.with_metadata(**summary), steps, seconds, initial, last, stopped)
+    return FitResult(fitted.with_metadata(**summary), steps, seconds, initial, last, stopped, judge_seconds)
 
 
 def _judge_backend(model: Any, device: torch.device, bf16: bool) -> Any:

@@ -332,14 +332,14 @@ def evaluate_model(
     from splice_neural.fitting import FitConfig, fit_shape
 
     model = backend.model
-    timings: dict[int, float] = {}
+    timings: dict[int, tuple[float, float]] = {}
 
     def encode(index: int) -> Any:
         record = dataset[index]
         shape = encode_record(model, record)
         if fit_seconds > 0:
             result = fit_shape(model, shape, record, FitConfig(seconds=fit_seconds, seed=cfg.seed))
-            shape, timings[index] = result.shape, result.seconds
+            shape, timings[index] = result.shape, (result.seconds, result.judge_seconds)
         return shape
     registry = PluginRegistry()
     groups = select_records(dataset, cfg)
@@ -356,7 +356,7 @@ def evaluate_model(
             before = decode(backend, shape, cfg.resolution)
             recon[group].append(reconstruction_row(record, cfg, before))
             if index in timings:
-                recon[group][-1]["fit_seconds"] = timings[index]
+                recon[group][-1]["fit_seconds"], recon[group][-1]["fit_judge_seconds"] = timings[index]
             donor_index = indices[(k + 1) % len(indices)] if len(indices) > 1 else index
             donor = encoded.get(donor_index) or (encode(donor_index), dataset[donor_index])
             for op in cfg.ops:
@@ -458,15 +458,16 @@ def fitted_lines(feed_forward: dict[str, Any], fitted: dict[str, Any], cfg: Repo
         "Each cell: feed-forward → fitted. Same shapes, protocol and edits as above; the donors of `mix` are "
         "fitted too.",
         "",
-        "| group | shapes | IoU | CD | fit seconds (mean) |",
-        "|---|---|---|---|---|",
+        "| group | shapes | IoU | CD | fit seconds (mean) | of which judging |",
+        "|---|---|---|---|---|---|",
     ]
     for group, before in feed_forward["reconstruction"].items():
         after = fitted["reconstruction"].get(group, {})
         lines.append(
             f"| {group} | {before['shapes']} | {_fmt(before['iou'])} → {_fmt(after.get('iou', float('nan')))} | "
             f"{_fmt(before['cd'], 2)} → {_fmt(after.get('cd', float('nan')), 2)} | "
-            f"{_fmt(after.get('fit_seconds', float('nan')), 1)} |"
+            f"{_fmt(after.get('fit_seconds', float('nan')), 1)} | "
+            f"{_fmt(after.get('fit_judge_seconds', float('nan')), 1)} |"
         )
     lines += ["", "| kind | op | IoU | leakage | ghost |", "|---|---|---|---|---|"]
     for kind, per_op in feed_forward["editing"].items():

@@ -58,6 +58,8 @@ class ImportedShape:
             fit = {
                 "steps": int(meta["fit_steps"]),
                 "seconds": float(meta["fit_seconds"]),
+                # of those, judging the fit by its meshes after the budget
+                "judge_seconds": float(meta.get("fit_judge_seconds", 0.0)),
                 "initial_loss": float(meta["fit_initial_loss"]),
                 "final_loss": float(meta["fit_final_loss"]),
                 "stopped": str(meta["fit_stopped"]),

@@ -150,7 +150,9 @@ def test_report_with_fitted_rows(tiny_dataset, tmp_path) -> None:
     results = json.loads((tmp_path / "report" / "results.json").read_text())["results"]
     assert set(results) == {"tiny", "tiny, fitted 0.3 s"}
     fitted = results["tiny, fitted 0.3 s"]["reconstruction"]
-    assert all(0.2 < row["fit_seconds"] < 5.0 for row in fitted.values())
+    # the budget bounds the optimisation; judging the fit by its meshes comes after it
+    assert all(0.2 < row["fit_seconds"] - row["fit_judge_seconds"] < 5.0 for row in fitted.values())
+    assert all(0.0 <= row["fit_judge_seconds"] < row["fit_seconds"] for row in fitted.values())
     assert "fit_seconds" not in next(iter(results["tiny"]["reconstruction"].values()))
 
 

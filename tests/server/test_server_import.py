@@ -102,7 +102,8 @@ def test_the_options_reach_the_reader_and_the_fit(app, state):
     assert reply["imported"]["parts"] == 5
     assert [p["label"] for p in reply["state"]["parts"]] == ["seat"] + ["legs"] * 4
     fit = reply["imported"]["fit"]
-    assert fit["steps"] >= 1 and 0 < fit["seconds"] < 5 and fit["stopped"] in ("time", "stalled")
+    optimising = fit["seconds"] - fit["judge_seconds"]  # the budget bounds this; judging comes after
+    assert fit["steps"] >= 1 and 0 < optimising < 5 and fit["stopped"] in ("time", "stalled")
     meta = state.shape.metadata
     assert float(meta["fit_budget_seconds"]) == 0.3 and int(meta["fit_steps"]) == fit["steps"]
     assert fit["kept"] == meta["fit_kept"] and fit["verdict"].startswith("kept the")
