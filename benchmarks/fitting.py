@@ -1,14 +1,14 @@
 """Feed-forward vs fitted shapes on the real test split: IoU, edit fidelity, ghost, time.
 
-For every real test record of a data cache: encode it, fit it (:mod:`splice_neural.fitting`)
-for ``--seconds``, and measure both shapes by :func:`splice_neural.fidelity.evaluate_shape`
-(64³ grid, ``--grid-sample`` points): reconstruction IoU, IoU after the protocol's
-move / rotate / scale of the largest part (through the editor's ops), and the ghost
-after the move; and the 64³ mesh's CD and ACC (×1000, both point sets normalised and
-aligned by ICP, as the report measures them) against the record's surface samples, a
-yardstick that depends on neither ground-truth grid (``--no-cd`` skips it). Prints JSON
-per category; ``--pictures DIR`` also renders ground truth, feed-forward and fitted side
-by side for the named shapes.
+For every real test record of a data cache (``--split train``: the training records):
+encode it, fit it (:mod:`splice_neural.fitting`) for ``--seconds``, and measure both
+shapes by :func:`splice_neural.fidelity.evaluate_shape` (64³ grid, ``--grid-sample``
+points): reconstruction IoU, IoU after the protocol's move / rotate / scale of the
+largest part (through the editor's ops), and the ghost after the move; and the 64³
+mesh's CD and ACC (×1000, both point sets normalised and aligned by ICP, as the report
+measures them) against the record's surface samples, a yardstick that depends on neither
+ground-truth grid (``--no-cd`` skips it). Prints JSON per category; ``--pictures DIR``
+also renders ground truth, feed-forward and fitted side by side for the named shapes.
 
     python benchmarks/fitting.py --data CACHE [--seconds 30] [--pictures docs/fitting]
 """
@@ -91,6 +91,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--limit", type=int, default=0, help="at most this many shapes (0 = all)")
     parser.add_argument("--keys", nargs="+", default=None, help="only these records (e.g. partnet_470 psb_65)")
     parser.add_argument(
+        "--split",
+        choices=("test", "train"),
+        default="test",
+        help="real shapes of this split (train: how far a fit gets on shapes the network learnt)",
+    )
+    parser.add_argument(
         "--moved-share", type=float, default=FitConfig().moved_share, help="share of batches with a part moved"
     )
     parser.add_argument(
@@ -112,7 +118,7 @@ def main(argv: list[str] | None = None) -> int:
     started = time.perf_counter()
     model = load_model(args.checkpoint)
     backend = make_backend("eager", model=model, device="cpu", autocast_bf16=True)
-    dataset = RecordDataset(args.data, split="test")
+    dataset = RecordDataset(args.data, split=args.split)
     real = [i for i, e in enumerate(dataset.entries) if str(e["key"]).startswith("real/")]
     if args.keys:
         real = [i for i in real if str(dataset.entries[i]["key"]).rsplit("/", 1)[-1] in set(args.keys)]
