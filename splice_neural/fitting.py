@@ -183,8 +183,9 @@ class PointBatch:
 @attrs.frozen
 class FitResult:
     """A fitted shape and how the fit went (also in ``shape.metadata``, as text like every
-    metadata value: ``fit_seconds`` (judging included), ``fit_judge_seconds``, ``fit_budget_seconds``, ``fit_steps``,
-    ``fit_initial_loss``, ``fit_final_loss``, ``fit_stopped``, ``fit_config`` as JSON)."""
+    metadata value: ``fit_seconds`` (judging included), ``fit_judge_seconds``,
+    ``fit_budget_seconds``, ``fit_steps``, ``fit_initial_loss``, ``fit_final_loss``,
+    ``fit_stopped``, ``fit_kept``, the judge's distances, ``fit_config`` as JSON)."""
 
     shape: PartShape
     steps: int
@@ -388,9 +389,9 @@ def _volume_odds(record: Any) -> np.ndarray | None:
 
 
 def _point_pool(record: Any, config: FitConfig, device: torch.device, surface: bool = False) -> list[PointBatch]:
-    """:data:`POINT_POOL` seeded point batches (:class:`PointBatch`) of balanced targets. The last
-    batch, the held-out one, is never moved. ``surface``: labels from the signed
-    distance grids."""
+    """:data:`POINT_POOL` seeded point batches (:class:`PointBatch`) of balanced targets.
+    The last batch, the held-out one, is never moved. ``surface``: labels from the
+    signed distance grids."""
     rng = np.random.default_rng(config.seed)
     n_surface = int(round(config.points * config.surface_share))
     n_moved = int(round(config.moved_share * (POINT_POOL - 1))) if record.n_parts > 1 else 0
@@ -414,15 +415,16 @@ def _point_pool(record: Any, config: FitConfig, device: torch.device, surface: b
             sigma=config.surface_sigma,
             use_distance=surface,
         )
+        wants_samples = config.per_part_points or (config.surface_weight > 0 and len(record.surface_points))
+        samples = transformed_samples(record, transforms) if wants_samples else None  # the (moved) surface
         if config.per_part_points:
-            extra = _per_part_points(record, rng, transforms, config.per_part_points, surface)
+            extra = _per_part_points(record, rng, samples, transforms, config.per_part_points, surface)
             points, occupancy, part_of_point = (
                 np.concatenate(pair) for pair in zip((points, occupancy, part_of_point), extra, strict=True)
             )
         tensors = (torch.from_numpy(a)[None].to(device) for a in (points, occupancy, part_of_point))
         on_surface = None
         if config.surface_weight > 0 and len(record.surface_points):
-            samples = transformed_samples(record, transforms)
             chosen = samples[rng.integers(0, len(samples), SURFACE_POINTS)].astype(np.float32)
             on_surface = torch.from_numpy(chosen)[None].to(device)
         pool.append(PointBatch(*tensors, moved=moved, surface=on_surface))
@@ -430,12 +432,16 @@ def _point_pool(record: Any, config: FitConfig, device: torch.device, surface: b
 
 
 def _per_part_points(
-    record: Any, rng: np.random.Generator, transforms: np.ndarray | None, count: int, surface: bool
+    record: Any,
+    rng: np.random.Generator,
+    samples: np.ndarray,
+    transforms: np.ndarray | None,
+    count: int,
+    surface: bool,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``count`` points per part within :data:`PART_POINT_SIGMA` of its (moved) surface
-    samples: (M, 3) float32 points, (M,) float32 occupancy, (M,) int64 owning part (-1
-    outside)."""
-    samples = transformed_samples(record, transforms)
+    ``samples`` ((M', 3), :func:`transformed_samples` of ``transforms``): (M, 3) float32
+    points, (M,) float32 occupancy, (M,) int64 owning part (-1 outside)."""
     starts = np.searchsorted(record.surface_part, np.arange(record.n_parts + 1))
     chosen = [
         samples[rng.integers(starts[p], starts[p + 1], count)]

@@ -63,8 +63,8 @@ class ImportedShape:
                 "initial_loss": float(meta["fit_initial_loss"]),
                 "final_loss": float(meta["fit_final_loss"]),
                 "stopped": str(meta["fit_stopped"]),
-                # "fitted", or "encoder" when the fit did not beat the encoder's codes
-                # (absent from shapes fitted before the fit judged itself)
+                # "fitted", "partly" (some parts' fitted codes) or "encoder" (none
+                # came closer); absent from shapes fitted before the fit judged itself
                 "kept": meta.get("fit_kept"),
                 "verdict": fit_verdict(meta),
             }

@@ -76,7 +76,6 @@ export class Panels {
     if (imported.fit) {
       fit = `fitted ${imported.fit.steps} steps in ${imported.fit.seconds.toFixed(1)} s (loss ${imported.fit.initial_loss.toFixed(3)} → ${imported.fit.final_loss.toFixed(3)})`;
       if (imported.fit.verdict) fit += `; ${imported.fit.verdict}`;
-      else if (imported.fit.kept === 'encoder') fit += ', not better than the encoder\'s codes, which were kept';
     }
     const note = $('import-note');
     note.textContent = `${imported.file}: ${imported.parts} parts, ${fit} → ${imported.session}${imported.note ? ` · ${imported.note}` : ''}`;
