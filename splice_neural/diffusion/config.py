@@ -10,6 +10,7 @@ failing on this data (validity flag ±1, log radii, ``z`` ×0.5, v-prediction).
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import attrs
@@ -207,12 +208,34 @@ class DiffusionTrainConfig:
     category_dropout: float = attrs.field(default=0.15, validator=[v.ge(0.0), v.le(1.0)])
     """With a category-conditioned model: share of training sets shown as "any category",
     so that unconditional generation keeps working."""
+    lr_decay_steps: int | None = attrs.field(default=None, validator=v.optional(v.ge(1)))
+    """Cosine decay of the learning rate over this many steps after the warm-up, down to
+    ``lr_floor`` of the peak, where it then stays; None keeps it constant (a fixed rate
+    leaves the loss on a noise floor, which is what a fine-tune decays away)."""
+    lr_floor: float = attrs.field(default=0.05, validator=[v.ge(0.0), v.le(1.0)])
+    """Share of the peak learning rate the cosine decay ends at."""
+    low_t_share: float = attrs.field(default=0.0, validator=[v.ge(0.0), v.le(1.0)])
+    """Share of each batch whose noise level is drawn from ``1..low_t_max`` instead of
+    ``1..T``. Refine lives at t <= 100, a tenth of a uniform draw, and its fidelity hangs
+    on how precisely the model denoises there."""
+    low_t_max: int = attrs.field(default=200, validator=v.ge(1))
+    """Largest noise level of the ``low_t_share`` draws."""
     log_every: int = attrs.field(default=25, validator=v.ge(1))
     """Steps between JSONL log lines."""
     checkpoint_every: int = attrs.field(default=500, validator=v.ge(1))
     """Steps between checkpoints (one is always written at the end)."""
     threads: int | None = attrs.field(default=None)
     """``torch.set_num_threads`` for the training run (None leaves it alone)."""
+
+    def learning_rate_at(self, step: int) -> float:
+        """The learning rate of optimisation step ``step`` (0-based): linear warm-up, then
+        constant or (``lr_decay_steps``) cosine decay to ``lr_floor`` of the peak."""
+        peak = self.learning_rate
+        warm = min(1.0, (step + 1) / max(self.warmup_steps, 1))
+        if self.lr_decay_steps is None or step < self.warmup_steps:
+            return peak * warm
+        progress = min(1.0, (step - self.warmup_steps) / self.lr_decay_steps)
+        return peak * (self.lr_floor + (1.0 - self.lr_floor) * 0.5 * (1.0 + math.cos(math.pi * progress)))
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-JSON dictionary of all fields."""

@@ -98,6 +98,22 @@ def shape_categories(shapes: Sequence[PartShape]) -> tuple[str, ...]:
     return tuple(sorted({str(s.metadata[CATEGORY_KEY]) for s in shapes if s.metadata.get(CATEGORY_KEY)}))
 
 
+def draw_timesteps(
+    batch: int, steps: int, generator: torch.Generator, low_t_share: float = 0.0, low_t_max: int = 200
+) -> torch.Tensor:
+    """(batch,) int64 noise levels: uniform on ``1..steps``, except that each set with
+    probability ``low_t_share`` gets one uniform on ``1..min(low_t_max, steps)``.
+
+    With ``low_t_share == 0`` only the uniform draw is made, so ``generator`` advances
+    exactly as it did before the option existed (old runs resume bit for bit).
+    """
+    t = torch.randint(1, steps + 1, (batch,), generator=generator)
+    if low_t_share > 0:
+        low = torch.randint(1, min(low_t_max, steps) + 1, (batch,), generator=generator)
+        t = torch.where(torch.rand(batch, generator=generator) < low_t_share, low, t)
+    return t
+
+
 def diffusion_loss(
     model: DiffusionModel,
     x0: torch.Tensor,
@@ -107,6 +123,8 @@ def diffusion_loss(
     padding_weight: float = 1.0,
     category: torch.Tensor | None = None,
     pose_weight: float = 1.0,
+    low_t_share: float = 0.0,
+    low_t_max: int = 200,
 ) -> torch.Tensor:
     """One batch's epsilon-prediction MSE.
 
@@ -119,6 +137,10 @@ def diffusion_loss(
             padding is one fixed token, easy to learn; the parts are what matters).
         category: (B,) int64 category embedding rows (None: unconditional).
         pose_weight: weight of the Gaussian columns' error against the other columns'.
+        low_t_share: share of the batch (each set with this probability) whose step is
+            drawn from ``1..low_t_max`` instead of ``1..T``; 0 draws no extra numbers,
+            so a run without it consumes ``generator`` as before.
+        low_t_max: largest step of those draws.
     Returns:
         scalar loss: the weighted mean over tokens of the per-token (column-weighted)
         mean squared error of the denoiser's output against its target (noise, clean
@@ -128,7 +150,7 @@ def diffusion_loss(
     low, high = scale_range
     factors = low + (high - low) * torch.rand(batch, generator=generator)
     x0 = model.scaling.scale_shapes(x0, torch.where(valid, factors[:, None], 1.0))
-    t = torch.randint(1, model.schedule.steps + 1, (batch,), generator=generator)
+    t = draw_timesteps(batch, model.schedule.steps, generator, low_t_share, low_t_max)
     noise = torch.randn(x0.shape, generator=generator)
     x_t = model.schedule.q_sample(x0, t, noise)
     ab = model.schedule.alpha_bar[t].to(x0.dtype)[:, None, None]
@@ -313,7 +335,7 @@ def train_diffusion(
     bar = tqdm(total=max_steps, initial=step, disable=not progress, desc="diffusion", unit="step")
     try:
         while (max_steps is None or step < max_steps) and (deadline is None or time.monotonic() < deadline):
-            lr = train_config.learning_rate * min(1.0, (step + 1) / max(train_config.warmup_steps, 1))
+            lr = train_config.learning_rate_at(step)
             for group in optimizer.param_groups:
                 group["lr"] = lr
             index = torch.randint(len(tokens), (min(train_config.batch_size, len(tokens)),), generator=generator)
@@ -330,6 +352,8 @@ def train_diffusion(
                 train_config.padding_weight,
                 category,
                 train_config.pose_weight,
+                train_config.low_t_share,
+                train_config.low_t_max,
             )
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
