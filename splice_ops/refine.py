@@ -27,7 +27,7 @@ _KEEPS = (KEEP_NONE, KEEP_POSITIONS, KEEP_POSES)
 
 
 def _keep(value: Any) -> str:
-    text = KEEP_NONE if value is None else str(value)
+    text = KEEP_POSITIONS if value is None else str(value)
     if text not in _KEEPS:
         raise InvalidValueError(f"keep: expected one of {list(_KEEPS)}, got {value!r}")
     return text
@@ -67,10 +67,15 @@ def _eta(value: Any) -> float:
 class RefineOp(Operation):
     """Noise to step ``t`` and denoise with the diffusion model.
 
-    ``keep="positions"`` holds every part's centre, ``keep="poses"`` every part's whole
-    pose (only the codes are refined: the one mode that keeps an unedited shape at
-    t=100 with the bundled model); ``keep_parts`` holds whole parts (bit-identical).
-    Which parts exist never changes, and labels survive.
+    ``keep="positions"`` (the default) holds every part's centre and lets the model
+    re-draw sizes, orientations and codes: the paper's repair of extreme edits, which
+    fixes the parts where the user put them. ``keep="none"`` lets it move the centres
+    too; the bundled model denoises centres no better than the noise it is given, so a
+    free refine scatters an unedited shape (mean IoU to the input 0.22 against 0.66 with
+    the centres held, 8 real test shapes, ``benchmarks/diffusion_components.py``).
+    ``keep="poses"`` holds every part's whole pose and refines only the codes (IoU 0.90,
+    but it cannot close the gaps of an extreme edit). ``keep_parts`` holds whole parts
+    (bit-identical). Which parts exist never changes, and labels survive.
     """
 
     name = "refine"
@@ -86,9 +91,9 @@ class RefineOp(Operation):
         metadata={"help": "denoising steps (default t: every step)", "type": "int"},
     )
     keep: str = attrs.field(
-        default=KEEP_NONE,
+        default=KEEP_POSITIONS,
         converter=_keep,
-        metadata={"help": "none | positions (hold centres) | poses (hold every pose, refine codes)"},
+        metadata={"help": "positions (default: hold centres) | poses (hold every pose, refine codes) | none"},
     )
     keep_parts: tuple | None = attrs.field(
         default=None,

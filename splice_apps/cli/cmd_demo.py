@@ -83,7 +83,9 @@ def _decode_pair(before, after, out: Path, resolution: int) -> list[Path]:
         result = decode_mesh(shape, backend, resolution=resolution)
         meshes[name] = result.mesh
         export_mesh(result.mesh, out / f"{name}.glb")
-        print(f"  decoded {name}: {len(result.mesh.faces)} faces, {result.queries} queries, "
-              f"{time.perf_counter() - start:.1f} s")
+        print(
+            f"  decoded {name}: {len(result.mesh.faces)} faces, {result.queries} queries, "
+            f"{time.perf_counter() - start:.1f} s"
+        )
     picture = render_pair_png(meshes["before"], meshes["after"], out / "before_after.png", size=(512, 512))
     return [out / "before.glb", out / "after.glb", picture]

@@ -56,8 +56,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     refine.add_argument("-t", type=int, default=100, help="noise level 0..1000 (default 100, the paper's)")
     refine.add_argument("--steps", type=int, default=None, help="denoising steps (default: t, every step)")
     held = refine.add_mutually_exclusive_group()
-    held.add_argument("--keep-positions", action="store_true", help="hold every part's centre")
+    held.add_argument(
+        "--keep-positions", action="store_true", help="hold every part's centre (the default; kept for old scripts)"
+    )
     held.add_argument("--keep-poses", action="store_true", help="hold every part's pose and refine only the part codes")
+    held.add_argument(
+        "--free",
+        action="store_true",
+        help="let the model move the part centres too (keep=none; the bundled model scatters parts when it does)",
+    )
     refine.add_argument("--keep-parts", default=None, metavar="PARTS", help="parts to hold unchanged, e.g. seat,0")
     refine.add_argument("--seed", type=int, default=None, help="seed (default: derived from the session)")
     refine.add_argument("--diffusion", type=Path, default=None, help="diffusion checkpoint folder (default: bundled)")
@@ -136,10 +143,7 @@ def run_refine(args: argparse.Namespace) -> int:
     params = [f"t={args.t}"]
     if args.steps is not None:
         params.append(f"steps={args.steps}")
-    if args.keep_positions:
-        params.append("keep=positions")
-    if args.keep_poses:
-        params.append("keep=poses")
+    params.append("keep=" + ("poses" if args.keep_poses else "none" if args.free else "positions"))
     if args.keep_parts:
         params.append(f"keep_parts={args.keep_parts}")
     edit_args = argparse.Namespace(

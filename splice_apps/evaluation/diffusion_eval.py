@@ -50,6 +50,7 @@ from splice_apps.evaluation.diffusion_figure import diffusion_picture
 from splice_apps.evaluation.diffusion_markdown import markdown_section
 from splice_apps.evaluation.diffusion_setup import (
     DEFAULT_CONFIG,
+    DEFAULT_REFINE_HOLD,
     SEAT_WORD,
     DiffusionEvalConfig,
     RealShape,
@@ -199,8 +200,12 @@ def generation_metrics(
 
 # --- 2. refine of unedited shapes --------------------------------------------------------
 
-#: Suffix of the refine rows made with every pose held (``keep=poses``).
+#: Suffixes of the refine rows made with something held: every centre (``keep=positions``,
+#: what ``refine`` does by default) and every pose (``keep=poses``). Rows without one are
+#: the free refine (``keep=none``).
+POSITIONS_HELD = "_positions_held"
 POSES_HELD = "_poses_held"
+HELD_MODES = {POSITIONS_HELD: DEFAULT_REFINE_HOLD, POSES_HELD: ("center", "radii", "rotation")}
 
 
 def refine_metrics(
@@ -214,23 +219,24 @@ def refine_metrics(
 
     Args:
         shapes: encoded (unedited) shapes; shape ``k`` is refined with seed ``seed + k``.
-        ts: noise levels (each a separate refine of the original).
+        ts: noise levels of free refines (each a separate refine of the original); the
+            first is also refined with the centres held and with every pose held.
     Returns:
-        ``shapes``, ``t``, per-shape ``rows`` (``iou_t{t}``, and ``iou_t{t}_poses_held``
-        for the first ``t`` refined with every pose held) and ``summary`` per such key
-        (``t{t}``, ``t{t}_poses_held``): ``iou_mean``, ``iou_min``, ``at_target_fraction``
-        (IoU >= ``REFINE_IOU``).
+        ``shapes``, ``t``, per-shape ``rows`` (``iou_t{t}``, and ``iou_t{t}{suffix}`` for
+        the first ``t`` with each suffix of :data:`HELD_MODES`) and ``summary`` per such
+        key (``t{t}``, ``t{t}_positions_held``, ``t{t}_poses_held``): ``iou_mean``,
+        ``iou_min``, ``at_target_fraction`` (IoU >= ``REFINE_IOU``).
     """
     rows = []
-    keys = [f"t{t}" for t in ts] + ([f"t{ts[0]}{POSES_HELD}"] if ts else [])
+    keys = [f"t{t}" for t in ts] + ([f"t{ts[0]}{suffix}" for suffix in HELD_MODES] if ts else [])
     for k, shape in enumerate(shapes):
         before = decoder(shape).occupied
         row: dict[str, Any] = {"name": shape.metadata.get("name", str(k)), "parts": shape.n_valid}
         for t in ts:
             row[f"iou_t{t}"] = iou(decoder(refine_at(model, shape, t, seed + k)).occupied, before)
-        if ts:
-            held = refine_at(model, shape, ts[0], seed + k, keep_poses=True)
-            row[f"iou_t{ts[0]}{POSES_HELD}"] = iou(decoder(held).occupied, before)
+        for suffix, hold in HELD_MODES.items() if ts else ():
+            held = refine_at(model, shape, ts[0], seed + k, hold=hold)
+            row[f"iou_t{ts[0]}{suffix}"] = iou(decoder(held).occupied, before)
         rows.append(row)
     summary = {}
     for key in keys:

@@ -18,6 +18,7 @@ from PIL import Image, ImageDraw
 from splice_apps.evaluation.decoded_shapes import ShapeDecoder
 from splice_apps.evaluation.diffusion_setup import (
     DEFAULT_CONFIG,
+    DEFAULT_REFINE_HOLD,
     DiffusionEvalConfig,
     complete_chair,
     completion_chairs,
@@ -168,8 +169,8 @@ def diffusion_picture(
     if config.refine_ts:
         t = config.refine_ts[0]
         for k, shape in enumerate(fitting[:refinements]):
-            after = refine_at(model, shape, t, config.seed + k)
-            refine_cells.append([(decoder(shape).mesh, "input"), (decoder(after).mesh, f"refined t={t}")])
+            after = refine_at(model, shape, t, config.seed + k, hold=DEFAULT_REFINE_HOLD)
+            refine_cells.append([(decoder(shape).mesh, "input"), (decoder(after).mesh, f"refined t={t}, centres held")])
     rows = [
         ("generated", gen_cells),
         ("completion: seat + back kept (grey-blue), added parts (orange)", completion_cells),

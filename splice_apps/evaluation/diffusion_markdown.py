@@ -101,11 +101,19 @@ def _generation(generation: dict[str, Any]) -> list[str]:
     return lines + _table(("group", "set", "clouds", "references", "MMD-CD", "COV-CD", "1-NNA-CD"), sets)
 
 
+def _held_label(key: str) -> str:
+    if key.endswith("_positions_held"):
+        return "every centre held (keep=positions, refine's default)"
+    if key.endswith("_poses_held"):
+        return "every pose held (keep=poses)"
+    return "nothing held (keep=none)"
+
+
 def _refine(refine: dict[str, Any]) -> list[str]:
     rows = [
         (
             key[1:].split("_")[0],
-            "every pose held (keep=poses)" if key.endswith("_poses_held") else "none (refine)",
+            _held_label(key),
             refine["shapes"],
             s["iou_mean"],
             s["iou_min"],

@@ -117,10 +117,15 @@ def generate_group(model: DiffusionModel, config: DiffusionEvalConfig, category:
     return generate_shapes(model, config.n_generate, config.seed, steps=config.steps, category=category)
 
 
-def refine_at(model: DiffusionModel, shape: PartShape, t: int, seed: int, keep_poses: bool = False) -> PartShape:
-    """``shape`` refined at noise level ``t`` (t denoising steps, the paper's setting);
-    ``keep_poses`` holds every part's pose (refine ``keep=poses``)."""
-    return refine_shape(model, shape, t=t, seed=seed, keep_poses=keep_poses)
+#: What ``refine`` holds by default (``keep=positions``): every part's centre.
+DEFAULT_REFINE_HOLD = ("center",)
+
+
+def refine_at(model: DiffusionModel, shape: PartShape, t: int, seed: int, hold: tuple[str, ...] = ()) -> PartShape:
+    """``shape`` refined at noise level ``t`` (t denoising steps, the paper's setting),
+    holding the token components ``hold`` of every part (``("center",)`` is refine's
+    default ``keep=positions``; nothing held is ``keep=none``)."""
+    return refine_shape(model, shape, t=t, seed=seed, hold=hold)
 
 
 def label_words(label: str | None) -> set[str]:

@@ -51,16 +51,19 @@ def target_rows(results: dict[str, Any]) -> list[dict[str, Any]]:
     the extreme edit), ``target`` (text) and ``met`` (bool, or None when not measured).
     Sections missing from ``results`` give no rows."""
     rows: list[dict[str, Any]] = []
-    refine = results.get("refine", {}).get("summary", {}).get("t100")
-    if refine is not None:
-        rows.append(
-            _row(
-                "refine t=100 of unedited shapes: mean IoU to the reconstruction",
-                refine["iou_mean"],
-                f">= {REFINE_IOU}",
-                _at_least(refine["iou_mean"], REFINE_IOU),
+    summary = results.get("refine", {}).get("summary", {})
+    labels = (("t100_positions_held", "refine (centres held, the default)"), ("t100", "free refine (keep=none)"))
+    for key, label in labels:
+        refine = summary.get(key)
+        if refine is not None:
+            rows.append(
+                _row(
+                    f"{label} t=100 of unedited shapes: mean IoU to the reconstruction",
+                    refine["iou_mean"],
+                    f">= {REFINE_IOU}",
+                    _at_least(refine["iou_mean"], REFINE_IOU),
+                )
             )
-        )
     generation = results.get("generation")
     if generation is not None:
         share = generation["summary"]["well_formed_fraction"]

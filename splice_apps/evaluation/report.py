@@ -110,16 +110,26 @@ def ablation_config(cfg: ReportConfig) -> ReportConfig:
     """The cheaper protocol every ablation row shares: reconstruction and the move edit,
     three real shapes per category, one procedural, one edit sequence, no floors."""
     return attrs.evolve(
-        cfg, real_per_category=min(3, cfg.real_per_category or 3), procedural_per_category=1,
-        sequence_shapes=1, ops=("move",), floors=False,
+        cfg,
+        real_per_category=min(3, cfg.real_per_category or 3),
+        procedural_per_category=1,
+        sequence_shapes=1,
+        ops=("move",),
+        floors=False,
     )
 
 
 def quick_config() -> ReportConfig:
     """The test suite's configuration: tiny grids, one shape per group."""
     return ReportConfig(
-        resolution=32, real_per_category=1, procedural_per_category=1, n_points=512, n_emd=128,
-        sequence_shapes=1, sequence_steps=3, figure_shapes=1,
+        resolution=32,
+        real_per_category=1,
+        procedural_per_category=1,
+        n_points=512,
+        n_emd=128,
+        sequence_shapes=1,
+        sequence_steps=3,
+        figure_shapes=1,
     )
 
 
@@ -231,8 +241,14 @@ def reconstruction_row(record: Any, cfg: ReportConfig, decoded: DecodedGrid) -> 
 
 
 def edit_row(
-    backend: Any, shape: Any, record: Any, op: str, cfg: ReportConfig, before: DecodedGrid,
-    donor: tuple[Any, Any] | None, registry: Any | None = None,
+    backend: Any,
+    shape: Any,
+    record: Any,
+    op: str,
+    cfg: ReportConfig,
+    before: DecodedGrid,
+    donor: tuple[Any, Any] | None,
+    registry: Any | None = None,
 ) -> dict[str, float]:
     """IoU, CD, leakage and ghost of one op on one record, against its exact ground truth."""
     edit, edited_shape = apply_edit(op, shape, record, donor, registry, cfg.truth)
@@ -341,6 +357,7 @@ def evaluate_model(
             result = fit_shape(model, shape, record, FitConfig(seconds=fit_seconds, seed=cfg.seed))
             shape, timings[index] = result.shape, (result.seconds, result.judge_seconds)
         return shape
+
     registry = PluginRegistry()
     groups = select_records(dataset, cfg)
     recon: dict[str, list[dict[str, float]]] = {}
@@ -473,9 +490,7 @@ def fitted_lines(feed_forward: dict[str, Any], fitted: dict[str, Any], cfg: Repo
     for kind, per_op in feed_forward["editing"].items():
         for op, before in per_op.items():
             after = fitted["editing"].get(kind, {}).get(op, {})
-            cells = [
-                f"{_fmt(before[k])} → {_fmt(after.get(k, float('nan')))}" for k in ("iou", "leakage", "ghost")
-            ]
+            cells = [f"{_fmt(before[k])} → {_fmt(after.get(k, float('nan')))}" for k in ("iou", "leakage", "ghost")]
             lines.append(f"| {kind} | {op} | " + " | ".join(cells) + " |")
     return [*lines, ""]
 

@@ -56,8 +56,10 @@ def test_render_points_and_sheet():
     from splice_neural.data.render import contact_sheet, render_points
 
     pts = np.random.default_rng(0).uniform(-0.4, 0.4, (200, 3))
-    tiles = [render_points(pts, np.arange(200) % 3, None, view, 40, title="t")
-             for view in ("front", "side", "top", "three_quarter")]
+    tiles = [
+        render_points(pts, np.arange(200) % 3, None, view, 40, title="t")
+        for view in ("front", "side", "top", "three_quarter")
+    ]
     sheet = contact_sheet(tiles, 2)
     assert sheet.size == (80, 80)
     colours = np.asarray(sheet).reshape(-1, 3)

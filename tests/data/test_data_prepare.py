@@ -28,9 +28,12 @@ def _stand_in_generator() -> types.ModuleType:
     def generate(category: str, seed: int):
         rng = np.random.default_rng(seed)
         h = 0.3 + 0.2 * rng.random()
-        return boxes_mesh([((0, h, 0), (1, h + 0.1, 1)), ((0, 0, 0), (0.1, h, 0.1))],
-                          labels=["top", "leg"], category=category,
-                          source=f"procedural:{category}:{seed}")
+        return boxes_mesh(
+            [((0, h, 0), (1, h + 0.1, 1)), ((0, 0, 0), (0.1, h, 0.1))],
+            labels=["top", "leg"],
+            category=category,
+            source=f"procedural:{category}:{seed}",
+        )
 
     module.generate = generate
     return module
@@ -44,10 +47,10 @@ def real_root(tmp_path):
     for split, psb_id in (("train", 141), ("test", 145)):
         folder = root / "table" / split
         folder.mkdir(parents=True)
-        mesh = boxes_mesh([((0, 0, 0), (2, 1, 0.1)), ((0, 0, 0.1), (0.2, 0.2, 1.0))],
-                          category="table")
-        write_npz(folder / f"psb_{psb_id}.npz", mesh,
-                  meta_dict={"source": "psb", "category": "table", "orig_id": str(psb_id)})
+        mesh = boxes_mesh([((0, 0, 0), (2, 1, 0.1)), ((0, 0, 0.1), (0.2, 0.2, 1.0))], category="table")
+        write_npz(
+            folder / f"psb_{psb_id}.npz", mesh, meta_dict={"source": "psb", "category": "table", "orig_id": str(psb_id)}
+        )
         rows.append(f"table,{split},table/{split}/psb_{psb_id}.npz,psb,{psb_id},2")
     (root / "index.csv").write_text("\n".join(rows) + "\n")
     return root
@@ -56,7 +59,9 @@ def real_root(tmp_path):
 def test_real_items_follow_index_split(real_root):
     items = real_items(real_root)
     assert [(i.key, i.split, i.source) for i in items] == [
-        ("real/table/psb_141", "train", "psb"), ("real/table/psb_145", "test", "psb")]
+        ("real/table/psb_141", "train", "psb"),
+        ("real/table/psb_145", "test", "psb"),
+    ]
     mesh = items[0].load()  # canonical: psb 141 is z-up in the file ("x -z y")
     lo, hi = mesh.bounds()
     assert np.isclose((hi - lo).max(), 1.0) and np.argmin(hi - lo) == 1  # thin slab: y
@@ -73,8 +78,12 @@ def test_real_items_bad_index(tmp_path):
 def test_procedural_items_with_stand_in():
     gen = _stand_in_generator()
     items = procedural_items(2, generator=gen, seed=10)
-    assert [i.key for i in items] == ["procedural/chair/000010", "procedural/chair/000011",
-                                      "procedural/table/000010", "procedural/table/000011"]
+    assert [i.key for i in items] == [
+        "procedural/chair/000010",
+        "procedural/chair/000011",
+        "procedural/table/000010",
+        "procedural/table/000011",
+    ]
     assert all(i.split == "train" and i.source == "procedural" for i in items)
     mesh = items[0].load()
     assert np.isclose(np.ptp(mesh.vertices, axis=0).max(), 1.0)  # canonicalised
@@ -135,8 +144,7 @@ def test_prepare_records_bad_shapes_as_failed(tmp_path):
     item = ShapeItem("real/chair/broken", "chair", "train", "psb", bad)
     manifest = prepare_dataset([item], tmp_path / "ds", progress=False, **SMALL)
     assert manifest["shapes"] == []
-    assert manifest["failed"] == [{"key": "real/chair/broken",
-                                   "error": "broken.obj: face index out of range"}]
+    assert manifest["failed"] == [{"key": "real/chair/broken", "error": "broken.obj: face index out of range"}]
 
 
 def test_cli_prepare(tmp_path, real_root, monkeypatch, capsys):
@@ -146,9 +154,25 @@ def test_cli_prepare(tmp_path, real_root, monkeypatch, capsys):
     parser = argparse.ArgumentParser(prog="splice")
     register(parser.add_subparsers(dest="command"))
     out = tmp_path / "cli"
-    args = parser.parse_args(["data", "prepare", "--real", str(real_root), "--procedural", "1",
-                              "--out", str(out), "--voxel-res", "8", "--occ-res", "16",
-                              "--n-surface", "256", "--quiet"])
+    args = parser.parse_args(
+        [
+            "data",
+            "prepare",
+            "--real",
+            str(real_root),
+            "--procedural",
+            "1",
+            "--out",
+            str(out),
+            "--voxel-res",
+            "8",
+            "--occ-res",
+            "16",
+            "--n-surface",
+            "256",
+            "--quiet",
+        ]
+    )
     assert args.func(args) == 0
     assert "4 shapes" in capsys.readouterr().out
     assert read_manifest(out)["config"]["occupancy_resolution"] == 16
@@ -194,8 +218,25 @@ def test_cli_procedural_test_split_and_encode(tmp_path, capsys):
     parser = argparse.ArgumentParser(prog="splice")
     register(parser.add_subparsers(dest="command"))
     out = tmp_path / "ds"
-    args = parser.parse_args(["data", "prepare", "--procedural", "1", "--procedural-test", "1", "--out", str(out),
-                              "--voxel-res", "8", "--occ-res", "16", "--n-surface", "256", "--quiet"])
+    args = parser.parse_args(
+        [
+            "data",
+            "prepare",
+            "--procedural",
+            "1",
+            "--procedural-test",
+            "1",
+            "--out",
+            str(out),
+            "--voxel-res",
+            "8",
+            "--occ-res",
+            "16",
+            "--n-surface",
+            "256",
+            "--quiet",
+        ]
+    )
     assert args.func(args) == 0
     shapes = read_manifest(out)["shapes"]
     test_keys = {e["key"] for e in shapes if e["split"] == "test"}
@@ -205,12 +246,25 @@ def test_cli_procedural_test_split_and_encode(tmp_path, capsys):
     checkpoint = tmp_path / "ckpt"
     save_checkpoint(model, TrainConfig(model=model.config), checkpoint)
     encoded = tmp_path / "set.npz"
-    args = parser.parse_args(["data", "encode", str(out), "--checkpoint", str(checkpoint), "--out", str(encoded),
-                              "--quiet"])
+    args = parser.parse_args(
+        ["data", "encode", str(out), "--checkpoint", str(checkpoint), "--out", str(encoded), "--quiet"]
+    )
     assert args.func(args) == 0
     assert "4 shapes" in capsys.readouterr().out
     shapes_out = load_shape_set(encoded)
     assert len(shapes_out) == 4 and all(s.dim_z == model.config.latent_dim for s in shapes_out)
-    args = parser.parse_args(["data", "encode", str(out), "--sources", "psb", "--checkpoint", str(checkpoint),
-                              "--out", str(tmp_path / "none.npz"), "--quiet"])
+    args = parser.parse_args(
+        [
+            "data",
+            "encode",
+            str(out),
+            "--sources",
+            "psb",
+            "--checkpoint",
+            str(checkpoint),
+            "--out",
+            str(tmp_path / "none.npz"),
+            "--quiet",
+        ]
+    )
     assert args.func(args) == 1 and "no train shapes" in capsys.readouterr().out

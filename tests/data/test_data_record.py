@@ -26,13 +26,15 @@ def record():
     from splice_data_testlib import boxes_mesh
 
     mesh = boxes_mesh(
-        [((-0.5, 0.1, -0.3), (0.5, 0.2, 0.3)),
-         ((-0.45, -0.5, -0.05), (-0.35, 0.1, 0.05)),
-         ((0.35, -0.5, -0.05), (0.45, 0.1, 0.05))],
-        labels=["top", "leg", "leg"], category="table",
+        [
+            ((-0.5, 0.1, -0.3), (0.5, 0.2, 0.3)),
+            ((-0.45, -0.5, -0.05), (-0.35, 0.1, 0.05)),
+            ((0.35, -0.5, -0.05), (0.45, 0.1, 0.05)),
+        ],
+        labels=["top", "leg", "leg"],
+        category="table",
     )
-    return build_record(mesh, voxel_resolution=16, occupancy_resolution=G, n_surface=2048,
-                        rng=np.random.default_rng(0))
+    return build_record(mesh, voxel_resolution=16, occupancy_resolution=G, n_surface=2048, rng=np.random.default_rng(0))
 
 
 def _pitch(record) -> float:
@@ -124,8 +126,7 @@ def test_sampling_is_balanced_deterministic_and_consistent(record):
 
     t = np.tile(np.eye(4), (3, 1, 1))
     t[0, :3, 3] = [0.0, 0.2, 0.0]
-    pt, ot, kt = sample_training_points(record, np.random.default_rng(1), t, n_uniform=500,
-                                        n_surface=700, sigma=0.01)
+    pt, ot, kt = sample_training_points(record, np.random.default_rng(1), t, n_uniform=500, n_surface=700, sigma=0.01)
     assert len(pt) == 1200 and ot.sum() == 600
     occ, part = occupancy_at(record, pt, t)
     np.testing.assert_array_equal(occ, ot == 1)
@@ -137,8 +138,14 @@ def test_save_load_roundtrip_and_errors(record, tmp_path):
     path = tmp_path / "r.npz"
     save_record(record, path)
     back = load_record(path)
-    for name in ("part_voxels", "occupancy_grids", "part_centroids", "surface_points",
-                 "surface_part", "occupancy_bounds"):
+    for name in (
+        "part_voxels",
+        "occupancy_grids",
+        "part_centroids",
+        "surface_points",
+        "surface_part",
+        "occupancy_bounds",
+    ):
         np.testing.assert_array_equal(getattr(back, name), getattr(record, name))
     assert back.part_labels == record.part_labels and back.source == record.source
     with np.load(path, allow_pickle=False) as data:  # bit-packed, no object arrays
@@ -162,11 +169,23 @@ def test_save_load_roundtrip_and_errors(record, tmp_path):
 
 def test_record_validation(record):
     with pytest.raises(ShapeDataError, match="part_centroids"):
-        TrainingRecord(record.part_voxels, record.part_centroids[:2], record.occupancy_grids,
-                       record.surface_points, record.surface_part, record.part_labels)
+        TrainingRecord(
+            record.part_voxels,
+            record.part_centroids[:2],
+            record.occupancy_grids,
+            record.surface_points,
+            record.surface_part,
+            record.part_labels,
+        )
     with pytest.raises(ShapeDataError, match="sorted by part"):
-        TrainingRecord(record.part_voxels, record.part_centroids, record.occupancy_grids,
-                       record.surface_points, record.surface_part[::-1], record.part_labels)
+        TrainingRecord(
+            record.part_voxels,
+            record.part_centroids,
+            record.occupancy_grids,
+            record.surface_points,
+            record.surface_part[::-1],
+            record.part_labels,
+        )
     with pytest.raises(ValueError, match=r"\(3, 4, 4\)"):
         occupancy_at(record, np.zeros((1, 3)), np.eye(4)[None])
 

@@ -50,6 +50,16 @@ def test_keep_positions_keeps_centres(model, chairs):
     _assert_valid(out)
 
 
+def test_refine_holds_centres_by_default_and_moves_them_only_when_free(model, chairs):
+    shape = chairs[2]
+    default = RefineOp(t=80, steps=8).apply(shape, _ctx(model))
+    assert default == RefineOp(t=80, steps=8, keep="positions").apply(shape, _ctx(model))
+    free = RefineOp(t=80, steps=8, keep="none").apply(shape, _ctx(model))
+    assert all(np.array_equal(a.g.center, b.g.center) for a, b in zip(shape.parts, default.parts, strict=True))
+    assert not all(np.array_equal(a.g.center, b.g.center) for a, b in zip(shape.parts, free.parts, strict=True))
+    assert RefineOp.from_params({}).params()["keep"] == "positions"
+
+
 def test_keep_poses_refines_only_the_codes(model, chairs):
     shape = chairs[2]
     out = RefineOp(t=80, steps=8, keep="poses").apply(shape, _ctx(model))

@@ -169,7 +169,7 @@ def _check_ranges(results: dict) -> None:
         for row in group["rows"]:
             assert row["valid_parts"] >= 1 and fraction(row["largest_area_fraction"])
     refine = results["refine"]
-    assert refine["shapes"] >= 1 and set(refine["summary"]) == {"t100", "t10", "t100_poses_held"}
+    assert refine["shapes"] >= 1 and set(refine["summary"]) == {"t100", "t10", "t100_positions_held", "t100_poses_held"}
     for summary in refine["summary"].values():
         assert 0.0 <= summary["iou_min"] <= summary["iou_mean"] <= 1.0 and fraction(summary["at_target_fraction"])
     extreme = results["extreme_edit"]["mean"]
@@ -191,7 +191,7 @@ def test_unconditional_evaluation_is_in_range_and_deterministic(real) -> None:
     again = evaluate_diffusion(model, ShapeDecoder(GaussianBoxBackend(), TINY.resolution), test, train, TINY)
     assert _without_timings(first) == _without_timings(again)
     text = markdown_section(first)
-    for target in (">= 0.8", ">= 0.9", "<= 1.5", ">= 0.5", "3 of 4", "1-NNA-CD", "| refine t=100"):
+    for target in (">= 0.8", ">= 0.9", "<= 1.5", ">= 0.5", "3 of 4", "1-NNA-CD", "| refine (centres held, the default) t=100", "| free refine"):
         assert target in text
 
 

@@ -23,9 +23,7 @@ def test_grid_spec_corners_span_bounds() -> None:
 
 def test_dense_matches_field_and_counts_queries() -> None:
     grid = dense_logits(linear_field, 8, bounds=[[-1, 0, 0], [1, 2, 1]], batch_size=37)
-    assert (
-        grid.queries == 9**3 and grid.volume.shape == (9, 9, 9) and grid.volume.dtype == np.float32
-    )
+    assert grid.queries == 9**3 and grid.volume.shape == (9, 9, 9) and grid.volume.dtype == np.float32
     i, j, k = 3, 7, 2
     x = np.array([-1 + i * 0.25, j * 0.25, k * 0.125])
     assert grid.volume[i, j, k] == pytest.approx(linear_field(x[None])[0][0], abs=1e-6)

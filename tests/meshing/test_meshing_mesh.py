@@ -70,9 +70,7 @@ def test_empty_field_gives_empty_mesh() -> None:
 
 
 def test_palette_is_fixed() -> None:
-    np.testing.assert_array_equal(
-        part_colors(np.array([0, 12, -1])), [PART_PALETTE[0], PART_PALETTE[0], NEUTRAL_COLOR]
-    )
+    np.testing.assert_array_equal(part_colors(np.array([0, 12, -1])), [PART_PALETTE[0], PART_PALETTE[0], NEUTRAL_COLOR])
     with pytest.raises(ValueError):
         PART_PALETTE[0, 0] = 1
 

@@ -231,7 +231,7 @@ export class Panels {
     $('copy').addEventListener('click', () => this.actions.copy());
     $('delete').addEventListener('click', () => this.actions.remove());
     $('deselect').addEventListener('click', () => this.actions.selectPart(null));
-    $('refine-all').addEventListener('click', () => this.actions.refine({ t: 100 }));
+    $('refine-all').addEventListener('click', () => this.actions.refine({ t: 100, keep: 'none' }));
     $('refine-positions').addEventListener('click', () => this.actions.refine({ t: 100, keep: 'positions' }));
     $('refine-poses').addEventListener('click', () => this.actions.refine({ t: 100, keep: 'poses' }));
     $('refine-others').addEventListener('click', () => this.actions.refine({ t: 100, keep_parts: [this.state.selection] }));
