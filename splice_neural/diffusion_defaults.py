@@ -1,7 +1,8 @@
 """Defaults of diffusion sampling, in a module without torch.
 
-:func:`~splice_neural.diffusion.complete_shapes` takes its default from here, and so
-does ``splice generate --complete``, whose argument parser must name the number without
+:func:`~splice_neural.diffusion.complete_shapes` and
+:func:`~splice_neural.diffusion.generate_shapes` take their defaults from here, and so
+does ``splice generate``, whose argument parser must name the number without
 importing torch (importing any module of :mod:`splice_neural.diffusion` does).
 """
 
@@ -13,3 +14,11 @@ from __future__ import annotations
 #: tries that added a part below the seat: 25 of 36 with 1 (none), 28 with 5, 27 with
 #: 10; a completion takes about 2 s with 5 on 2 cores instead of 0.3 s.
 COMPLETION_RESAMPLE = 5
+
+#: Classifier-free guidance scale of random shapes of a named category (1 = none): each
+#: denoising step mixes the category's output with the "any category" one,
+#: ``u + w (c - u)``. On 16 shapes per category (chair, table, airplane) and two seeds,
+#: 96 in all, the share of well-formed shapes (>= 4 parts, one component holding >= 90%
+#: of the area) was 0.76 with 1, 0.81 with 1.5 and 0.82 with 2; 3 was worse (0.79 on
+#: seed 0: chairs grow stray parts). Each step runs the denoiser twice.
+GENERATION_GUIDANCE = 2.0

@@ -60,9 +60,7 @@ def axis_error_degrees(expected: np.ndarray, decoded: np.ndarray, axes: Sequence
     return float(np.degrees(np.arccos(np.clip(cosines, 0.0, 1.0))).max())
 
 
-def decoded_part_points(
-    backend: DecoderBackend, shape: PartShape, part: int, resolution: int
-) -> np.ndarray:
+def decoded_part_points(backend: DecoderBackend, shape: PartShape, part: int, resolution: int) -> np.ndarray:
     """Centres (M, 3) of the grid cells decoded as occupied whose strongest attention is ``part``."""
     points = grid_points(np.array([[DECODING_BOX[0]] * 3, [DECODING_BOX[1]] * 3]), resolution)
     logits, attention = backend.field(shape, with_attention=True)(points)

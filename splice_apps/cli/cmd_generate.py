@@ -16,7 +16,7 @@ from splice_core.errors import InvalidValueError
 from splice_core.params import parse_value
 from splice_core.shape import PartShape
 from splice_neural.bundled import DEFAULT_DIFFUSION_DIR
-from splice_neural.diffusion_defaults import COMPLETION_RESAMPLE
+from splice_neural.diffusion_defaults import COMPLETION_RESAMPLE, GENERATION_GUIDANCE
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -34,6 +34,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     gen.add_argument("--steps", type=int, default=100, help="DDIM steps (default 100)")
     gen.add_argument("--eta", type=float, default=1.0, help="sampling noise: 1 stochastic (default), 0 DDIM")
+    gen.add_argument(
+        "--guidance",
+        type=float,
+        default=GENERATION_GUIDANCE,
+        help=f"with --category: classifier-free guidance scale (default {GENERATION_GUIDANCE}; 1 = none)",
+    )
     gen.add_argument(
         "--category", help="random shapes of this category (e.g. chair; a category-conditioned checkpoint)"
     )
@@ -132,7 +138,13 @@ def run_generate(args: argparse.Namespace) -> int:
         shapes = generate_with_structure(model, shape, n=args.n, seed=args.seed, steps=args.steps, eta=args.eta)
     else:
         shapes = generate_shapes(
-            model, n=args.n, seed=args.seed, steps=args.steps, eta=args.eta, category=args.category
+            model,
+            n=args.n,
+            seed=args.seed,
+            steps=args.steps,
+            eta=args.eta,
+            category=args.category,
+            guidance=args.guidance,
         )
     for index, shape in enumerate(shapes):
         path = save_shape(shape, numbered_path(args.out, index, len(shapes)))

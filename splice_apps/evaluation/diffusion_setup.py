@@ -18,7 +18,7 @@ import numpy as np
 
 from splice_core.shape import PartShape
 from splice_neural.diffusion import DiffusionModel, complete_shapes, generate_shapes, refine_shape
-from splice_neural.diffusion_defaults import COMPLETION_RESAMPLE
+from splice_neural.diffusion_defaults import COMPLETION_RESAMPLE, GENERATION_GUIDANCE
 
 #: Label words of the parts a completion keeps, and of the part legs must lie below.
 KEEP_WORDS = ("seat", "back")
@@ -40,6 +40,7 @@ class DiffusionEvalConfig:
         n_extreme: real test shapes given the extreme edit.
         completion_tries: completions per chair.
         completion_resample: RePaint resampling per completion step (the library's default).
+        generation_guidance: classifier-free guidance of generated shapes (the library's default).
         frame_size: pixel size of one frame of the picture.
     """
 
@@ -53,6 +54,7 @@ class DiffusionEvalConfig:
     n_extreme: int = 8
     completion_tries: int = attrs.field(default=4, validator=attrs.validators.ge(1))
     completion_resample: int = attrs.field(default=COMPLETION_RESAMPLE, validator=attrs.validators.ge(1))
+    generation_guidance: float = attrs.field(default=GENERATION_GUIDANCE, validator=attrs.validators.gt(0))
     frame_size: int = 160
 
 
@@ -114,7 +116,10 @@ def generation_groups(model: DiffusionModel, categories: Iterable[str]) -> list[
 
 def generate_group(model: DiffusionModel, config: DiffusionEvalConfig, category: str | None) -> list[PartShape]:
     """``config.n_generate`` shapes of ``category`` (None: any), seed ``config.seed``."""
-    return generate_shapes(model, config.n_generate, config.seed, steps=config.steps, category=category)
+    guidance = config.generation_guidance
+    return generate_shapes(
+        model, config.n_generate, config.seed, steps=config.steps, category=category, guidance=guidance
+    )
 
 
 #: What ``refine`` holds by default (``keep=positions``): every part's centre.

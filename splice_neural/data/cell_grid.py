@@ -33,14 +33,11 @@ def voxel_size(bounds: object, resolution: int) -> np.ndarray:
 def grid_centers(bounds: object, resolution: int) -> np.ndarray:
     """(G, G, G, 3) float64 voxel centres."""
     b = as_bounds(bounds)
-    axes = [b[0, k] + (np.arange(resolution) + 0.5) * (b[1, k] - b[0, k]) / resolution
-            for k in range(3)]
+    axes = [b[0, k] + (np.arange(resolution) + 0.5) * (b[1, k] - b[0, k]) / resolution for k in range(3)]
     return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1)
 
 
-def point_to_index(
-    points: np.ndarray, bounds: object, resolution: int
-) -> tuple[np.ndarray, np.ndarray]:
+def point_to_index(points: np.ndarray, bounds: object, resolution: int) -> tuple[np.ndarray, np.ndarray]:
     """Nearest voxel of each point.
 
     Returns:

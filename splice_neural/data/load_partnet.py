@@ -63,8 +63,7 @@ def load_partnet_dir(path: str | Path) -> SegmentedMesh:
         label = str(leaf.get("name", f"part_{part}"))
         if not names:
             raise ShapeDataError(
-                f"{hierarchy_path}: leaf node id={leaf.get('id')} ({label}) lists no objs "
-                "(empty part)"
+                f"{hierarchy_path}: leaf node id={leaf.get('id')} ({label}) lists no objs (empty part)"
             )
         n_part_faces = 0
         for name in names:
@@ -77,8 +76,7 @@ def load_partnet_dir(path: str | Path) -> SegmentedMesh:
             n_part_faces += len(f)
         if n_part_faces == 0:
             raise ShapeDataError(
-                f"{hierarchy_path}: leaf node id={leaf.get('id')} ({label}) has no faces "
-                f"in {names} (empty part)"
+                f"{hierarchy_path}: leaf node id={leaf.get('id')} ({label}) has no faces in {names} (empty part)"
             )
         labels.append(label)
 

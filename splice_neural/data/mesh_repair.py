@@ -58,9 +58,9 @@ def orient_outward(vertices: np.ndarray, faces: np.ndarray, tol: float = 1e-6) -
     tri = vertices[faces]
     n_comp = int(labels.max()) + 1
     counts = np.bincount(labels, minlength=n_comp)[:, None]
-    centroid = np.stack(
-        [np.bincount(labels, tri[:, :, k].mean(1), n_comp) for k in range(3)], axis=1
-    ) / np.maximum(counts, 1)
+    centroid = np.stack([np.bincount(labels, tri[:, :, k].mean(1), n_comp) for k in range(3)], axis=1) / np.maximum(
+        counts, 1
+    )
     rel = tri - centroid[labels][:, None, :]
     volume = np.einsum("ij,ij->i", rel[:, 0], np.cross(rel[:, 1], rel[:, 2]))
     flip = np.bincount(labels, volume, n_comp) < 0
@@ -131,17 +131,16 @@ def orient_consistently(vertices: np.ndarray, faces: np.ndarray, tol: float = 1e
         parents = pred[nodes]
         incons = np.asarray(graph[nodes, parents]).ravel() == 2
         flip_list = flip  # parents come earlier in BFS order: propagate sequentially
-        for node, parent, bad in zip(nodes.tolist(), parents.tolist(), incons.tolist(),
-                                     strict=True):
+        for node, parent, bad in zip(nodes.tolist(), parents.tolist(), incons.tolist(), strict=True):
             flip_list[node] = flip_list[parent] ^ bad
     out = faces.copy()
     out[flip] = out[flip][:, ::-1]
     # outward: per patch, positive signed volume about the patch centroid
     tri = vertices[out]
     cnt = np.bincount(labels, minlength=n_comp)[:, None]
-    centroid = np.stack(
-        [np.bincount(labels, tri[:, :, k].mean(1), n_comp) for k in range(3)], axis=1
-    ) / np.maximum(cnt, 1)
+    centroid = np.stack([np.bincount(labels, tri[:, :, k].mean(1), n_comp) for k in range(3)], axis=1) / np.maximum(
+        cnt, 1
+    )
     rel = tri - centroid[labels][:, None, :]
     volume = np.einsum("ij,ij->i", rel[:, 0], np.cross(rel[:, 1], rel[:, 2]))
     inverted = (np.bincount(labels, volume, n_comp) < 0)[labels]

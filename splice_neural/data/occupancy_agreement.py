@@ -46,8 +46,12 @@ def compare_methods(path: Path, resolution: int, full: bool = False) -> dict[str
     flood = fill_from_outside(shell)
     t1 = time.perf_counter()
     wind, _ = winding_occupancy(
-        mesh.vertices, mesh.faces, OCCUPANCY_BOUNDS, resolution,
-        shell=None if full else shell, skip_shell=False,
+        mesh.vertices,
+        mesh.faces,
+        OCCUPANCY_BOUNDS,
+        resolution,
+        shell=None if full else shell,
+        skip_shell=False,
     )
     t2 = time.perf_counter()
     diff = flood != wind
@@ -73,8 +77,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--resolution", type=int, default=64)
     parser.add_argument("--limit", type=int, default=0, help="only the first N shapes")
     parser.add_argument("--json", default="", help="write per-shape results here")
-    parser.add_argument("--full", action="store_true",
-                        help="evaluate the winding number at every voxel (slow)")
+    parser.add_argument("--full", action="store_true", help="evaluate the winding number at every voxel (slow)")
     args = parser.parse_args(argv)
 
     root = Path(args.data)
@@ -97,9 +100,10 @@ def main(argv: list[str] | None = None) -> None:
     print(f"\nresolution {args.resolution}^3, {len(results)} shapes")
     for source in sorted({r["source"] for r in results}) + ["all"]:
         sel = [r for r in results if source in ("all", r["source"])]
-        mean = {k: float(np.mean([r[k] for r in sel])) for k in (
-            "disagree_all", "disagree_offshell", "disagree_rel_volume",
-            "seconds_flood", "seconds_winding")}
+        mean = {
+            k: float(np.mean([r[k] for r in sel]))
+            for k in ("disagree_all", "disagree_offshell", "disagree_rel_volume", "seconds_flood", "seconds_winding")
+        }
         worst = max(sel, key=lambda r: r["disagree_all"])
         print(
             f"{source:8s} n={len(sel):3d}  mean disagreement: all voxels {mean['disagree_all']:.5f}"

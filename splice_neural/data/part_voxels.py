@@ -79,7 +79,5 @@ def part_voxel_grid(
         # continuous index into the occupancy grid (voxel centres at integer coordinates)
         coords = np.stack([(world[k] - b[0, k]) / pitch[k] - 0.5 for k in range(3)])
         inside = ndimage.map_coordinates(values, coords.reshape(3, -1), order=1, cval=0.0)
-        grid[xs[0] : xs[-1] + 1, lo[1] : hi[1], lo[2] : hi[2]] |= (
-            inside.reshape(cx.shape) >= 0.5
-        )
+        grid[xs[0] : xs[-1] + 1, lo[1] : hi[1], lo[2] : hi[2]] |= inside.reshape(cx.shape) >= 0.5
     return grid

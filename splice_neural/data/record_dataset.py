@@ -38,7 +38,8 @@ class RecordDataset(Dataset):
         cats = None if categories is None else set(categories)
         srcs = None if sources is None else set(sources)
         self.entries: list[dict[str, Any]] = [
-            e for e in manifest["shapes"]
+            e
+            for e in manifest["shapes"]
             if (split is None or e["split"] == split)
             and (cats is None or e["category"] in cats)
             and (srcs is None or e["source"] in srcs)

@@ -16,9 +16,7 @@ from splice_core.errors import InvalidValueError
 from splice_neural.data.cell_grid import as_bounds, point_to_index, voxel_size
 
 
-def sample_triangles_dense(
-    vertices: np.ndarray, faces: np.ndarray, spacing: float
-) -> tuple[np.ndarray, np.ndarray]:
+def sample_triangles_dense(vertices: np.ndarray, faces: np.ndarray, spacing: float) -> tuple[np.ndarray, np.ndarray]:
     """Points covering every triangle with gaps of at most ~``spacing``.
 
     Args:
@@ -46,9 +44,7 @@ def sample_triangles_dense(
     return np.concatenate(points), np.concatenate(owner)
 
 
-def surface_voxels(
-    points: np.ndarray, bounds: object, resolution: int
-) -> np.ndarray:
+def surface_voxels(points: np.ndarray, bounds: object, resolution: int) -> np.ndarray:
     """(G, G, G) bool: voxels holding at least one of the (M, 3) ``points``."""
     index, inside = point_to_index(points, bounds, resolution)
     grid = np.zeros((resolution,) * 3, dtype=bool)

@@ -29,9 +29,7 @@ def solid_angles(points: np.ndarray, triangles: np.ndarray) -> np.ndarray:
         (N, T) float64 in (-2 pi, 2 pi); positive when the point lies behind the
         right-handed normal ``(b - a) x (c - a)``.
     """
-    return _solid_angle_parts(
-        [triangles[None, :, c, k] - points[:, k : k + 1] for c in range(3) for k in range(3)]
-    )
+    return _solid_angle_parts([triangles[None, :, c, k] - points[:, k : k + 1] for c in range(3) for k in range(3)])
 
 
 def _solid_angle_parts(parts: list[np.ndarray]) -> np.ndarray:
@@ -50,9 +48,7 @@ def _solid_angle_parts(parts: list[np.ndarray]) -> np.ndarray:
     return 2.0 * np.arctan2(numerator, denominator)
 
 
-def winding_numbers_exact(
-    vertices: np.ndarray, faces: np.ndarray, points: np.ndarray
-) -> np.ndarray:
+def winding_numbers_exact(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray) -> np.ndarray:
     """(N,) float64 exact generalized winding number at each of (N, 3) ``points``."""
     triangles = np.asarray(vertices, np.float64)[np.asarray(faces, dtype=np.int64)]
     points = np.asarray(points, np.float64)
@@ -89,9 +85,7 @@ class WindingTree:
     leaf_corners: np.ndarray
 
 
-def build_winding_tree(
-    vertices: np.ndarray, faces: np.ndarray, leaf_size: int = 16
-) -> WindingTree:
+def build_winding_tree(vertices: np.ndarray, faces: np.ndarray, leaf_size: int = 16) -> WindingTree:
     """Median-split tree over triangle centroids (longest axis first)."""
     tri = np.asarray(vertices, np.float64)[np.asarray(faces, dtype=np.int64)]
     n_tri = len(tri)
@@ -122,6 +116,7 @@ def build_winding_tree(
 
     # moments per node from prefix sums over the reordered triangles
     a, av, p = area[order], area_vec[order], centroid[order]
+
     def cum(x: np.ndarray) -> np.ndarray:
         return np.concatenate([np.zeros((1,) + x.shape[1:]), np.cumsum(x, axis=0)])
 
@@ -136,10 +131,7 @@ def build_winding_tree(
     normal = c_av[e] - c_av[s]
     moment = (c_pav[e] - c_pav[s]) - center[:, :, None] * normal[:, None, :]
     corners = tri[order]
-    radius = np.array([
-        np.sqrt(((corners[i:j] - center[k]) ** 2).sum(-1).max())
-        for k, (i, j) in enumerate(ranges)
-    ])
+    radius = np.array([np.sqrt(((corners[i:j] - center[k]) ** 2).sum(-1).max()) for k, (i, j) in enumerate(ranges)])
     child = np.array(children, dtype=np.int64)
     leaves = np.flatnonzero(child[:, 0] < 0)
     leaf_row = np.full(len(ranges), -1, dtype=np.int64)

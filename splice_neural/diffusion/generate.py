@@ -34,7 +34,7 @@ from splice_neural.diffusion.model import DiffusionModel
 from splice_neural.diffusion.rescale import token_layout
 from splice_neural.diffusion.sampler import Known, ddim_sample
 from splice_neural.diffusion.tokens import pack_slots, shape_slots
-from splice_neural.diffusion_defaults import COMPLETION_RESAMPLE
+from splice_neural.diffusion_defaults import COMPLETION_RESAMPLE, GENERATION_GUIDANCE
 
 #: Metadata key recording how a shape was made.
 GENERATOR_KEY = "generator"
@@ -62,13 +62,23 @@ def _sample(
     known: Known | None,
     resample: int = 1,
     category: torch.Tensor | None = None,
+    guidance: float = 1.0,
 ) -> torch.Tensor:
     """Denoise ``n`` sets from pure noise at ``t = T`` -> clean tokens (n, P, D)."""
     generator = generator_for(seed)
     config = model.config
     x_T = torch.randn((n, config.max_parts, config.token_dim), generator=generator, dtype=torch.float32)
     return ddim_sample(
-        model, x_T, model.schedule.steps, steps, generator, eta=eta, known=known, resample=resample, category=category
+        model,
+        x_T,
+        model.schedule.steps,
+        steps,
+        generator,
+        eta=eta,
+        known=known,
+        resample=resample,
+        category=category,
+        guidance=guidance,
     )
 
 
@@ -83,6 +93,7 @@ def generate_shapes(
     steps: int = 100,
     eta: float = 1.0,
     category: str | None = None,
+    guidance: float = GENERATION_GUIDANCE,
 ) -> list[PartShape]:
     """Sample ``n`` random shapes.
 
@@ -95,6 +106,8 @@ def generate_shapes(
             broken parts than deterministic DDIM, see the diffusion issue note).
         category: generate shapes of this category (a category-conditioned model only);
             None samples any category.
+        guidance: classifier-free guidance scale for ``category`` (1: none; ignored
+            without a category), see :data:`~splice_neural.diffusion_defaults.GENERATION_GUIDANCE`.
     Returns:
         ``n`` shapes with unlabelled parts. A set whose flags all come out invalid keeps
         its most confident slot, so every shape has at least one part.
@@ -102,7 +115,9 @@ def generate_shapes(
     n = _check_n(n)
     flag = token_layout(model.config.latent_dim)["valid"]
     rows = category_rows(model, category, n)
-    x = _sample(model, n, seed, steps, eta, known=None, category=rows)
+    if not guidance > 0 or guidance != guidance:
+        raise InvalidValueError(f"guidance must be a positive number, got {guidance!r}")
+    x = _sample(model, n, seed, steps, eta, known=None, category=rows, guidance=float(guidance))
     metadata = {GENERATOR_KEY: "random", "seed": seed} | ({"category": category} if category else {})
     shapes = []
     for index in range(n):

@@ -51,12 +51,26 @@ class DiffusionModel(nn.Module):
         return self.denoiser(network_input(self.config.prediction, x_t, ab, self.token_rms), t, category)
 
     def predict(
-        self, x_t: torch.Tensor, t: torch.Tensor, category: torch.Tensor | None = None
+        self, x_t: torch.Tensor, t: torch.Tensor, category: torch.Tensor | None = None, guidance: float = 1.0
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """``(x0_hat, eps_hat)``, both (B, P, D), for x_t (B, P, D) at steps t (B,) int64,
-        whatever the denoiser's parameterisation (``config.prediction``)."""
+        whatever the denoiser's parameterisation (``config.prediction``).
+
+        ``guidance`` is the classifier-free guidance scale ``w`` for a category: the output
+        is ``u + w (c - u)`` with ``c`` the output for ``category`` and ``u`` the one for
+        "any category" (training drops the category for a share of its sets, so the model
+        has both). 1 (or no category) is the conditional output alone. Every
+        parameterisation is linear in the output, so guiding it guides ``x0`` and ``eps``.
+        """
         ab = self.schedule.alpha_bar.to(x_t.device)[t].to(x_t.dtype)[:, None, None]
-        return clean_and_noise(self.config.prediction, self(x_t, t, category), x_t, ab, self.token_rms)
+        if category is None or guidance == 1.0:
+            output = self(x_t, t, category)
+        else:
+            any_row = torch.full_like(category, self.config.category_index(None))
+            both = self(torch.cat([x_t, x_t]), torch.cat([t, t]), torch.cat([category, any_row]))
+            conditional, unconditional = both.chunk(2)
+            output = unconditional + guidance * (conditional - unconditional)
+        return clean_and_noise(self.config.prediction, output, x_t, ab, self.token_rms)
 
     def category_tensor(self, category: str | None, n: int) -> torch.Tensor | None:
         """(n,) int64 embedding rows for ``category`` (None -> None: "any category")."""

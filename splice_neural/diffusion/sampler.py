@@ -75,6 +75,7 @@ def ddim_sample(
     known: Known | None = None,
     resample: int = 1,
     category: torch.Tensor | None = None,
+    guidance: float = 1.0,
 ) -> torch.Tensor:
     """Denoise ``x_t`` from step ``t_start`` to clean tokens.
 
@@ -88,6 +89,8 @@ def ddim_sample(
         known: entries to keep (RePaint replacement at every step).
         resample: RePaint repeats per step (1 = none): after a step, jump back up and redo it.
         category: (B,) int64 category embedding rows (None: "any category").
+        guidance: classifier-free guidance scale for ``category`` (1: none; see
+            :meth:`DiffusionModel.predict`); each step then runs the denoiser twice.
     Returns:
         (B, P, D) float32 clean tokens.
     """
@@ -108,7 +111,11 @@ def ddim_sample(
             for repeat in range(resample):
                 if known is not None:
                     x = known.impose(x, tau, model, generator)
-                x0_hat, eps = model.predict(x, torch.full((x.shape[0],), tau, dtype=torch.long), category)
+                steps_now = torch.full((x.shape[0],), tau, dtype=torch.long)
+                if guidance == 1.0:  # the plain call, which any predict(x, t, category) takes
+                    x0_hat, eps = model.predict(x, steps_now, category)
+                else:
+                    x0_hat, eps = model.predict(x, steps_now, category, guidance)
                 sigma = eta * ((1.0 - ab_prev) / (1.0 - ab_t) * (1.0 - ab_t / ab_prev)) ** 0.5
                 direction = max(1.0 - ab_prev - sigma**2, 0.0) ** 0.5 * eps
                 x_prev = ab_prev**0.5 * x0_hat + direction

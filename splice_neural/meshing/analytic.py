@@ -137,9 +137,7 @@ def chair_field(
     for x in (-0.27, 0.27):
         parts.append(Box(center=(x, 0.24, -0.27), half_extents=(0.025, 0.21, 0.02)))
     for y in np.linspace(0.12, 0.40, n_slats):
-        parts.append(
-            Box(center=(0.0, float(y), -0.27), half_extents=(0.25, 0.025, slat_thickness / 2))
-        )
+        parts.append(Box(center=(0.0, float(y), -0.27), half_extents=(0.25, 0.025, slat_thickness / 2)))
     return UnionField(parts=parts, width=width)
 
 

@@ -40,9 +40,7 @@ def _glb_bytes(mesh: trimesh.Trimesh) -> bytes:
 
 
 def _obj_bytes(mesh: trimesh.Trimesh) -> bytes:
-    text = mesh.export(
-        file_type="obj", include_color=True, include_normals=False, include_texture=False
-    )
+    text = mesh.export(file_type="obj", include_color=True, include_normals=False, include_texture=False)
     return text.encode("utf-8") if isinstance(text, str) else text
 
 

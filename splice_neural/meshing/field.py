@@ -56,9 +56,7 @@ def _check_output(logits: object, weights: object, n: int) -> tuple[np.ndarray, 
         return out, None
     w = np.asarray(weights, dtype=np.float32)
     if w.ndim != 2 or w.shape[0] != n or w.shape[1] < 1:
-        raise InvalidValueError(
-            f"field returned part weights of shape {w.shape}, expected ({n}, P)"
-        )
+        raise InvalidValueError(f"field returned part weights of shape {w.shape}, expected ({n}, P)")
     return out, w
 
 

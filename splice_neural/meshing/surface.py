@@ -30,9 +30,7 @@ def extract_surface(grid: GridLogits, level: float = 0.0) -> trimesh.Trimesh:
     """
     volume = grid.volume
     if volume.size == 0 or float(volume.max()) < level:
-        return trimesh.Trimesh(
-            vertices=np.zeros((0, 3)), faces=np.zeros((0, 3), dtype=np.int64), process=False
-        )
+        return trimesh.Trimesh(vertices=np.zeros((0, 3)), faces=np.zeros((0, 3), dtype=np.int64), process=False)
     padded = np.pad(volume, 1, mode="constant", constant_values=np.float32(level - _PAD_DEPTH))
     spacing = grid.spec.spacing
     verts, faces, _normals, _values = measure.marching_cubes(

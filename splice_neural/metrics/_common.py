@@ -45,9 +45,7 @@ def as_vertices_faces(mesh: Any) -> tuple[np.ndarray, np.ndarray]:
         try:
             vertices, faces = mesh
         except (TypeError, ValueError) as exc:
-            raise TypeError(
-                "mesh must be a trimesh.Trimesh or a (vertices, faces) pair"
-            ) from exc
+            raise TypeError("mesh must be a trimesh.Trimesh or a (vertices, faces) pair") from exc
     v = as_points(vertices, "vertices")
     f = np.ascontiguousarray(faces, dtype=np.int64)
     if f.ndim != 2 or f.shape[1] != 3:

@@ -24,9 +24,7 @@ from splice_neural.metrics.chamfer import nearest_distances
 ACCURACY_PERCENTILE = 90.0
 
 
-def accuracy(
-    pred: np.ndarray, gt: np.ndarray, percentile: float = ACCURACY_PERCENTILE
-) -> float:
+def accuracy(pred: np.ndarray, gt: np.ndarray, percentile: float = ACCURACY_PERCENTILE) -> float:
     """Raw accuracy: ``percentile``-th percentile of pred→gt nearest distances.
 
     Args:
@@ -40,8 +38,6 @@ def accuracy(
     return float(np.percentile(nearest_distances(pred, gt), percentile))
 
 
-def accuracy_x1000(
-    pred: np.ndarray, gt: np.ndarray, percentile: float = ACCURACY_PERCENTILE
-) -> float:
+def accuracy_x1000(pred: np.ndarray, gt: np.ndarray, percentile: float = ACCURACY_PERCENTILE) -> float:
     """Reported accuracy: ``1000 × accuracy(pred, gt, percentile)``."""
     return REPORT_SCALE * accuracy(pred, gt, percentile)

@@ -42,9 +42,7 @@ def subsample(points: np.ndarray, n_points: int, rng: np.random.Generator) -> np
     return p[idx]
 
 
-def emd(
-    a: np.ndarray, b: np.ndarray, n_points: int | None = EMD_POINTS, seed: int = 0
-) -> float:
+def emd(a: np.ndarray, b: np.ndarray, n_points: int | None = EMD_POINTS, seed: int = 0) -> float:
     """Raw EMD: mean Euclidean distance under the optimal one-to-one matching.
 
     Args:
@@ -60,9 +58,7 @@ def emd(
     pa, pb = as_points(a, "a"), as_points(b, "b")
     if n_points is None:
         if pa.shape[0] != pb.shape[0]:
-            raise InvalidValueError(
-                f"EMD needs equal-size sets, got {pa.shape[0]} and {pb.shape[0]}"
-            )
+            raise InvalidValueError(f"EMD needs equal-size sets, got {pa.shape[0]} and {pb.shape[0]}")
     else:
         rng = np.random.default_rng(seed)
         pa = subsample(pa, n_points, rng)
@@ -72,8 +68,6 @@ def emd(
     return float(cost[rows, cols].mean())
 
 
-def emd_x1000(
-    a: np.ndarray, b: np.ndarray, n_points: int | None = EMD_POINTS, seed: int = 0
-) -> float:
+def emd_x1000(a: np.ndarray, b: np.ndarray, n_points: int | None = EMD_POINTS, seed: int = 0) -> float:
     """Reported EMD: ``1000 × emd(a, b, n_points, seed)``."""
     return REPORT_SCALE * emd(a, b, n_points, seed)

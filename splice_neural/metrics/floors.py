@@ -94,6 +94,4 @@ def voxel_floor(
         ``{"cd", "emd", "acc"}`` ×1000, as :func:`compare_meshes` (output = re-mesh).
     """
     remeshed = voxel_remesh(gt, resolution)
-    return compare_meshes(
-        remeshed, gt, n_points=n_points, n_emd=n_emd, align=align, seed=seed
-    )
+    return compare_meshes(remeshed, gt, n_points=n_points, n_emd=n_emd, align=align, seed=seed)

@@ -69,8 +69,7 @@ def grid_points(bounds: Any, resolution: int = IOU_RESOLUTION) -> np.ndarray:
         raise InvalidValueError(f"bounds must be (2, 3) with max > min on every axis, got {b}")
     if resolution < 1:
         raise InvalidValueError("resolution must be >= 1")
-    axes = [b[0, d] + (np.arange(resolution) + 0.5) * (b[1, d] - b[0, d]) / resolution
-            for d in range(3)]
+    axes = [b[0, d] + (np.arange(resolution) + 0.5) * (b[1, d] - b[0, d]) / resolution for d in range(3)]
     mesh = np.meshgrid(*axes, indexing="ij")
     return np.stack([m.ravel() for m in mesh], axis=1)
 
@@ -100,12 +99,8 @@ def occupancy_grid(
         chunk = pts[start : start + chunk_size]
         values = np.asarray(fn(chunk)).reshape(-1)
         if values.shape[0] != chunk.shape[0]:
-            raise InvalidValueError(
-                f"occupancy function returned {values.shape[0]} values for {chunk.shape[0]} points"
-            )
-        out[start : start + chunk.shape[0]] = (
-            values if values.dtype == np.bool_ else values >= threshold
-        )
+            raise InvalidValueError(f"occupancy function returned {values.shape[0]} values for {chunk.shape[0]} points")
+        out[start : start + chunk.shape[0]] = values if values.dtype == np.bool_ else values >= threshold
     return out.reshape(resolution, resolution, resolution)
 
 
@@ -181,18 +176,14 @@ def leakage(decoded_before: np.ndarray, decoded_after: np.ndarray, region: np.nd
     Returns:
         float >= 0, or ``nan`` when ``|A ∩ M| = 0`` (undefined: nothing to leak from).
     """
-    a, b, m = _check_same_shape(
-        decoded_before=decoded_before, decoded_after=decoded_after, region=region
-    )
+    a, b, m = _check_same_shape(decoded_before=decoded_before, decoded_after=decoded_after, region=region)
     denom = int(np.count_nonzero(a & m))
     if denom == 0:
         return float("nan")
     return int(np.count_nonzero((a ^ b) & m)) / denom
 
 
-def ghost_fraction(
-    decoded_after: np.ndarray, edited_gt_before: np.ndarray, final_gt: np.ndarray
-) -> float:
+def ghost_fraction(decoded_after: np.ndarray, edited_gt_before: np.ndarray, final_gt: np.ndarray) -> float:
     """Fraction of an edited part's vacated volume that is still decoded as occupied.
 
     ``ghost = |B ∩ R| / |R|``,  with  ``R = E0 \\ F``
@@ -209,9 +200,7 @@ def ghost_fraction(
     Returns:
         float in [0, 1], or ``nan`` when ``|R| = 0`` (the edit vacated nothing).
     """
-    b, e0, f = _check_same_shape(
-        decoded_after=decoded_after, edited_gt_before=edited_gt_before, final_gt=final_gt
-    )
+    b, e0, f = _check_same_shape(decoded_after=decoded_after, edited_gt_before=edited_gt_before, final_gt=final_gt)
     vacated = e0 & ~f
     denom = int(np.count_nonzero(vacated))
     if denom == 0:

@@ -64,9 +64,7 @@ def sample_surface_with_faces(
     return points, face_index
 
 
-def sample_surface(
-    mesh: MeshLike, n_points: int, seed: int | np.random.Generator = 0
-) -> np.ndarray:
+def sample_surface(mesh: MeshLike, n_points: int, seed: int | np.random.Generator = 0) -> np.ndarray:
     """Area-weighted uniform surface samples; see :func:`sample_surface_with_faces`.
 
     Returns:

@@ -34,25 +34,19 @@ def _fragments(
     a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
 
     def edge(p: np.ndarray, q: np.ndarray) -> np.ndarray:
-        return (q[:, None, 0] - p[:, None, 0]) * (cy - p[:, None, 1]) - (
-            q[:, None, 1] - p[:, None, 1]
-        ) * (cx - p[:, None, 0])
+        return (q[:, None, 0] - p[:, None, 0]) * (cy - p[:, None, 1]) - (q[:, None, 1] - p[:, None, 1]) * (
+            cx - p[:, None, 0]
+        )
 
     area = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
     w0, w1, w2 = edge(b, c) / area[:, None], edge(c, a) / area[:, None], edge(a, b) / area[:, None]
     inside = (w0 >= 0) & (w1 >= 0) & (w2 >= 0) & (px <= hi[:, 0, None]) & (py <= hi[:, 1, None])
     row, col = np.nonzero(inside)
-    inv = (
-        w0[row, col] * inv_depth[row, 0]
-        + w1[row, col] * inv_depth[row, 1]
-        + w2[row, col] * inv_depth[row, 2]
-    )
+    inv = w0[row, col] * inv_depth[row, 0] + w1[row, col] * inv_depth[row, 1] + w2[row, col] * inv_depth[row, 2]
     return row, px[row, col], py[row, col], inv
 
 
-def rasterize(
-    xy: np.ndarray, depth: np.ndarray, faces: np.ndarray, width: int, height: int
-) -> np.ndarray:
+def rasterize(xy: np.ndarray, depth: np.ndarray, faces: np.ndarray, width: int, height: int) -> np.ndarray:
     """Which face is visible at each pixel.
 
     Args:
@@ -76,9 +70,9 @@ def rasterize(
     lo = np.maximum(lo, 0)
     hi = np.minimum(hi, [width - 1, height - 1])
     extent = hi - lo + 1
-    area = (tri[:, 1, 0] - tri[:, 0, 0]) * (tri[:, 2, 1] - tri[:, 0, 1]) - (
-        tri[:, 1, 1] - tri[:, 0, 1]
-    ) * (tri[:, 2, 0] - tri[:, 0, 0])
+    area = (tri[:, 1, 0] - tri[:, 0, 0]) * (tri[:, 2, 1] - tri[:, 0, 1]) - (tri[:, 1, 1] - tri[:, 0, 1]) * (
+        tri[:, 2, 0] - tri[:, 0, 0]
+    )
     keep = np.all(z > 0, axis=1) & np.all(extent > 0, axis=1) & (np.abs(area) > 1e-12)
     ids = np.flatnonzero(keep)
     side = extent[ids].max(axis=1) if ids.size else np.zeros(0, dtype=np.int64)

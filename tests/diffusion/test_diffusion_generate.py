@@ -5,6 +5,7 @@ from splice_core.errors import InvalidValueError
 from splice_core.geometry import is_rotation_matrix
 from splice_core.shape import PartShape
 from splice_neural.diffusion import complete_shapes, generate_shapes, generate_with_structure
+from tests.diffusion.diffusion_helpers import random_tiny_model
 
 
 def _assert_valid(shape, max_parts):
@@ -44,3 +45,17 @@ def test_structure_generation_keeps_poses_and_labels(model, chairs):
         assert after.g == before.g
         assert not np.array_equal(after.z, before.z)
     _assert_valid(result, model.config.max_parts)
+
+
+def test_guidance_is_deterministic_changes_samples_and_is_checked():
+    model = random_tiny_model(categories=("chair", "table"))
+    plain = generate_shapes(model, n=2, seed=3, steps=4, category="chair", guidance=1.0)
+    guided = generate_shapes(model, n=2, seed=3, steps=4, category="chair", guidance=2.0)
+    assert guided == generate_shapes(model, n=2, seed=3, steps=4, category="chair", guidance=2.0)
+    assert guided != plain
+    # without a category there is nothing to guide towards
+    unguided = generate_shapes(model, n=2, seed=3, steps=4, guidance=1.0)
+    assert generate_shapes(model, n=2, seed=3, steps=4, guidance=2.0) == unguided
+    for bad in (0.0, -1.0, float("nan")):
+        with pytest.raises(InvalidValueError, match="guidance"):
+            generate_shapes(model, n=1, seed=0, steps=2, category="chair", guidance=bad)

@@ -191,7 +191,16 @@ def test_unconditional_evaluation_is_in_range_and_deterministic(real) -> None:
     again = evaluate_diffusion(model, ShapeDecoder(GaussianBoxBackend(), TINY.resolution), test, train, TINY)
     assert _without_timings(first) == _without_timings(again)
     text = markdown_section(first)
-    for target in (">= 0.8", ">= 0.9", "<= 1.5", ">= 0.5", "3 of 4", "1-NNA-CD", "| refine (centres held, the default) t=100", "| free refine"):
+    for target in (
+        ">= 0.8",
+        ">= 0.9",
+        "<= 1.5",
+        ">= 0.5",
+        "3 of 4",
+        "1-NNA-CD",
+        "| refine (centres held, the default) t=100",
+        "| free refine",
+    ):
         assert target in text
 
 
