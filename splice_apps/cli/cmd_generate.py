@@ -89,12 +89,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         action="store_true",
         help="condition on the shapes' categories (their 'category' metadata); generate with --category",
     )
-    train.add_argument(
-        "--pair-bias",
-        action="store_true",
-        help="attention biases from the parts' relative positions (DiffusionConfig.pair_bias); with --init, "
-        "adds them to the checkpoint's network, starting at zero",
-    )
     train.add_argument("--batch-size", type=int, help="override DiffusionTrainConfig.batch_size")
     train.add_argument("--lr", type=float, help="override DiffusionTrainConfig.learning_rate")
     train.add_argument("--threads", type=int, help="torch threads for training")
@@ -227,8 +221,6 @@ def run_train(args: argparse.Namespace) -> int:
         from splice_neural.diffusion.checkpoint import read_diffusion_config
 
         model_fields = read_diffusion_config(args.init)[0].to_dict()
-    if args.pair_bias:
-        model_fields["pair_bias"] = True
     elif args.conditioned:
         model_fields["categories"] = list(shape_categories(shapes))
         if not model_fields["categories"]:

@@ -74,11 +74,7 @@ class DiffusionConfig:
     """Sinusoidal frequencies of the timestep embedding (its size is twice this)."""
     dropout: float = attrs.field(default=0.0, validator=[v.ge(0.0), v.lt(1.0)])
     """Dropout in attention and feed-forward layers during training."""
-    pair_bias: bool = attrs.field(default=False)
-    """Add a bias to every attention score between two parts, computed by a small MLP
-    from their noisy centres' offset, its length and the noise level (zero-initialised,
-    so a model extended with it starts as the one it came from). Without it, attention
-    has to find parts' relative positions through dot products of their tokens."""
+
     categories: tuple[str, ...] = attrs.field(default=(), converter=tuple)
     """Shape categories the denoiser can be conditioned on (e.g. ``chair``); empty for an
     unconditional model. A learned embedding per category (plus one for "any") is added

@@ -15,7 +15,6 @@ import torch.nn.functional as F
 from torch import nn
 
 from splice_neural.diffusion.config import DiffusionConfig
-from splice_neural.diffusion.rescale import token_layout
 
 
 def timestep_features(t: torch.Tensor, frequencies: int, max_period: float = 10000.0) -> torch.Tensor:
@@ -52,11 +51,10 @@ class SetAttention(nn.Module):
         self.qkv = nn.Linear(width, 3 * width)
         self.out = nn.Linear(width, width)
 
-    def forward(self, x: torch.Tensor, bias: torch.Tensor | None = None) -> torch.Tensor:
-        """x (B, P, W), bias (B, heads, P, P) added to the scores or None -> (B, P, W)."""
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
         batch, parts, width = x.shape
         q, k, v = self.qkv(x).reshape(batch, parts, 3, self.heads, width // self.heads).permute(2, 0, 3, 1, 4)
-        y = F.scaled_dot_product_attention(q, k, v, attn_mask=bias, dropout_p=self.dropout if self.training else 0.0)
+        y = F.scaled_dot_product_attention(q, k, v, dropout_p=self.dropout if self.training else 0.0)
         return self.out(y.transpose(1, 2).reshape(batch, parts, width))
 
 
@@ -81,35 +79,10 @@ class DenoiserBlock(nn.Module):
         nn.init.zeros_(self.modulation[1].weight)
         nn.init.zeros_(self.modulation[1].bias)
 
-    def forward(self, x: torch.Tensor, c: torch.Tensor, bias: torch.Tensor | None = None) -> torch.Tensor:
+    def forward(self, x: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
         shift_a, scale_a, gate_a, shift_f, scale_f, gate_f = self.modulation(c).chunk(6, dim=-1)
-        x = x + gate_a[:, None, :] * self.attention(_modulate(self.norm_attention(x), shift_a, scale_a), bias)
+        x = x + gate_a[:, None, :] * self.attention(_modulate(self.norm_attention(x), shift_a, scale_a))
         return x + gate_f[:, None, :] * self.ffn(_modulate(self.norm_ffn(x), shift_f, scale_f))
-
-
-class PairBias(nn.Module):
-    """Attention biases from part pairs' relative positions (``DiffusionConfig.pair_bias``).
-
-    ``forward(x (B, P, D) tokens as the network sees them, t (B,)) -> (layers, B, heads, P, P)``:
-    an MLP of each pair's centre offset ``c_j - c_i`` (token units), its length and
-    ``t / T``. The last layer starts at zero, so the biases do too.
-    """
-
-    def __init__(self, center: slice, steps: int, layers: int, heads: int, hidden: int = 64) -> None:
-        super().__init__()
-        self.center, self.steps, self.layers, self.heads = center, float(steps), layers, heads
-        self.mlp = nn.Sequential(nn.Linear(5, hidden), nn.SiLU(), nn.Linear(hidden, layers * heads))
-        nn.init.zeros_(self.mlp[2].weight)
-        nn.init.zeros_(self.mlp[2].bias)
-
-    def forward(self, x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
-        centres = x[..., self.center]
-        offset = centres[:, None, :, :] - centres[:, :, None, :]  # (B, P, P, 3): row i, column j
-        length = offset.norm(dim=-1, keepdim=True)
-        level = (t.to(x.dtype) / self.steps)[:, None, None, None].expand_as(length)
-        out = self.mlp(torch.cat([offset, length, level], dim=-1))  # (B, P, P, layers * heads)
-        batch, parts = x.shape[:2]
-        return out.reshape(batch, parts, parts, self.layers, self.heads).permute(3, 0, 4, 1, 2)
 
 
 class PartSetDenoiser(nn.Module):
@@ -133,10 +106,6 @@ class PartSetDenoiser(nn.Module):
         self.blocks = nn.ModuleList(
             DenoiserBlock(width, config.heads, config.ffn_multiplier, config.dropout) for _ in range(config.layers)
         )
-        self.pair_bias = None
-        if config.pair_bias:
-            center = token_layout(config.latent_dim)["center"]
-            self.pair_bias = PairBias(center, config.train_steps, config.layers, config.heads)
         self.norm_out = nn.LayerNorm(width, elementwise_affine=False)
         self.modulation_out = nn.Sequential(nn.SiLU(), nn.Linear(width, 2 * width))
         self.token_out = nn.Linear(width, dim)
@@ -153,8 +122,7 @@ class PartSetDenoiser(nn.Module):
                 category = torch.full_like(t, self.category.num_embeddings - 1)
             c = c + self.category(category)
         h = self.token_in(x)
-        biases = self.pair_bias(x, t) if self.pair_bias is not None else None
-        for index, block in enumerate(self.blocks):
-            h = block(h, c, None if biases is None else biases[index])
+        for block in self.blocks:
+            h = block(h, c)
         shift, scale = self.modulation_out(c).chunk(2, dim=-1)
         return self.token_out(_modulate(self.norm_out(h), shift, scale))

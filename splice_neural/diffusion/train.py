@@ -266,14 +266,10 @@ def train_diffusion(
         init_from = None  # as in the autoencoder's training, a run to resume wins over init
     if init_from is not None:
         source_config, metadata = read_diffusion_config(init_from)
-        # The one architecture change a fine-tune may make: add the (zero-initialised) pair bias.
-        extend = config.pair_bias and not source_config.pair_bias
-        mismatch = _config_mismatch(attrs.evolve(config, pair_bias=source_config.pair_bias), source_config)
-        if source_config.pair_bias and not config.pair_bias:
-            mismatch = ["pair_bias"]
+        mismatch = _config_mismatch(config, source_config)
         if mismatch:
             raise InvalidValueError(f"train_diffusion: {init_from} has a different config ({mismatch})")
-        config = attrs.evolve(source_config, pair_bias=True) if extend else source_config
+        config = source_config
         initial = _float_state(load_diffusion(init_from))
         source_facts = {key: metadata[key] for key in ("step", "elapsed_s") if key in metadata}
     elif resumed:
@@ -304,9 +300,7 @@ def train_diffusion(
         generator.set_state(state.generator)
         step, elapsed_before = state.step, state.elapsed_s
     if initial is not None:
-        missing, unexpected = model.load_state_dict(initial, strict=False)
-        if unexpected or any(not key.startswith("denoiser.pair_bias.") for key in missing):
-            raise InvalidValueError(f"train_diffusion: {init_from}: weights do not fit ({missing + unexpected})")
+        model.load_state_dict(initial)
     ema = state.ema if state is not None else _float_state(model)
     model.train()
 
