@@ -49,6 +49,11 @@ def test_conditioned_training_and_generation_by_category(tmp_path, chairs):
     out = tmp_path / "table.shape.npz"
     assert _run(["generate", "--checkpoint", str(ckpt), "--out", str(out), "--steps", "3", "--category", "table"]) == 0
     assert load_shape(out).metadata["category"] == "table"
+    unguided = tmp_path / "plain.shape.npz"
+    plain = ["generate", "--checkpoint", str(ckpt), "--out", str(unguided), "--steps", "3", "--category", "table"]
+    assert _run([*plain, "--guidance", "1"]) == 0  # the guided default is tested on a random model
+    with pytest.raises(InvalidValueError, match="guidance"):
+        _run([*plain, "--guidance", "0"])
     with pytest.raises(InvalidValueError, match="unknown category 'lamp'"):
         _run(["generate", "--checkpoint", str(ckpt), "--out", str(out), "--category", "lamp"])
     bare = save_shape_set([attrs.evolve(c, metadata={}) for c in chairs], tmp_path / "bare.npz")
