@@ -22,3 +22,8 @@ COMPLETION_RESAMPLE = 5
 #: of the area) was 0.76 with 1, 0.81 with 1.5 and 0.82 with 2; 3 was worse (0.79 on
 #: seed 0: chairs grow stray parts). Each step runs the denoiser twice.
 GENERATION_GUIDANCE = 2.0
+
+#: The same for completion, towards the completed shape's ``category``. On the 9 real test
+#: chairs kept to seat and back (4 tries each): tries adding a part below the seat 28 of
+#: 36 with 1 and 30 with 2; parts added per try 7.3 and 9.2.
+COMPLETION_GUIDANCE = 2.0

@@ -16,7 +16,7 @@ from splice_core.errors import InvalidValueError
 from splice_core.params import parse_value
 from splice_core.shape import PartShape
 from splice_neural.bundled import DEFAULT_DIFFUSION_DIR
-from splice_neural.diffusion_defaults import COMPLETION_RESAMPLE, GENERATION_GUIDANCE
+from splice_neural.diffusion_defaults import COMPLETION_GUIDANCE, COMPLETION_RESAMPLE, GENERATION_GUIDANCE
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -37,8 +37,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     gen.add_argument(
         "--guidance",
         type=float,
-        default=GENERATION_GUIDANCE,
-        help=f"with --category: classifier-free guidance scale (default {GENERATION_GUIDANCE}; 1 = none)",
+        default=None,
+        help=f"classifier-free guidance towards the category (--category, or the completed shape's): default "
+        f"{GENERATION_GUIDANCE} for random shapes, {COMPLETION_GUIDANCE} for --complete; 1 = none",
     )
     gen.add_argument(
         "--category", help="random shapes of this category (e.g. chair; a category-conditioned checkpoint)"
@@ -124,6 +125,8 @@ def run_generate(args: argparse.Namespace) -> int:
         raise InvalidValueError(f"--n must be >= 1, got {args.n}")
     if args.keep is not None and args.complete is None:
         raise InvalidValueError("--keep needs --complete SHAPE")
+    if args.guidance is not None and args.structure is not None:
+        raise InvalidValueError("--guidance is for random shapes and --complete (--structure keeps the poses)")
     if args.category is not None and (args.complete is not None or args.structure is not None):
         raise InvalidValueError("--category is for random shapes (completion uses the shape's own category)")
     model = _load_model(args.checkpoint)
@@ -131,7 +134,15 @@ def run_generate(args: argparse.Namespace) -> int:
         shape = load_shape(args.complete)
         keep = None if args.keep is None else select_parts(shape, normalize_selector(parse_value(args.keep)))
         shapes = complete_shapes(
-            model, shape, keep=keep, n=args.n, seed=args.seed, steps=args.steps, eta=args.eta, resample=args.resample
+            model,
+            shape,
+            keep=keep,
+            n=args.n,
+            seed=args.seed,
+            steps=args.steps,
+            eta=args.eta,
+            resample=args.resample,
+            guidance=COMPLETION_GUIDANCE if args.guidance is None else args.guidance,
         )
     elif args.structure is not None:
         shape = load_shape(args.structure)
@@ -144,7 +155,7 @@ def run_generate(args: argparse.Namespace) -> int:
             steps=args.steps,
             eta=args.eta,
             category=args.category,
-            guidance=args.guidance,
+            guidance=GENERATION_GUIDANCE if args.guidance is None else args.guidance,
         )
     for index, shape in enumerate(shapes):
         path = save_shape(shape, numbered_path(args.out, index, len(shapes)))

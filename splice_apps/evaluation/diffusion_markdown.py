@@ -203,8 +203,9 @@ def markdown_section(results: dict[str, Any], picture: str | None = None, headin
         f"Diffusion model {results.get('source') or '(unnamed)'}: prediction `{model.get('prediction', '?')}`, "
         f"categories {categories}; decoded at {results.get('resolution', '?')}³; "
         f"{results.get('real_test_shapes', '?')} real test and {results.get('real_train_shapes', '?')} real train "
-        f"shapes; seed {results.get('config', {}).get('seed', '?')}; generation guidance "
-        f"{results.get('config', {}).get('generation_guidance', 1.0)} (1 = none).",
+        f"shapes; seed {results.get('config', {}).get('seed', '?')}; guidance of generation "
+        f"{results.get('config', {}).get('generation_guidance', 1.0)} and of completion "
+        f"{results.get('config', {}).get('completion_guidance', 1.0)} (1 = none).",
         "",
     ]
     lines += _targets(results)

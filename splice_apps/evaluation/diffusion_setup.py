@@ -18,7 +18,7 @@ import numpy as np
 
 from splice_core.shape import PartShape
 from splice_neural.diffusion import DiffusionModel, complete_shapes, generate_shapes, refine_shape
-from splice_neural.diffusion_defaults import COMPLETION_RESAMPLE, GENERATION_GUIDANCE
+from splice_neural.diffusion_defaults import COMPLETION_GUIDANCE, COMPLETION_RESAMPLE, GENERATION_GUIDANCE
 
 #: Label words of the parts a completion keeps, and of the part legs must lie below.
 KEEP_WORDS = ("seat", "back")
@@ -41,6 +41,7 @@ class DiffusionEvalConfig:
         completion_tries: completions per chair.
         completion_resample: RePaint resampling per completion step (the library's default).
         generation_guidance: classifier-free guidance of generated shapes (the library's default).
+        completion_guidance: the same for completions.
         frame_size: pixel size of one frame of the picture.
     """
 
@@ -55,6 +56,7 @@ class DiffusionEvalConfig:
     completion_tries: int = attrs.field(default=4, validator=attrs.validators.ge(1))
     completion_resample: int = attrs.field(default=COMPLETION_RESAMPLE, validator=attrs.validators.ge(1))
     generation_guidance: float = attrs.field(default=GENERATION_GUIDANCE, validator=attrs.validators.gt(0))
+    completion_guidance: float = attrs.field(default=COMPLETION_GUIDANCE, validator=attrs.validators.gt(0))
     frame_size: int = 160
 
 
@@ -174,4 +176,5 @@ def complete_chair(
         seed=seed,
         steps=config.steps,
         resample=config.completion_resample,
+        guidance=config.completion_guidance,
     )

@@ -34,7 +34,7 @@ from splice_neural.diffusion.model import DiffusionModel
 from splice_neural.diffusion.rescale import token_layout
 from splice_neural.diffusion.sampler import Known, ddim_sample
 from splice_neural.diffusion.tokens import pack_slots, shape_slots
-from splice_neural.diffusion_defaults import COMPLETION_RESAMPLE, GENERATION_GUIDANCE
+from splice_neural.diffusion_defaults import COMPLETION_GUIDANCE, COMPLETION_RESAMPLE, GENERATION_GUIDANCE
 
 #: Metadata key recording how a shape was made.
 GENERATOR_KEY = "generator"
@@ -82,6 +82,11 @@ def _sample(
     )
 
 
+def _check_guidance(guidance: float) -> None:
+    if not guidance > 0:  # also refuses NaN
+        raise InvalidValueError(f"guidance must be a positive number, got {guidance!r}")
+
+
 def _new_parts(slots: list, start: int = 0) -> list[Part]:
     return [Part(z=z, g=g) for z, g, valid in slots[start:] if valid]
 
@@ -115,8 +120,7 @@ def generate_shapes(
     n = _check_n(n)
     flag = token_layout(model.config.latent_dim)["valid"]
     rows = category_rows(model, category, n)
-    if not guidance > 0 or guidance != guidance:
-        raise InvalidValueError(f"guidance must be a positive number, got {guidance!r}")
+    _check_guidance(guidance)
     x = _sample(model, n, seed, steps, eta, known=None, category=rows, guidance=float(guidance))
     metadata = {GENERATOR_KEY: "random", "seed": seed} | ({"category": category} if category else {})
     shapes = []
@@ -139,6 +143,7 @@ def complete_shapes(
     steps: int = 100,
     eta: float = 1.0,
     resample: int = COMPLETION_RESAMPLE,
+    guidance: float = COMPLETION_GUIDANCE,
 ) -> list[PartShape]:
     """Hold some parts of ``shape`` and inpaint the rest of the set.
 
@@ -152,6 +157,8 @@ def complete_shapes(
         eta: DDIM stochasticity (stochastic sampling harmonises inpainting better).
         resample: RePaint resampling jumps per step (1 = none; default
             :data:`COMPLETION_RESAMPLE`).
+        guidance: classifier-free guidance towards the shape's ``category`` (1: none;
+            ignored for a shape without one; default :data:`COMPLETION_GUIDANCE`).
     Returns:
         ``n`` shapes: the held parts first (the same ``Part`` objects, so labels and
         values are untouched), then the generated parts (unlabelled).
@@ -169,7 +176,9 @@ def complete_shapes(
     mask = torch.zeros(n, config.max_parts, config.token_dim, dtype=torch.bool)
     mask[:, : len(held)] = True
     results = []
-    x = _sample(model, n, seed, steps, eta, Known(values, mask), resample, shape_category(model, shape, n))
+    _check_guidance(guidance)
+    category = shape_category(model, shape, n)
+    x = _sample(model, n, seed, steps, eta, Known(values, mask), resample, category, float(guidance))
     for index in range(n):
         slots = decode_tokens(model, x[index])
         metadata = {**shape.metadata, GENERATOR_KEY: "completion", "seed": seed, "index": index}

@@ -54,6 +54,8 @@ def test_conditioned_training_and_generation_by_category(tmp_path, chairs):
     assert _run([*plain, "--guidance", "1"]) == 0  # the guided default is tested on a random model
     with pytest.raises(InvalidValueError, match="guidance"):
         _run([*plain, "--guidance", "0"])
+    with pytest.raises(InvalidValueError, match="--guidance is for"):
+        _run(["generate", "--checkpoint", str(ckpt), "--out", str(out), "--structure", str(out), "--guidance", "2"])
     with pytest.raises(InvalidValueError, match="unknown category 'lamp'"):
         _run(["generate", "--checkpoint", str(ckpt), "--out", str(out), "--category", "lamp"])
     bare = save_shape_set([attrs.evolve(c, metadata={}) for c in chairs], tmp_path / "bare.npz")
