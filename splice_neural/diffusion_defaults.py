@@ -23,7 +23,9 @@ COMPLETION_RESAMPLE = 5
 #: seed 0: chairs grow stray parts). Each step runs the denoiser twice.
 GENERATION_GUIDANCE = 2.0
 
-#: The same for completion, towards the completed shape's ``category``. On the 9 real test
-#: chairs kept to seat and back (4 tries each): tries adding a part below the seat 28 of
-#: 36 with 1 and 30 with 2; parts added per try 7.3 and 9.2.
-COMPLETION_GUIDANCE = 2.0
+#: The same for completion, towards the completed shape's ``category``: 1, none. On the 9
+#: real test chairs kept to seat and back (4 tries each), 2 added a part below the seat in
+#: 30 tries of 36 against 28, but 9.2 parts per try against 7.3, and in the evaluation's
+#: picture partnet_2320 got a scatter of small pieces under its seat where 1 gives four
+#: legs: a count of parts below the seat rewards fragments.
+COMPLETION_GUIDANCE = 1.0
