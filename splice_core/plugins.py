@@ -163,4 +163,3 @@ class PluginRegistry:
             raise UnknownBackendError(
                 f"unknown backend {name!r}; registered backends: {', '.join(sorted(self._backends)) or 'none'}"
             ) from None
-

@@ -78,7 +78,14 @@ def load_session(path: str | os.PathLike[str]) -> tuple[History, dict[str, Any]]
         if not isinstance(extra, dict):
             raise InvalidValueError(f"extra: expected a JSON object, got {type(extra).__name__}")
     except (
-        KeyError, TypeError, IndexError, AttributeError, InvalidValueError, OverflowError, RecursionError, ValueError,
+        KeyError,
+        TypeError,
+        IndexError,
+        AttributeError,
+        InvalidValueError,
+        OverflowError,
+        RecursionError,
+        ValueError,
     ) as error:
         raise ShapeFileError(f"{path}: malformed session data ({type(error).__name__}: {error})") from error
     return history, dict(extra)
