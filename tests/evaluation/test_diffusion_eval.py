@@ -250,3 +250,11 @@ def test_eval_cli_with_a_diffusion_checkpoint(tiny_data, tmp_path, capsys) -> No
     assert results["generation"]["groups"]["all"]["structure"]["shapes"] == 2
     assert (tmp_path / "out" / "diffusion.md").read_text().startswith("## Diffusion")
     assert (tmp_path / "out" / "diffusion.png").stat().st_size > 0
+
+
+def test_the_refine_row_called_default_holds_what_the_refine_op_holds_by_default() -> None:
+    from splice_apps.evaluation.diffusion_setup import DEFAULT_REFINE_HOLD
+    from splice_ops.refine import KEEP_POSITIONS, RefineOp
+
+    assert RefineOp.from_params({}).keep == KEEP_POSITIONS
+    assert DEFAULT_REFINE_HOLD == ("center",)  # keep=positions holds the centres
