@@ -79,7 +79,8 @@ class OnnxRuntimeBackend(TorchBackend):
                 "the onnx backend runs fp32 only (ONNX Runtime's CPU kernels have no bf16 path for this "
                 "network); use --precision fp32, or --backend eager for bf16"
             )
-        super().__init__(model, device="cpu", batch_size=batch_size, precision="fp32")
+        # No call padding: the kernel-per-shape cost it avoids is oneDNN's, not ONNX Runtime's.
+        super().__init__(model, device="cpu", batch_size=batch_size, precision="fp32", call_bucket=None)
         self.threads = int(threads) if threads is not None else torch.get_num_threads()
         embed_graph, decode_graph = export_embed_decode(self.model)
         options = session_options(self.threads)

@@ -25,6 +25,24 @@ PART_CACHE_SIZE = 4096
 CPU_BATCH = 8192
 #: Query points per decoder call on a GPU (big launches amortise their overhead).
 GPU_BATCH = 32768
+#: On a CPU every decoder call is padded to a few sizes (:func:`padded_size`). oneDNN
+#: builds its matmul kernels per input shape and caches them, so a call with a point
+#: count it has not seen costs 7-9 ms more (a 256-point call: 5 ms at a size seen
+#: before, 12-15 ms at a new one), and the sampler and an edit's update make calls of
+#: every size. Padding costs compute too, so small calls round to a power of two and
+#: larger ones to a multiple of this (``benchmarks/call_sizes.py``).
+CALL_BUCKET = 1024
+
+
+def padded_size(count: int, bucket: int | None = CALL_BUCKET) -> int:
+    """``count`` points rounded up to the next power of two up to ``bucket``, to a
+    multiple of ``bucket`` above it (at most 2× and at most ``bucket - 1`` points
+    more); ``count`` itself when ``bucket`` is None."""
+    if not bucket or count <= 0:
+        return count
+    if count <= bucket:
+        return 1 << (count - 1).bit_length()
+    return -(-count // bucket) * bucket
 
 
 def default_batch(device: torch.device) -> int:
@@ -45,6 +63,9 @@ class TorchBackend:
             ``embed``, ``decode`` and, for ``torchscript``, ``embed_decode``).
         device: ``None``/``"auto"`` picks CUDA when present.
         batch_size: query points per decoder call (default :func:`default_batch`).
+        call_bucket: pad decoder calls to :func:`padded_size` with this bucket
+            (``"auto"``: :data:`CALL_BUCKET` on a CPU, none on a GPU; None: no padding).
+            Padding points are decoded and dropped, so results are unchanged.
         precision: ``fp32``, ``bf16`` (the decoder under bf16 autocast: CPU AMX / GPU
             tensor cores; part embeddings stay fp32) or ``auto`` (bf16 only where the
             device has bf16 units and the model's measured sign-flip share allows it, see
@@ -61,10 +82,14 @@ class TorchBackend:
         batch_size: int | None = None,
         precision: str = "fp32",
         autocast_bf16: bool = False,
+        call_bucket: int | str | None = "auto",
     ) -> None:
         self.device = choose_device(device)
         self.model = model.to(self.device).eval()
         self.batch_size = default_batch(self.device) if batch_size is None else int(batch_size)
+        if call_bucket == "auto":
+            call_bucket = CALL_BUCKET if self.device.type == "cpu" else None
+        self.call_bucket = int(call_bucket) if call_bucket else None
         requested = "bf16" if autocast_bf16 else check_precision(precision)
         self.precision = resolve_precision(requested, self.device, model)
         self.autocast_bf16 = self.precision == "bf16"
@@ -125,11 +150,16 @@ class TorchBackend:
         attention = np.zeros((n, embedding.n_parts), np.float32) if with_attention else None
         with torch.inference_mode(), self._autocast():
             for start in range(0, n, self.batch_size):
-                chunk = torch.from_numpy(points[start : start + self.batch_size]).to(self.device)[None]
+                rows = points[start : start + self.batch_size]
+                count = len(rows)
+                padded = padded_size(count, self.call_bucket)
+                if padded > count:  # decoded and dropped: points are independent
+                    rows = np.concatenate([rows, np.zeros((padded - count, 3), np.float32)])
+                chunk = torch.from_numpy(rows).to(self.device)[None]
                 out, att = self._decode_tensors(embedding.h, valid, chunk)
-                logits[start : start + len(chunk[0])] = out[0].float().cpu().numpy()
+                logits[start : start + count] = out[0, :count].float().cpu().numpy()
                 if attention is not None:
-                    attention[start : start + len(chunk[0]), embedding.part_indices] = att[0].float().cpu().numpy()
+                    attention[start : start + count, embedding.part_indices] = att[0, :count].float().cpu().numpy()
         return logits, attention
 
     def field(self, shape: PartShape, with_attention: bool = True) -> FieldFn:

@@ -25,8 +25,16 @@ class TorchScriptBackend(TorchBackend):
         batch_size: int | None = None,
         precision: str = "fp32",
         autocast_bf16: bool = False,
+        call_bucket: int | str | None = "auto",
     ) -> None:
-        super().__init__(model, device=device, batch_size=batch_size, precision=precision, autocast_bf16=autocast_bf16)
+        super().__init__(
+            model,
+            device=device,
+            batch_size=batch_size,
+            precision=precision,
+            autocast_bf16=autocast_bf16,
+            call_bucket=call_bucket,
+        )
         with warnings.catch_warnings():  # torch 2.13 marks jit.script deprecated; it is what we ship
             warnings.simplefilter("ignore", DeprecationWarning)
             self.scripted = torch.jit.script(self.model.embed_decode())

@@ -58,6 +58,31 @@ def test_batching_does_not_change_results(model):
     )
 
 
+def test_padded_sizes_are_few_and_never_smaller():
+    from splice_backends.torch_backend import padded_size
+
+    assert [padded_size(n, 1024) for n in (1, 2, 3, 100, 128, 129, 1024, 1025, 5000, 8192)] == [
+        1, 2, 4, 128, 128, 256, 1024, 2048, 5120, 8192,
+    ]  # fmt: skip
+    assert all(n <= padded_size(n, 1024) <= min(2 * n, n + 1023) for n in range(1, 9000))
+    assert len({padded_size(n, 1024) for n in range(1, 8193)}) == 11 + 7  # 2**0..2**10, then 2048..8192
+    assert padded_size(777, None) == 777
+
+
+@settings(max_examples=10)
+@given(shapes(min_parts=1, max_parts=6), st.integers(1, 1500))
+def test_padding_calls_does_not_change_results(model, shape, count):
+    pts = points(count, seed=count)
+    plain = EagerBackend(model, device="cpu", call_bucket=None)
+    padded = EagerBackend(model, device="cpu", batch_size=1000)  # a padded tail, and whole calls
+    assert padded.call_bucket == 1024 and plain.call_bucket is None
+    a_logits, a_att = plain.occupancy(plain.embed(shape), pts, with_attention=True)
+    b_logits, b_att = padded.occupancy(padded.embed(shape), pts, with_attention=True)
+    assert a_logits.shape == (count,) and a_att.shape == (count, len(shape))
+    np.testing.assert_allclose(b_logits, a_logits, atol=1e-5)
+    np.testing.assert_allclose(b_att, a_att, atol=1e-6)
+
+
 def test_cache_reembeds_only_edited_parts_and_matches_a_fresh_backend(model):
     from tests.strategies import small_chair
 
