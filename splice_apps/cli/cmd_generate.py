@@ -130,33 +130,17 @@ def run_generate(args: argparse.Namespace) -> int:
     if args.category is not None and (args.complete is not None or args.structure is not None):
         raise InvalidValueError("--category is for random shapes (completion uses the shape's own category)")
     model = _load_model(args.checkpoint)
+    sampling = {"n": args.n, "seed": args.seed, "steps": args.steps, "eta": args.eta}
+    # Unset, the library's own defaults apply (guided generation, unguided completion).
+    guided = sampling if args.guidance is None else {**sampling, "guidance": args.guidance}
     if args.complete is not None:
         shape = load_shape(args.complete)
         keep = None if args.keep is None else select_parts(shape, normalize_selector(parse_value(args.keep)))
-        shapes = complete_shapes(
-            model,
-            shape,
-            keep=keep,
-            n=args.n,
-            seed=args.seed,
-            steps=args.steps,
-            eta=args.eta,
-            resample=args.resample,
-            guidance=COMPLETION_GUIDANCE if args.guidance is None else args.guidance,
-        )
+        shapes = complete_shapes(model, shape, keep=keep, resample=args.resample, **guided)
     elif args.structure is not None:
-        shape = load_shape(args.structure)
-        shapes = generate_with_structure(model, shape, n=args.n, seed=args.seed, steps=args.steps, eta=args.eta)
+        shapes = generate_with_structure(model, load_shape(args.structure), **sampling)
     else:
-        shapes = generate_shapes(
-            model,
-            n=args.n,
-            seed=args.seed,
-            steps=args.steps,
-            eta=args.eta,
-            category=args.category,
-            guidance=GENERATION_GUIDANCE if args.guidance is None else args.guidance,
-        )
+        shapes = generate_shapes(model, category=args.category, **guided)
     for index, shape in enumerate(shapes):
         path = save_shape(shape, numbered_path(args.out, index, len(shapes)))
         print(f"{path}  ({shape.n_valid} parts)")

@@ -147,6 +147,12 @@ def test_prepare_records_bad_shapes_as_failed(tmp_path):
     assert manifest["failed"] == [{"key": "real/chair/broken", "error": "broken.obj: face index out of range"}]
 
 
+def _small_prepare(out, *sources: str) -> list[str]:
+    """``splice data prepare`` arguments for ``sources`` into ``out``, at test-sized grids."""
+    grids = ["--voxel-res", "8", "--occ-res", "16", "--n-surface", "256", "--quiet"]
+    return ["data", "prepare", *sources, "--out", str(out), *grids]
+
+
 def test_cli_prepare(tmp_path, real_root, monkeypatch, capsys):
     from splice_apps.cli.cmd_data import register
 
@@ -154,25 +160,7 @@ def test_cli_prepare(tmp_path, real_root, monkeypatch, capsys):
     parser = argparse.ArgumentParser(prog="splice")
     register(parser.add_subparsers(dest="command"))
     out = tmp_path / "cli"
-    args = parser.parse_args(
-        [
-            "data",
-            "prepare",
-            "--real",
-            str(real_root),
-            "--procedural",
-            "1",
-            "--out",
-            str(out),
-            "--voxel-res",
-            "8",
-            "--occ-res",
-            "16",
-            "--n-surface",
-            "256",
-            "--quiet",
-        ]
-    )
+    args = parser.parse_args(_small_prepare(out, "--real", str(real_root), "--procedural", "1"))
     assert args.func(args) == 0
     assert "4 shapes" in capsys.readouterr().out
     assert read_manifest(out)["config"]["occupancy_resolution"] == 16
@@ -218,25 +206,7 @@ def test_cli_procedural_test_split_and_encode(tmp_path, capsys):
     parser = argparse.ArgumentParser(prog="splice")
     register(parser.add_subparsers(dest="command"))
     out = tmp_path / "ds"
-    args = parser.parse_args(
-        [
-            "data",
-            "prepare",
-            "--procedural",
-            "1",
-            "--procedural-test",
-            "1",
-            "--out",
-            str(out),
-            "--voxel-res",
-            "8",
-            "--occ-res",
-            "16",
-            "--n-surface",
-            "256",
-            "--quiet",
-        ]
-    )
+    args = parser.parse_args(_small_prepare(out, "--procedural", "1", "--procedural-test", "1"))
     assert args.func(args) == 0
     shapes = read_manifest(out)["shapes"]
     test_keys = {e["key"] for e in shapes if e["split"] == "test"}

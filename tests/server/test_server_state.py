@@ -189,23 +189,7 @@ def test_decoding_does_not_block_editing(make_state):
 
 
 def test_a_tiny_random_model_decodes_and_reembeds_only_the_edited_part(make_state):
-    import torch
-
-    torch.manual_seed(0)
-    config = ModelConfig(
-        voxel_resolution=8,
-        latent_dim=4,
-        encoder_feature_dim=16,
-        pose_feature_dim=16,
-        mixer_hidden_dim=16,
-        embed_dim=16,
-        width=16,
-        heads=4,
-        cross_attention_layers=2,
-        point_frequencies=3,
-        pose_frequencies=2,
-    )
-    backend = EagerBackend(SpliceModel(config).eval(), device="cpu")
+    backend = _tiny_backend(latent_dim=4)
     state = make_state(shape=geometric_chair(dim_z=4), backend=backend, resolution=16)
     state.mesh()
     assert backend.embedded_parts == 6
@@ -225,13 +209,14 @@ def test_resolution_is_checked(make_state):
     assert make_state(resolution=48, method="dense").resolution == 48
 
 
-def _tiny_backend():
+def _tiny_backend(latent_dim: int = 8):
+    """An eager backend on a seeded random network of test size."""
     import torch
 
     torch.manual_seed(0)
     config = ModelConfig(
         voxel_resolution=8,
-        latent_dim=8,
+        latent_dim=latent_dim,
         encoder_feature_dim=16,
         pose_feature_dim=16,
         mixer_hidden_dim=16,
