@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import torch
@@ -64,13 +65,34 @@ def device_has_bf16_units(device: torch.device) -> bool:
     return device.type == "cpu" and cpu_has_bf16_units()
 
 
+def bf16_where_native(wanted: bool, device: torch.device) -> bool:
+    """``wanted`` where ``device`` has native bf16 matrix units, else False.
+
+    For the paths that default to bf16 for speed (fitting, evaluation): on a CPU
+    without AMX or AVX-512-BF16 torch emulates bf16 matmuls, and they run far slower
+    than fp32 (an AVX2 EPYC: 0.3 against 84 GFLOP/s; the shipped decoder 6k against
+    45-70k points/s; a 10 s import fit 2 steps against 43).
+    """
+    return bool(wanted) and device_has_bf16_units(device)
+
+
 def resolve_precision(requested: str, device: torch.device, model: object) -> str:
     """``"fp32"`` or ``"bf16"`` for a torch backend on ``device`` around ``model``.
 
     ``auto`` reads the model's measured sign-flip share from its ``bf16_sign_flip_rate``
     attribute (set by :func:`splice_neural.decoding.load_model` for measured
-    checkpoints; absent or None means unmeasured, so fp32).
+    checkpoints; absent or None means unmeasured, so fp32). An explicit ``bf16`` is
+    honoured everywhere, with a warning on a device without bf16 units (see
+    :func:`bf16_where_native`).
     """
     rate = getattr(model, "bf16_sign_flip_rate", None)
-    hardware = device_has_bf16_units(device) if requested == "auto" else False
+    hardware = device_has_bf16_units(device) if requested in ("auto", "bf16") else False
+    if requested == "bf16" and not hardware:
+        warnings.warn(
+            f"precision bf16 was asked for, but this {device.type.upper()} has no bf16 matrix units "
+            "(AMX or AVX-512-BF16 on a CPU): bf16 is emulated and runs about 10x slower than fp32 here; "
+            "use --precision auto or fp32",
+            RuntimeWarning,
+            stacklevel=3,
+        )
     return choose_precision(requested, hardware, rate)

@@ -33,6 +33,7 @@ import numpy as np
 import torch
 from attrs import validators as v
 
+from splice_backends.hardware import bf16_where_native
 from splice_core.errors import InvalidValueError
 from splice_core.gaussian import Gaussian
 from splice_core.geometry import PACKED_LAYOUT
@@ -133,7 +134,10 @@ class FitConfig:
             two or three 64³ meshes after the budget, a second or two on a 19-part
             chair); ``"loss"`` the occupancy loss on a batch of points the optimiser
             never saw (all fitted codes or none).
-        bf16: run the network under bf16 autocast (fast on CPUs with AMX / AVX512-BF16).
+        bf16: run the network under bf16 autocast where the device has bf16 matrix
+            units (AMX / AVX-512-BF16, CUDA); fp32 elsewhere, where emulated bf16 is
+            about 10× slower (on an AVX2 CPU a 10 s fit of partnet_2320 made 2 steps in
+            bf16 against 43 in fp32). ``fit_precision`` in the metadata says which ran.
         seed: seeds the point pool.
     """
 
@@ -225,6 +229,7 @@ def fit_shape(
         )
     surface = config.targets == "surface" or (config.targets == "auto" and has_distances)
     device = next(model.parameters()).device
+    bf16 = bf16_where_native(config.bf16, device)
     z0, g0, valid = shape.to_padded()
     z0 = torch.as_tensor(z0, dtype=torch.float32, device=device)[None]
     g0 = torch.as_tensor(g0, dtype=torch.float32, device=device)[None]
@@ -241,7 +246,7 @@ def fit_shape(
 
     def held_out_loss(codes: torch.Tensor, poses: torch.Tensor) -> float:
         points, occupancy = held_out.points, held_out.occupancy
-        with torch.no_grad(), torch.autocast(device.type, dtype=torch.bfloat16, enabled=config.bf16):
+        with torch.no_grad(), torch.autocast(device.type, dtype=torch.bfloat16, enabled=bf16):
             logits, _ = model.decode(model.embed(codes, poses, valid), valid, points)
         return float(torch.nn.functional.binary_cross_entropy_with_logits(logits.float(), occupancy))
 
@@ -270,7 +275,7 @@ def fit_shape(
             if moved is not None:
                 g = g.clone()
                 g[0, moved[0], CENTER] += moved[1]
-            with torch.autocast(device.type, dtype=torch.bfloat16, enabled=config.bf16):
+            with torch.autocast(device.type, dtype=torch.bfloat16, enabled=bf16):
                 h = model.embed(z, g, valid)
                 every, attention = model.decode(h, valid, queries)
             count = points.shape[1]
@@ -323,7 +328,7 @@ def fit_shape(
         judge_start = time.monotonic()
         order = np.random.default_rng(config.seed).permutation(len(record.surface_points))[:JUDGE_POINTS]
         judged = judge_by_mesh(
-            _judge_backend(model, device, config.bf16),
+            _judge_backend(model, device, bf16),
             shape,
             candidate,
             np.asarray(record.surface_points, dtype=np.float64)[order],
@@ -351,6 +356,7 @@ def fit_shape(
         "fit_kept": kept,
         "fit_held_out_loss": f"{before:.5f} -> {after:.5f}",
         "fit_judge": config.judge,
+        "fit_precision": "bf16" if bf16 else "fp32",
         **verdict,
         "fit_config": json.dumps(attrs.asdict(config), sort_keys=True),
     }

@@ -495,6 +495,7 @@ def run_diffusion_evaluation(
 
 def run_from_args(args: argparse.Namespace) -> int:
     """``splice eval --diffusion DIR --data CACHE --out OUTDIR``; returns the exit code."""
+    from splice_apps.evaluation.fidelity import bf16_wanted
     from splice_core.errors import SpliceError
     from splice_neural.decoding import load_model, make_backend
     from splice_neural.diffusion import load_diffusion
@@ -506,7 +507,7 @@ def run_from_args(args: argparse.Namespace) -> int:
     try:
         model = load_diffusion(args.diffusion)
         encoder = load_model(args.checkpoint)
-        backend = make_backend("eager", model=encoder, device="cpu", autocast_bf16=not args.fp32)
+        backend = make_backend("eager", model=encoder, device="cpu", autocast_bf16=bf16_wanted(args))
         paths = run_diffusion_evaluation(
             args.out,
             model,

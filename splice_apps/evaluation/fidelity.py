@@ -46,6 +46,16 @@ def evaluate_record(
     return evaluate_fidelity(model, record, RESOLUTION, bf16=bf16, grid_sample=grid_sample, seed=seed, truth=truth)
 
 
+def bf16_wanted(args: argparse.Namespace) -> bool:
+    """bf16 autocast for the evaluation's decodes: unless ``--fp32``, and only where the
+    CPU has bf16 matrix units (elsewhere emulated bf16 is about 10x slower than fp32)."""
+    import torch
+
+    from splice_backends.hardware import bf16_where_native
+
+    return bf16_where_native(not args.fp32, torch.device("cpu"))
+
+
 def summarize(rows: list[dict[str, float]]) -> dict[str, float]:
     keys = rows[0].keys()
     return {k: round(float(np.nanmean([r[k] for r in rows])), 4) for k in keys} | {"shapes": len(rows)}
@@ -74,7 +84,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--procedural", type=int, default=40, help="procedural test shapes to evaluate, spread over the categories"
     )
-    parser.add_argument("--fp32", action="store_true", help="decode in fp32 instead of bf16 autocast")
+    parser.add_argument(
+        "--fp32",
+        action="store_true",
+        help="decode in fp32 instead of bf16 autocast (bf16 runs only where the CPU has AMX or AVX-512-BF16)",
+    )
     parser.add_argument(
         "--out", default=None, help="also write the JSON report to this file (with --diffusion: the output folder)"
     )
@@ -192,7 +206,7 @@ def run_report(args: argparse.Namespace) -> int:
         checkpoints[name] = path
     try:
         backends = {
-            name: make_backend("eager", model=load_model(path), device="cpu", autocast_bf16=not args.fp32)
+            name: make_backend("eager", model=load_model(path), device="cpu", autocast_bf16=bf16_wanted(args))
             for name, path in checkpoints.items()
         }
         main = dict([next(iter(backends.items()))])
@@ -261,12 +275,12 @@ def run(args: argparse.Namespace) -> int:
         record = dataset[index]
         source = record.source
         group = "procedural" if is_procedural(source) else f"real/{record.category}"
-        row = evaluate_record(model, record, bf16=not args.fp32, grid_sample=args.grid_sample, truth=args.truth)
+        row = evaluate_record(model, record, bf16=bf16_wanted(args), grid_sample=args.grid_sample, truth=args.truth)
         groups[group].append(row)
         print(f"{group} {source}: {groups[group][-1]}", file=sys.stderr, flush=True)
     report = {group: summarize(rows) for group, rows in sorted(groups.items())}
     if args.rotation:
-        report["rotation"] = rotation_report(model, dataset, args, bf16=not args.fp32)
+        report["rotation"] = rotation_report(model, dataset, args, bf16=bf16_wanted(args))
     report["seconds"] = round(time.perf_counter() - start, 1)
     report["resolution"] = RESOLUTION
     report["grid_sample"] = args.grid_sample

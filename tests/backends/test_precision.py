@@ -1,7 +1,10 @@
 """``precision``: fp32 / bf16 / auto in the torch backends, the auto rule and the hardware check."""
 
+import warnings
+
 import numpy as np
 import pytest
+import torch
 
 import splice_backends.hardware as hardware
 from splice_backends.eager import EagerBackend
@@ -69,6 +72,24 @@ def test_auto_reads_the_models_measurement(model, monkeypatch):
     assert EagerBackend(model, device="cpu", precision="auto").precision == "bf16"
     monkeypatch.setattr(hardware, "cpu_has_bf16_units", lambda: False)
     assert EagerBackend(model, device="cpu", precision="auto").precision == "fp32"
+
+
+def test_explicit_bf16_without_bf16_units_is_honoured_with_a_warning(model, monkeypatch):
+    monkeypatch.setattr(hardware, "cpu_has_bf16_units", lambda: False)
+    with pytest.warns(RuntimeWarning, match="no bf16 matrix units.*--precision auto or fp32"):
+        assert EagerBackend(model, device="cpu", precision="bf16").precision == "bf16"
+    monkeypatch.setattr(hardware, "cpu_has_bf16_units", lambda: True)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert EagerBackend(model, device="cpu", precision="bf16").precision == "bf16"
+
+
+def test_bf16_where_native_needs_both_the_wish_and_the_units(monkeypatch):
+    cpu = torch.device("cpu")
+    monkeypatch.setattr(hardware, "cpu_has_bf16_units", lambda: False)
+    assert not hardware.bf16_where_native(True, cpu)
+    monkeypatch.setattr(hardware, "cpu_has_bf16_units", lambda: True)
+    assert hardware.bf16_where_native(True, cpu) and not hardware.bf16_where_native(False, cpu)
 
 
 def test_older_autocast_spelling_still_works(model):

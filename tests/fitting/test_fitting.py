@@ -68,13 +68,18 @@ def _fit(record, model, steps=40, **overrides):
     return model, shape, fit_shape(model, shape, record, config)
 
 
-def test_fitting_lowers_the_loss_and_raises_iou(two_part_record, trained_model):
-    model, shape, result = _fit(two_part_record, trained_model, steps=60)
+def test_fitting_lowers_the_loss_and_raises_iou(trained_model):
+    # Fitted to the sub-voxel surface (what an import fits to) and judged against it:
+    # 0.28 -> 0.40 on an AVX2 CPU. The voxel truth is fat by up to half a cell, so
+    # against it this tiny network's IoU moves by a few hundredths either way,
+    # depending on the CPU's float rounding; it is no test of the optimiser.
+    record = _stool(seat=(0.55, 0.1, 0.3), post=0.35, distance_grids=True)
+    model, shape, result = _fit(record, trained_model, steps=60)
     assert result.steps == 60 and result.stopped == "steps"
     assert result.final_loss < result.initial_loss
     backend = EagerBackend(model, device="cpu")
-    before = evaluate_shape(backend, shape, two_part_record, resolution=24, edits=())
-    after = evaluate_shape(backend, result.shape, two_part_record, resolution=24, edits=())
+    before = evaluate_shape(backend, shape, record, resolution=32, edits=(), truth="surface")
+    after = evaluate_shape(backend, result.shape, record, resolution=32, edits=(), truth="surface")
     assert after["iou"] > before["iou"] + 0.05, (before, after)
     # the network itself is left as it was, and labels and poses are kept
     assert all(p.requires_grad for p in model.parameters())
@@ -278,20 +283,23 @@ def test_surface_weight_adds_the_shapes_own_surface_samples_moved_with_their_par
 
 def test_the_mesh_judge_refuses_a_fit_that_moves_the_mesh_off_the_surface(two_part_record, trained_model):
     # Fitted to voxel targets (fat by up to half a cell), 60 steps lower the held-out
-    # occupancy loss but leave the 64³ mesh farther from the record's surface samples
-    # (2.7x). The judge refuses the fit as a whole; one part's fitted code still brings
-    # the mesh a little closer, so that one is kept and the other part's is the encoder's.
+    # occupancy loss but leave the 64³ mesh 2.7-3x farther from the record's surface
+    # samples. The judge refuses the fit as a whole. Whether one part's fitted code
+    # still brings the mesh closer (so that one is kept) depends on the CPU's float
+    # rounding (an AVX-512 CPU keeps one, an AVX2 one neither); test_fit_judge.py tests
+    # the per-part choice on fixed shapes.
     _, shape, result = _fit(two_part_record, trained_model, steps=60, judge="surface", surface_weight=0.0)
     meta = result.shape.metadata
     loss_before, loss_after = (float(x) for x in meta["fit_held_out_loss"].split(" -> "))
     distances = json.loads(meta["fit_mesh_distances"])
     assert loss_after < loss_before and distances["fitted"] > 2 * distances["encoder"]
-    assert meta["fit_kept"] == "partly" and meta["fit_parts_fitted"] == "1 of 2" and meta["fit_judge"] == "surface"
-    assert distances["partly"] < distances["encoder"]
+    kept = meta["fit_kept"]
+    assert kept in ("encoder", "partly") and meta["fit_judge"] == "surface"
+    assert distances[kept] == min(distances.values())  # the closest candidate is the one kept
     before, after = (float(x) for x in meta["fit_surface_distance"].split(" -> "))
-    assert np.isclose(before, distances["encoder"], atol=2e-6) and np.isclose(after, distances["partly"], atol=2e-6)
-    same = [np.array_equal(a.z, b.z) for a, b in zip(result.shape.parts, shape.parts, strict=True)]
-    assert sorted(same) == [False, True]
+    assert np.isclose(before, distances["encoder"], atol=2e-6) and np.isclose(after, distances[kept], atol=2e-6)
+    changed = sum(not np.array_equal(a.z, b.z) for a, b in zip(result.shape.parts, shape.parts, strict=True))
+    assert meta["fit_parts_fitted"] == f"{changed} of 2" and changed == (1 if kept == "partly" else 0)
     assert FitConfig().judge == "surface"
     with pytest.raises(ValueError, match="judge"):
         FitConfig(judge="iou")
@@ -319,3 +327,16 @@ def test_fit_verdict_says_what_was_kept_and_why():
     assert kept.startswith("kept the fit") and "encoder 2.00, kept 1.00" in kept
     refused = fit_verdict({"fit_kept": "encoder", "fit_held_out_loss": "0.3 -> 0.4"})
     assert refused.startswith("kept the encoder's codes") and "0.3 -> 0.4" in refused
+
+
+@pytest.mark.parametrize("units", [False, True])
+def test_the_fit_runs_bf16_only_where_the_cpu_has_bf16_units(two_part_record, monkeypatch, units):
+    # Emulated bf16 is about 10x slower than fp32: a fit would spend its budget on a few steps.
+    import splice_backends.hardware as hardware
+
+    monkeypatch.setattr(hardware, "cpu_has_bf16_units", lambda: units)
+    model = tiny_model(seed=0)
+    _, _, result = _fit(two_part_record, model, steps=2, bf16=True)
+    assert result.shape.metadata["fit_precision"] == ("bf16" if units else "fp32")
+    _, _, result = _fit(two_part_record, model, steps=2, bf16=False)
+    assert result.shape.metadata["fit_precision"] == "fp32"
