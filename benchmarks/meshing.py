@@ -10,7 +10,9 @@ Measured in one run, so every comparison shares the machine's state:
   space) and the IoU of the inside-voxel sets;
 * decoder points/second: eager / TorchScript / ONNX Runtime × fp32 / bf16 (bf16 is
   torch's CPU autocast; ONNX Runtime runs fp32 only, so its bf16 entry says why it is
-  missing), each backend at ``torch.get_num_threads()`` threads;
+  missing), each backend at ``torch.get_num_threads()`` threads; on a CPU without bf16
+  matrix units the bf16 variants and the bf16 GEMM are not run (emulated bf16 is about
+  10× slower than fp32) and ``variants_not_run`` says so;
 * the same machine's fp32 and bf16 matrix-multiply rate (4096² GEMM), and each decoder
   variant's achieved FLOP rate as a fraction of the peak of its precision (FLOPs
   counted with torch's FlopCounterMode on the eager decoder);
@@ -55,7 +57,7 @@ import numpy as np
 import torch
 from editor_latency import part_volumes, release_to_mesh, smallest_and_largest
 
-from splice_backends.hardware import cpu_description
+from splice_backends.hardware import cpu_description, cpu_has_bf16_units
 from splice_core.errors import InvalidValueError, MissingDependencyError
 from splice_neural.decoding import decode_mesh, load_model, make_backend
 from splice_neural.meshing.coarse_to_fine import coarse_to_fine_logits
@@ -133,12 +135,22 @@ def build_variant(name: str, model, precision: str) -> tuple[object | None, str 
         return None, str(error)
 
 
+#: Why bf16 variants are not run on a CPU without bf16 matrix units.
+NO_BF16_UNITS = (
+    "this CPU has no bf16 matrix units (AMX or AVX-512-BF16): torch emulates bf16 there, "
+    "about 10x slower than fp32 (and a 4096^2 bf16 GEMM takes minutes), so --precision auto decodes in fp32"
+)
+
+
 def throughput(model, shape, n: int, flops: float, peaks: dict) -> tuple[dict, dict, dict]:
     """Points/s, fraction of the precision's matmul peak, and skipped variants, per ``backend_precision``."""
     rates, fractions, skipped = {}, {}, {}
     for name in BACKENDS:
         for precision in PRECISIONS:
             key = f"{name}_{precision}"
+            if precision not in peaks and name != "onnx":  # onnx says why itself
+                skipped[key] = NO_BF16_UNITS
+                continue
             backend, why = build_variant(name, model, precision)
             if backend is None:
                 skipped[key] = why
@@ -354,10 +366,9 @@ def main() -> None:
     }
     fastest = "eager_auto"  # what the CLI decodes with, when throughput is not measured
     if "throughput" in args.only:
-        report["matmul_gflops"] = {
-            "fp32": round(matmul_rate(torch.float32, sizes["matmul_size"]), 1),
-            "bf16": round(matmul_rate(torch.bfloat16, sizes["matmul_size"]), 1),
-        }
+        report["matmul_gflops"] = {"fp32": round(matmul_rate(torch.float32, sizes["matmul_size"]), 1)}
+        if cpu_has_bf16_units():
+            report["matmul_gflops"]["bf16"] = round(matmul_rate(torch.bfloat16, sizes["matmul_size"]), 1)
         flops = decoder_flops_per_point(make_backend("eager", model=model, device="cpu"), shapes[0])
         report["decoder_flops_per_point"] = round(flops)
         peaks = report["matmul_gflops"]
