@@ -5,6 +5,8 @@ from __future__ import annotations
 import attrs
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from splice_core.errors import InvalidValueError
 from splice_core.samples import geometric_chair
@@ -12,9 +14,11 @@ from splice_core.shape import PartShape
 from splice_neural.decoding import decode_mesh
 from splice_neural.meshing.analytic import Sphere, union_of
 from splice_neural.meshing.corner_grid import GridSpec
+from splice_neural.meshing.ellipsoid import ellipsoids_mask
 from splice_neural.meshing.grid_field import GridField
 from splice_neural.meshing.incremental import edit_stale_region, ellipsoid_mask, replaced_parts
 from splice_neural.meshing.mesh import mesh_field
+from tests.strategies import gaussians
 
 H64 = 1.1 / 64
 
@@ -63,6 +67,36 @@ def test_ellipsoid_mask_matches_brute_force() -> None:
     expected = (np.einsum("nk,nk->n", local, local) <= 1.0).reshape(spec.shape)
     np.testing.assert_array_equal(mask, expected)
     assert 0 < mask.sum() < mask.size
+
+
+def _brute_force_inside(spec: GridSpec, gaussian, scale: float, margin: float) -> tuple[np.ndarray, np.ndarray]:
+    """Every sample's squared local radius, and the mask it gives (the definition)."""
+    points = spec.points(np.arange(spec.size))
+    local = (points - gaussian.center) @ gaussian.rotation / (scale * gaussian.radii + margin)
+    q = np.einsum("nk,nk->n", local, local).reshape(spec.shape)
+    return q, q <= 1.0
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.lists(gaussians(), min_size=1, max_size=3),
+    st.sampled_from([8, 17, 32]),
+    st.floats(0.5, 5.0),
+    st.floats(0.0, 0.05),
+)
+def test_ellipsoid_masks_match_the_definition_for_rotated_parts(group, resolution, scale, margin) -> None:
+    # The masks expand the quadratic form over the grid's axes; it must be the same set
+    # (ellipsoids cut by the grid's edge included), up to rounding on the boundary itself.
+    spec = GridSpec(bounds=(-0.4, 0.45), resolution=resolution)
+    union = ellipsoids_mask(spec, group, scale=scale, margin=margin)
+    expected_union = np.zeros(spec.shape, dtype=bool)
+    for gaussian in group:
+        q, expected = _brute_force_inside(spec, gaussian, scale, margin)
+        mask = ellipsoid_mask(spec, gaussian, scale=scale, margin=margin)
+        on_boundary = np.abs(q - 1.0) < 1e-9
+        np.testing.assert_array_equal(mask[~on_boundary], expected[~on_boundary])
+        expected_union |= mask
+    np.testing.assert_array_equal(union, expected_union)
 
 
 @pytest.mark.parametrize("method", ["coarse_to_fine", "dense"])
