@@ -70,7 +70,7 @@ def bf16_where_native(wanted: bool, device: torch.device) -> bool:
 
     For the paths that default to bf16 for speed (fitting, evaluation): on a CPU
     without AMX or AVX-512-BF16 torch emulates bf16 matmuls, and they run far slower
-    than fp32 (an AVX2 EPYC: 0.3 against 84 GFLOP/s; the shipped decoder 6k against
+    than fp32 (an AVX2 EPYC: 0.3 against 152 GFLOP/s; the shipped decoder 6k against
     45-70k points/s; a 10 s import fit 2 steps against 43).
     """
     return bool(wanted) and device_has_bf16_units(device)
@@ -89,8 +89,8 @@ def resolve_precision(requested: str, device: torch.device, model: object) -> st
     hardware = device_has_bf16_units(device) if requested in ("auto", "bf16") else False
     if requested == "bf16" and not hardware:
         warnings.warn(
-            f"precision bf16 was asked for, but this {device.type.upper()} has no bf16 matrix units "
-            "(AMX or AVX-512-BF16 on a CPU): bf16 is emulated and runs about 10x slower than fp32 here; "
+            f"precision bf16 was asked for, but this {device.type} device has no bf16 matrix units "
+            "(on a CPU: AMX or AVX-512-BF16): bf16 is emulated and runs about 10x slower than fp32 here; "
             "use --precision auto or fp32",
             RuntimeWarning,
             stacklevel=3,
