@@ -109,3 +109,21 @@ def test_weight_average_ships_and_resumes_exactly(tiny_train, records, tmp_path)
     raw = load_file(str(tmp_path / "straight" / "checkpoint" / "raw_weights.safetensors"))
     assert any(not torch.equal(averaged[k], raw[k]) for k in raw)  # the checkpoint holds the average
     assert load_checkpoint(tmp_path / "straight" / "checkpoint") is not None
+
+
+def test_bf16_training_without_bf16_units_warns(tiny_train, records, tmp_path, monkeypatch):
+    import warnings
+
+    import splice_neural.train.trainer as trainer_module
+
+    monkeypatch.setattr(trainer_module, "device_has_bf16_units", lambda device: False)
+    with pytest.warns(RuntimeWarning, match="without bf16 matrix units"):
+        Trainer(tiny_train(bf16=True), records, [], tmp_path, sampler=sample_box_points)
+    monkeypatch.setattr(trainer_module, "device_has_bf16_units", lambda device: True)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        Trainer(tiny_train(bf16=True), records, [], tmp_path / "b", sampler=sample_box_points)
+    monkeypatch.setattr(trainer_module, "device_has_bf16_units", lambda device: False)
+    with warnings.catch_warnings():  # fp32 asks nothing of the hardware
+        warnings.simplefilter("error", RuntimeWarning)
+        Trainer(tiny_train(), records, [], tmp_path / "c", sampler=sample_box_points)
