@@ -76,6 +76,20 @@ def bf16_where_native(wanted: bool, device: torch.device) -> bool:
     return bool(wanted) and device_has_bf16_units(device)
 
 
+def warn_if_bf16_emulated(device: torch.device, asked: str, remedy: str, stacklevel: int = 3) -> bool:
+    """Warn (``RuntimeWarning``) that ``asked`` runs emulated bf16 when ``device`` has no
+    bf16 matrix units; returns whether the device has them."""
+    native = device_has_bf16_units(device)
+    if not native:
+        warnings.warn(
+            f"{asked}, but this {device.type} device has no bf16 matrix units (on a CPU: AMX or "
+            f"AVX-512-BF16): bf16 is emulated and runs about 10x slower than fp32 here; {remedy}",
+            RuntimeWarning,
+            stacklevel=stacklevel + 1,
+        )
+    return native
+
+
 def resolve_precision(requested: str, device: torch.device, model: object) -> str:
     """``"fp32"`` or ``"bf16"`` for a torch backend on ``device`` around ``model``.
 
@@ -86,13 +100,8 @@ def resolve_precision(requested: str, device: torch.device, model: object) -> st
     :func:`bf16_where_native`).
     """
     rate = getattr(model, "bf16_sign_flip_rate", None)
-    hardware = device_has_bf16_units(device) if requested in ("auto", "bf16") else False
-    if requested == "bf16" and not hardware:
-        warnings.warn(
-            f"precision bf16 was asked for, but this {device.type} device has no bf16 matrix units "
-            "(on a CPU: AMX or AVX-512-BF16): bf16 is emulated and runs about 10x slower than fp32 here; "
-            "use --precision auto or fp32",
-            RuntimeWarning,
-            stacklevel=3,
-        )
+    if requested == "bf16":
+        hardware = warn_if_bf16_emulated(device, "precision bf16 was asked for", "use --precision auto or fp32")
+    else:
+        hardware = device_has_bf16_units(device) if requested == "auto" else False
     return choose_precision(requested, hardware, rate)

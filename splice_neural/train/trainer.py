@@ -20,7 +20,6 @@ import json
 import math
 import os
 import time
-import warnings
 from collections.abc import Iterator, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
@@ -32,7 +31,7 @@ from safetensors.torch import load_file
 from torch.nn.parallel import DistributedDataParallel
 from tqdm import tqdm
 
-from splice_backends.hardware import device_has_bf16_units
+from splice_backends.hardware import warn_if_bf16_emulated
 from splice_core.atomic import write_atomic, write_text_atomic
 from splice_core.errors import InvalidValueError
 from splice_neural.checkpoint_files import WEIGHTS_FILE, load_weights, state_blob
@@ -130,13 +129,8 @@ class Trainer:
         n_val = min(config.val_shapes, len(val_records)) if self.context.is_main else 0
         self.val_records = [val_records[i] for i in range(n_val)]
         self.device = self.context.device
-        if config.bf16 and not device_has_bf16_units(self.device):  # asked for: honoured, but said
-            warnings.warn(
-                f"training with bf16 on a {self.device.type} device without bf16 matrix units (on a CPU: AMX "
-                "or AVX-512-BF16): torch emulates bf16 there, about 10x slower than fp32",
-                RuntimeWarning,
-                stacklevel=2,
-            )
+        if config.bf16:  # asked for: honoured, but said where it is emulated
+            warn_if_bf16_emulated(self.device, "training with bf16 was asked for", "set bf16 to false")
         self.threads = config.num_threads or max(1, available_cpus() // self.context.local_world_size)
         with torch_run_state(self.threads, seed=config.seed):
             self.model = SpliceModel(config.model)

@@ -114,16 +114,16 @@ def test_weight_average_ships_and_resumes_exactly(tiny_train, records, tmp_path)
 def test_bf16_training_without_bf16_units_warns(tiny_train, records, tmp_path, monkeypatch):
     import warnings
 
-    import splice_neural.train.trainer as trainer_module
+    import splice_backends.hardware as hardware
 
-    monkeypatch.setattr(trainer_module, "device_has_bf16_units", lambda device: False)
-    with pytest.warns(RuntimeWarning, match="without bf16 matrix units"):
+    monkeypatch.setattr(hardware, "cpu_has_bf16_units", lambda: False)
+    with pytest.warns(RuntimeWarning, match="training with bf16.*no bf16 matrix units"):
         Trainer(tiny_train(bf16=True), records, [], tmp_path, sampler=sample_box_points)
-    monkeypatch.setattr(trainer_module, "device_has_bf16_units", lambda device: True)
+    monkeypatch.setattr(hardware, "cpu_has_bf16_units", lambda: True)
     with warnings.catch_warnings():
         warnings.simplefilter("error", RuntimeWarning)
         Trainer(tiny_train(bf16=True), records, [], tmp_path / "b", sampler=sample_box_points)
-    monkeypatch.setattr(trainer_module, "device_has_bf16_units", lambda device: False)
+    monkeypatch.setattr(hardware, "cpu_has_bf16_units", lambda: False)
     with warnings.catch_warnings():  # fp32 asks nothing of the hardware
         warnings.simplefilter("error", RuntimeWarning)
         Trainer(tiny_train(), records, [], tmp_path / "c", sampler=sample_box_points)
