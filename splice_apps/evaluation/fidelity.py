@@ -204,9 +204,10 @@ def run_report(args: argparse.Namespace) -> int:
             print(f"error: --ablation expects NAME=CHECKPOINT, got {spec!r}")
             return 2
         checkpoints[name] = path
+    bf16 = bf16_wanted(args)
     try:
         backends = {
-            name: make_backend("eager", model=load_model(path), device="cpu", autocast_bf16=bf16_wanted(args))
+            name: make_backend("eager", model=load_model(path), device="cpu", autocast_bf16=bf16)
             for name, path in checkpoints.items()
         }
         main = dict([next(iter(backends.items()))])
@@ -268,6 +269,7 @@ def run(args: argparse.Namespace) -> int:
 
     torch.manual_seed(0)
     model = load_model(args.checkpoint)
+    bf16 = bf16_wanted(args)
     dataset = RecordDataset(args.data, split="test")
     groups: dict[str, list[dict[str, float]]] = defaultdict(list)
     start = time.perf_counter()
@@ -275,12 +277,12 @@ def run(args: argparse.Namespace) -> int:
         record = dataset[index]
         source = record.source
         group = "procedural" if is_procedural(source) else f"real/{record.category}"
-        row = evaluate_record(model, record, bf16=bf16_wanted(args), grid_sample=args.grid_sample, truth=args.truth)
+        row = evaluate_record(model, record, bf16=bf16, grid_sample=args.grid_sample, truth=args.truth)
         groups[group].append(row)
         print(f"{group} {source}: {groups[group][-1]}", file=sys.stderr, flush=True)
     report = {group: summarize(rows) for group, rows in sorted(groups.items())}
     if args.rotation:
-        report["rotation"] = rotation_report(model, dataset, args, bf16=bf16_wanted(args))
+        report["rotation"] = rotation_report(model, dataset, args, bf16=bf16)
     report["seconds"] = round(time.perf_counter() - start, 1)
     report["resolution"] = RESOLUTION
     report["grid_sample"] = args.grid_sample
