@@ -58,23 +58,21 @@ def test_replaced_parts_uses_identity() -> None:
     assert replaced_parts(chair, chair) == ([], [])
 
 
-def test_ellipsoid_mask_matches_brute_force() -> None:
-    spec = GridSpec(bounds=(-0.55, 0.55), resolution=32)
-    part = geometric_chair(dim_z=8).parts[1]
-    mask = ellipsoid_mask(spec, part.g, scale=2.0, margin=0.03)
-    points = spec.points(np.arange(spec.size))
-    local = (points - part.g.center) @ part.g.rotation / (2.0 * part.g.radii + 0.03)
-    expected = (np.einsum("nk,nk->n", local, local) <= 1.0).reshape(spec.shape)
-    np.testing.assert_array_equal(mask, expected)
-    assert 0 < mask.sum() < mask.size
-
-
 def _brute_force_inside(spec: GridSpec, gaussian, scale: float, margin: float) -> tuple[np.ndarray, np.ndarray]:
     """Every sample's squared local radius, and the mask it gives (the definition)."""
     points = spec.points(np.arange(spec.size))
     local = (points - gaussian.center) @ gaussian.rotation / (scale * gaussian.radii + margin)
     q = np.einsum("nk,nk->n", local, local).reshape(spec.shape)
     return q, q <= 1.0
+
+
+def test_ellipsoid_mask_matches_brute_force() -> None:
+    spec = GridSpec(bounds=(-0.55, 0.55), resolution=32)
+    part = geometric_chair(dim_z=8).parts[1]
+    mask = ellipsoid_mask(spec, part.g, scale=2.0, margin=0.03)
+    _, expected = _brute_force_inside(spec, part.g, 2.0, 0.03)
+    np.testing.assert_array_equal(mask, expected)
+    assert 0 < mask.sum() < mask.size
 
 
 @settings(max_examples=60, deadline=None)
