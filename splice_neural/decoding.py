@@ -17,7 +17,7 @@ from splice_core.errors import InvalidValueError
 from splice_core.plugins import PluginRegistry
 from splice_core.precision import check_precision
 from splice_core.shape import PartShape
-from splice_neural.bundled import DEFAULT_CHECKPOINT_DIR
+from splice_neural.bundled import DEFAULT_CHECKPOINT_DIR, resolve_checkpoint
 
 
 def default_checkpoint_dir() -> Path:
@@ -26,7 +26,9 @@ def default_checkpoint_dir() -> Path:
 
 
 def load_model(checkpoint: str | os.PathLike[str] | None = None, device: str | None = None) -> Any:
-    """Load a SPLICE checkpoint (safetensors + JSON; default: the bundled one).
+    """Load a SPLICE checkpoint (safetensors + JSON): a folder, or a bundled name
+    (``default``, ``fast``: :func:`~splice_neural.bundled.resolve_checkpoint`); None is
+    the default one.
 
     The model's ``bf16_sign_flip_rate`` is the checkpoint's measured bf16 sign-flip share
     (:mod:`splice_neural.precision`; None when unmeasured), which ``--precision auto`` reads.
@@ -34,7 +36,7 @@ def load_model(checkpoint: str | os.PathLike[str] | None = None, device: str | N
     from splice_neural.model.checkpoint import load_checkpoint
     from splice_neural.precision import measured_sign_flip_rate
 
-    directory = Path(checkpoint) if checkpoint is not None else default_checkpoint_dir()
+    directory = resolve_checkpoint(checkpoint)
     if not (directory / "config.json").is_file():
         raise InvalidValueError(f"{directory}: not a SPLICE checkpoint directory (no config.json)")
     model = load_checkpoint(directory, device=device or "cpu")

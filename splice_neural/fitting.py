@@ -260,7 +260,9 @@ def fit_shape(
     stopped = "time"
     try:
         while True:
-            if time.monotonic() - start >= config.seconds:
+            # At least one step, however busy the machine: a fit that stopped before its
+            # first step (the held-out loss alone can eat a small budget) fitted nothing.
+            if steps and time.monotonic() - start >= config.seconds:
                 stopped = "time"
                 break
             if config.max_steps and steps >= config.max_steps:

@@ -139,7 +139,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="SOURCE",
         help="only records of these sources (e.g. partnet psb procedural)",
     )
-    encode.add_argument("--checkpoint", type=Path, default=None, help="SPLICE checkpoint folder (default: bundled)")
+    encode.add_argument(
+        "--checkpoint",
+        type=Path,
+        default=None,
+        help="SPLICE checkpoint folder, or a bundled one by name: default, fast (default: default)",
+    )
     encode.add_argument("--quiet", action="store_true", help="no progress bar")
     encode.set_defaults(func=run_encode)
 

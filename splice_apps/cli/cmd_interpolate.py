@@ -33,7 +33,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     command.add_argument("--size", type=int, default=DEFAULT_FRAME_SIZE, help="pixels per frame of the strip")
     command.add_argument("--resolution", type=resolution, default=DEFAULT_RESOLUTION, help="grid cells per axis")
     command.add_argument("--method", choices=("coarse_to_fine", "dense"), default="coarse_to_fine")
-    command.add_argument("--checkpoint", type=Path, default=None, help="checkpoint folder (default: bundled)")
+    command.add_argument(
+        "--checkpoint",
+        type=Path,
+        default=None,
+        help="checkpoint folder, or a bundled one by name: default, fast (default: default)",
+    )
     command.add_argument("--backend", default="eager", help="decoder backend: eager | torchscript | onnx | proxy | ...")
     command.add_argument("--device", default=None, help="cpu | cuda (default: CUDA when available)")
     add_precision_option(command)

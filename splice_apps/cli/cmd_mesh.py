@@ -15,7 +15,12 @@ from splice_neural.fit_verdict import fit_verdict
 
 
 def _add_model_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--checkpoint", type=Path, default=None, help="checkpoint folder (default: bundled)")
+    parser.add_argument(
+        "--checkpoint",
+        type=Path,
+        default=None,
+        help="checkpoint folder, or a bundled one by name: default, fast (default: default)",
+    )
     parser.add_argument(
         "--backend", default="eager", help="decoder backend: eager | torchscript | onnx | proxy | a plugin's"
     )

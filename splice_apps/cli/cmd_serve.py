@@ -55,7 +55,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="decoder backend: eager (default), torchscript, onnx, a plugin's, or 'proxy' (part boxes, no network)",
     )
     add_precision_option(parser)
-    parser.add_argument("--checkpoint", type=Path, default=None, help="model checkpoint folder (default: bundled)")
+    parser.add_argument(
+        "--checkpoint",
+        type=Path,
+        default=None,
+        help="model checkpoint folder, or a bundled one by name: default, fast (default: default)",
+    )
     parser.add_argument("--device", default=None, help="cpu, cuda, ... (default: automatic)")
     parser.add_argument(
         "--reference",

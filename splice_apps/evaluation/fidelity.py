@@ -80,7 +80,11 @@ def evaluation_order(entries: list[dict], n_procedural: int) -> list[int]:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--data", required=True, help="prepared dataset folder (splice data prepare)")
-    parser.add_argument("--checkpoint", default=None, help="checkpoint folder (default: bundled)")
+    parser.add_argument(
+        "--checkpoint",
+        default=None,
+        help="checkpoint folder, or a bundled one by name: default, fast (default: default)",
+    )
     parser.add_argument(
         "--procedural", type=int, default=40, help="procedural test shapes to evaluate, spread over the categories"
     )
