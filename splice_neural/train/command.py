@@ -68,7 +68,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _read_overrides(value: str | None) -> dict[str, Any]:
+def read_overrides(value: str | None) -> dict[str, Any]:
+    """``--config``'s JSON object (inline, or a file's); ``{}`` for None."""
     if value is None:
         return {}
     text = value if value.lstrip().startswith("{") else None
@@ -129,7 +130,7 @@ def build_config(args: argparse.Namespace) -> Any:
     init = None if resumed else init_checkpoint(args)
     if init is not None:
         config = _init_config(init)
-    overrides = _read_overrides(args.config)
+    overrides = read_overrides(args.config)
     if args.minutes is not None:
         if resumed and args.minutes != config.minutes and not getattr(args, "replan", False):
             raise InvalidValueError(

@@ -18,6 +18,7 @@ import json
 from pathlib import Path
 
 from splice_core.errors import InvalidValueError
+from splice_neural.train.command import read_overrides
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -42,21 +43,10 @@ def build_config(args: argparse.Namespace):
     state = Path(args.out) / CHECKPOINT_DIR / STATE_FILE
     if args.resume and state.is_file():
         data = json.loads(state.read_text(encoding="utf-8"))["config"]
-    if args.config:
-        text = args.config if args.config.lstrip().startswith("{") else None
-        if text is None:
-            if not Path(args.config).is_file():
-                raise InvalidValueError(f"--config: {args.config} is neither a JSON object nor a file")
-            text = Path(args.config).read_text(encoding="utf-8")
-        try:
-            overrides = json.loads(text)
-        except json.JSONDecodeError as error:
-            raise InvalidValueError(f"--config: invalid JSON ({error})") from error
-        if not isinstance(overrides, dict):
-            raise InvalidValueError("--config must be a JSON object")
-        if "student" in overrides:
-            overrides["student"] = {**data.get("student", DistillConfig().student), **overrides["student"]}
-        data = {**data, **overrides}
+    overrides = read_overrides(args.config)
+    if "student" in overrides:
+        overrides["student"] = {**data.get("student", DistillConfig().student), **overrides["student"]}
+    data = {**data, **overrides}
     if args.minutes is not None:
         data["minutes"] = args.minutes
     try:
