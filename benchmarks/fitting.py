@@ -26,6 +26,7 @@ import attrs
 import numpy as np
 import torch
 
+from splice_backends.hardware import bf16_where_native
 from splice_neural.data import RecordDataset, load_canonical
 from splice_neural.decoding import decode_mesh, load_model, make_backend
 from splice_neural.encoding import encode_record
@@ -86,6 +87,12 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data", required=True)
     parser.add_argument("--checkpoint", default=None)
+    parser.add_argument(
+        "--fit-checkpoint",
+        default=None,
+        help="fit through this checkpoint's decoder (one sharing --checkpoint's encoder, e.g. fast); the "
+        "measurements still decode with --checkpoint",
+    )
     parser.add_argument("--seconds", type=float, default=30.0, help="fitting budget per shape")
     parser.add_argument("--grid-sample", type=int, default=40000, help="64³ grid points per measurement")
     parser.add_argument("--limit", type=int, default=0, help="at most this many shapes (0 = all)")
@@ -117,7 +124,10 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     started = time.perf_counter()
     model = load_model(args.checkpoint)
-    backend = make_backend("eager", model=model, device="cpu", autocast_bf16=True)
+    fit_model = model if args.fit_checkpoint is None else load_model(args.fit_checkpoint)
+    # bf16 only where the CPU has the units (emulated bf16 is ~10× slower than fp32)
+    bf16 = bf16_where_native(True, torch.device("cpu"))
+    backend = make_backend("eager", model=model, device="cpu", autocast_bf16=bf16)
     dataset = RecordDataset(args.data, split=args.split)
     real = [i for i, e in enumerate(dataset.entries) if str(e["key"]).startswith("real/")]
     if args.keys:
@@ -136,12 +146,7 @@ def main(argv: list[str] | None = None) -> int:
         key = str(dataset.entries[index]["key"])
         record = dataset[index]
         shape = encode_record(model, record)
-        result = fit_shape(
-            model,
-            shape,
-            record,
-            config,
-        )
+        result = fit_shape(fit_model, shape, record, config)
         category = record.category
         for name, state in (("feed_forward", shape), ("fitted", result.shape)):
             row = evaluate_shape(backend, state, record, grid_sample=args.grid_sample, truth=args.truth)
@@ -180,6 +185,7 @@ def main(argv: list[str] | None = None) -> int:
     summary["threads"] = torch.get_num_threads()
     summary["config"] = attrs.asdict(config)
     summary["truth"] = args.truth
+    summary["fit_checkpoint"] = args.fit_checkpoint or args.checkpoint or "default"
     summary["seconds"] = round(time.perf_counter() - started, 1)
     print(json.dumps(summary, indent=2))
     return 0
