@@ -96,11 +96,13 @@ class MultiHeadAttention(nn.Module):
         blocks = per_head.unsqueeze(3) * eye  # (B, H, P, H, d)
         return blocks.reshape(batch, self.heads * parts, self.heads * self.head_dim)
 
-    def _local_projection(self) -> torch.Tensor:
-        """``local_proj`` (H, F, d) as one block-diagonal (H·F, H·d) matrix."""
-        heads, features, dim = self.local_proj.shape
-        eye = self.head_eye.to(self.local_proj.dtype).reshape(heads, 1, heads, 1)
-        return (self.local_proj.unsqueeze(2) * eye).reshape(heads * features, heads * dim)
+    def _local_projection(self, start: int = 0, stop: int = -1) -> torch.Tensor:
+        """Rows ``start:stop`` (default all) of ``local_proj`` (H, F, d) as one
+        block-diagonal (H·F', H·d) matrix."""
+        rows = self.local_proj if stop < 0 else self.local_proj[:, start:stop]
+        heads, features, dim = rows.shape
+        eye = self.head_eye.to(rows.dtype).reshape(heads, 1, heads, 1)
+        return (rows.unsqueeze(2) * eye).reshape(heads * features, heads * dim)
 
     def forward(
         self,
@@ -108,7 +110,7 @@ class MultiHeadAttention(nn.Module):
         keys: torch.Tensor,
         valid: torch.Tensor,
         distance: torch.Tensor | None = None,
-        local: torch.Tensor | None = None,
+        local: list[torch.Tensor] | None = None,
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """
         Args:
@@ -117,7 +119,8 @@ class MultiHeadAttention(nn.Module):
             valid: (B, P) bool; False keys get no weight.
             distance: optional (B, N, P) float32 squared distances; adds ``-w_h·d`` to
                 head h's scores.
-            local: optional (B, N, P, F) per point-and-part features; each head adds
+            local: optional per point-and-part features, as consecutive slices
+                (B, N, P, F_i) of F = ΣF_i features; each head adds
                 ``(Σ_p w_hp · local_p) @ local_proj[h]`` to its output.
         Returns:
             output (B, N, Dq), weights (B, N, P) float32 (mean over heads).
@@ -141,10 +144,15 @@ class MultiHeadAttention(nn.Module):
         weights = softmax_last(scores)  # (B, N, H, P)
         out = torch.matmul(weights.reshape(batch, length, self.heads * parts).to(v.dtype), v)  # (B, N, Dq)
         if self.use_local and local is not None:
-            mixed = torch.matmul(weights.to(local.dtype), local)  # (B, N, H, F): Σ_p w_hp · local_p
-            projection = self._local_projection()
-            extra = torch.matmul(mixed.reshape(batch, length, -1), projection)
-            out = out + extra.to(out.dtype)
+            # Slice by slice: the same sum as one (B, N, P, F) tensor, without building it
+            # (on a CPU that concatenation cost more than the products).
+            start = 0
+            for piece in local:
+                stop = start + piece.shape[-1]
+                mixed = torch.matmul(weights.to(piece.dtype), piece)  # (B, N, H, F_i): Σ_p w_hp · local_p
+                extra = torch.matmul(mixed.reshape(batch, length, -1), self._local_projection(start, stop))
+                out = out + extra.to(out.dtype)
+                start = stop
         return self.to_out(out), weights.mean(dim=2)
 
 
@@ -186,10 +194,10 @@ class CrossAttentionBlock(nn.Module):
         parts: torch.Tensor,
         valid: torch.Tensor,
         distance: torch.Tensor | None = None,
-        local: torch.Tensor | None = None,
+        local: list[torch.Tensor] | None = None,
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """x (B, N, D), parts (B, P, Dkv), valid (B, P), distance (B, N, P) or None,
-        local (B, N, P, F) or None -> x (B, N, D), weights (B, N, P)."""
+        local: slices (B, N, P, F_i) or None -> x (B, N, D), weights (B, N, P)."""
         attended, weights = self.attention(self.norm_q(x), self.norm_kv(parts), valid, distance, local)
         x = x + attended
         x = x + self.ffn(x)

@@ -39,9 +39,16 @@ class FourierFeatures(nn.Module):
         return self.in_dim * (1 + 2 * self.num_frequencies)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return torch.cat(self.pieces(x), dim=-1)
+
+    def pieces(self, x: torch.Tensor) -> list[torch.Tensor]:
+        """``[x, sin, cos]``: (..., in_dim), (..., in_dim * F), (..., in_dim * F), the
+        three slices of :meth:`forward`'s output in order, not concatenated (for a
+        consumer that can use them apart: concatenating along a short last axis is a
+        slow copy on a CPU)."""
         x = x.float()
         angles = (x.unsqueeze(-1) * self.frequencies).flatten(-2)  # (..., in_dim * F)
-        return torch.cat([x, torch.sin(angles), torch.cos(angles)], dim=-1)
+        return [x, torch.sin(angles), torch.cos(angles)]
 
 
 class CoordinateEncoding(nn.Module):

@@ -102,14 +102,14 @@ class OccupancyDecoder(nn.Module):
     def forward(self, h: torch.Tensor, valid: torch.Tensor, points: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """See class docstring."""
         distance: torch.Tensor | None = None
-        local: torch.Tensor | None = None
+        local: list[torch.Tensor] | None = None
         if self.distance_bias:
             h, g_packed = split_gaussian(h, self.embed_dim)
             frame = self.part_frame(g_packed, points)
             distance = frame.pow(2).sum(-1).clamp_max(self.max_distance)
             if self.use_local:
                 # u = ℓ/4: octave k has a period of 8/2^k standard deviations.
-                local = self.local_features(frame.clamp(-self.local_clamp, self.local_clamp) * 0.25)
+                local = self.local_features.pieces(frame.clamp(-self.local_clamp, self.local_clamp) * 0.25)
         phi = self.point_encoding(points)
         x = phi
         total = torch.zeros(points.shape[0], points.shape[1], h.shape[1], device=points.device)
