@@ -46,7 +46,7 @@ def scaled_and_masked_forward(self, queries, keys, valid, distance=None, local=N
     out = torch.matmul(weights.reshape(batch, length, self.heads * parts).to(v.dtype), v)
     if self.use_local and local is not None:
         mixed = torch.matmul(weights.to(local.dtype), local)
-        extra = torch.matmul(mixed.reshape(batch, length, -1), self._local_projection())
+        extra = torch.matmul(mixed.reshape(batch, length, -1), self._local_projection(0, self.local_proj.shape[1]))
         out = out + extra.to(out.dtype)
     return self.to_out(out), weights.mean(dim=2)
 

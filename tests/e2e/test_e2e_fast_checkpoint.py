@@ -11,9 +11,9 @@ from splice_neural.bundled import FAST_CHECKPOINT_DIR
 from splice_neural.decoding import load_model, make_backend
 from splice_neural.metrics.iou import iou
 
-#: Measured on the sample chair at 48³ (the shipped pair): agreement 0.9xx, see the note
-#: in docs/training/README.md ("The fast decoder"); the bound leaves room for float noise.
-MIN_AGREEMENT_IOU = 0.85
+#: The shipped pair on the sample chair at 48³: IoU 0.990 before the edits, 0.974 after
+#: (docs/training/README.md, "The fast decoder"); the bound leaves room for float noise.
+MIN_AGREEMENT_IOU = 0.95
 
 
 @pytest.fixture(scope="module")
