@@ -18,8 +18,16 @@ def _parse(argv):
 
 def test_register_adds_train(tmp_path):
     args = _parse(["train", "--data", "d", "--out", "o", "--minutes", "5", "--resume"])
-    assert args.func is cmd_train.run
+    assert args.func is command.run
     assert (args.data, args.out, args.minutes, args.resume, args.config) == ("d", "o", 5.0, True, None)
+
+
+def test_register_adds_distill():
+    from splice_neural.train import distill_command
+
+    args = _parse(["distill", "--data", "d", "--out", "o", "--minutes", "5", "--max-steps", "3"])
+    assert args.func is distill_command.run
+    assert (args.data, args.out, args.minutes, args.max_steps, args.teacher) == ("d", "o", 5.0, 3, None)
 
 
 def test_config_overrides_inline_and_file(tmp_path):
