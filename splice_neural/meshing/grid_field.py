@@ -28,7 +28,7 @@ from splice_core.backend import EMPTY_LOGIT
 from splice_core.errors import InvalidValueError
 from splice_neural.meshing.corner_grid import GridLogits, GridSpec
 from splice_neural.meshing.field import FieldFn
-from splice_neural.meshing.sample_weights import SampleWeights
+from splice_neural.meshing.sample_weights import SampleWeights, to_float16
 
 #: Label of samples whose part is unknown (not queried, or a field without weights).
 NO_LABEL = -1
@@ -173,7 +173,7 @@ class GridField:
             if self.labels is not None:
                 self.labels.reshape(-1)[flat] = np.argmax(weights, axis=1)
             if self._chunks is not None:
-                self._chunks.append((flat.copy(), weights.astype(np.float16)))
+                self._chunks.append((flat.copy(), to_float16(weights)))
                 self._n_parts = max(self._n_parts, weights.shape[1])
             if self.tracked is not None:
                 cols = [c for c in self._track if c < weights.shape[1]]

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from splice_neural.meshing.corner_grid import GridLogits, GridSpec
 from splice_neural.meshing.grid_field import GridField
 from splice_neural.meshing.incremental import neighbours
-from splice_neural.meshing.sample_weights import SampleWeights
+from splice_neural.meshing.sample_weights import SampleWeights, to_float16
 
 
 def test_from_chunks_sorts_keeps_the_latest_row_and_pads_columns() -> None:
@@ -121,3 +121,26 @@ def test_the_filtered_neighbours_are_the_listed_ones(seed, count, step, resoluti
     flat = rng.choice(pool, size=min(count, pool.size), replace=False)
     spacings = [s for s in (1, 2, 4, 8) if s <= step]
     np.testing.assert_array_equal(neighbours(spec, flat, step), listed_neighbours(spec, flat, spacings))
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.lists(
+        st.one_of(
+            st.floats(0.0, 1.0, width=32),
+            st.floats(0.0, 2.0**-13, width=32),  # float16's subnormal range and its edge
+            st.sampled_from([0.0, 2.0**-25, 2.0**-24, 1.5 * 2.0**-24, 2.5 * 2.0**-24, 2.0**-14, 65504.0, 1e-40]),
+        ),
+        min_size=1,
+        max_size=64,
+    )
+)
+def test_to_float16_is_the_numpy_cast_bit_for_bit(values):
+    weights = np.asarray(values, dtype=np.float32)
+    expected = weights.astype(np.float16).view(np.uint16)
+    assert np.array_equal(to_float16(weights).view(np.uint16), expected)
+
+
+def test_to_float16_falls_back_to_the_cast_for_negative_or_nan_values():
+    weights = np.array([-1e-6, 0.5, np.nan], dtype=np.float32)
+    assert np.array_equal(to_float16(weights), weights.astype(np.float16), equal_nan=True)
