@@ -60,13 +60,7 @@ class MultiHeadAttention(nn.Module):
     """
 
     def __init__(
-        self,
-        query_dim: int,
-        kv_dim: int,
-        heads: int,
-        distance_bias: bool = False,
-        local_dim: int = 0,
-        local_slices: tuple[int, ...] = (),
+        self, query_dim: int, kv_dim: int, heads: int, distance_bias: bool = False, local_dim: int = 0
     ) -> None:
         super().__init__()
         if query_dim % heads:
@@ -83,13 +77,6 @@ class MultiHeadAttention(nn.Module):
         # Per-head weight w_h = softplus(raw) of the distance bias -w_h·d²; a buffer (not
         # trained) when the bias is off, so every parameter gets a gradient under DDP.
         self.use_local = local_dim > 0
-        # Widths of the slices ``local`` arrives in (default: one slice of all features),
-        # as (start, stop) rows of local_proj: plain ints, so a trace records no shapes.
-        widths = list(local_slices) if local_slices else [local_dim]
-        if sum(widths) != local_dim:
-            raise InvalidValueError(f"local slices {widths} do not add up to local_dim {local_dim}")
-        starts = [sum(widths[:i]) for i in range(len(widths))]
-        self.local_bounds: list[tuple[int, int]] = [(a, a + w) for a, w in zip(starts, widths, strict=True)]
         # (H, F, d): per-head map of attention-mixed part-frame features (see forward).
         if self.use_local:
             self.local_proj = nn.Parameter(torch.randn(heads, local_dim, self.head_dim) * 0.02)
@@ -159,11 +146,13 @@ class MultiHeadAttention(nn.Module):
         if self.use_local and local is not None:
             # Slice by slice: the same sum as one (B, N, P, F) tensor, without building it
             # (on a CPU that concatenation cost more than the products).
-            for index, piece in enumerate(local):
-                start, stop = self.local_bounds[index]
+            start = 0
+            for piece in local:
+                stop = start + piece.shape[-1]
                 mixed = torch.matmul(weights.to(piece.dtype), piece)  # (B, N, H, F_i): Σ_p w_hp · local_p
                 extra = torch.matmul(mixed.reshape(batch, length, -1), self._local_projection(start, stop))
                 out = out + extra.to(out.dtype)
+                start = stop
         return self.to_out(out), weights.mean(dim=2)
 
 
@@ -192,12 +181,11 @@ class CrossAttentionBlock(nn.Module):
         ffn_multiplier: int,
         distance_bias: bool = False,
         local_dim: int = 0,
-        local_slices: tuple[int, ...] = (),
     ) -> None:
         super().__init__()
         self.norm_q = nn.LayerNorm(dim)
         self.norm_kv = nn.LayerNorm(kv_dim)
-        self.attention = MultiHeadAttention(dim, kv_dim, heads, distance_bias, local_dim, local_slices)
+        self.attention = MultiHeadAttention(dim, kv_dim, heads, distance_bias, local_dim)
         self.ffn = FeedForward(dim, ffn_multiplier)
 
     def forward(

@@ -41,10 +41,6 @@ class FourierFeatures(nn.Module):
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return torch.cat(self.pieces(x), dim=-1)
 
-    def piece_widths(self) -> tuple[int, int, int]:
-        """Last-axis widths of the three tensors :meth:`pieces` returns."""
-        return (self.in_dim, self.in_dim * self.num_frequencies, self.in_dim * self.num_frequencies)
-
     def pieces(self, x: torch.Tensor) -> list[torch.Tensor]:
         """``[x, sin, cos]``: (..., in_dim), (..., in_dim * F), (..., in_dim * F), the
         three slices of :meth:`forward`'s output in order, not concatenated (for a

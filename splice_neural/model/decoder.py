@@ -60,7 +60,6 @@ class OccupancyDecoder(nn.Module):
                     config.ffn_multiplier,
                     self.distance_bias,
                     local_dim if index == 0 else 0,
-                    self.local_features.piece_widths() if self.use_local and index == 0 else (),
                 )
                 for index in range(config.cross_attention_layers)
             ]
