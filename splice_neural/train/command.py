@@ -97,8 +97,13 @@ def init_checkpoint(args: argparse.Namespace) -> Path | None:
     return Path(init)
 
 
-def _init_config(directory: Path) -> Any:
-    """The TrainConfig a fine-tune from ``directory`` starts with: its recipe and model."""
+def checkpoint_train_config(directory: Path, option: str = "--init") -> Any:
+    """The TrainConfig checkpoint ``directory`` was trained with (its recipe and model):
+    where a fine-tune from it starts, and the batches a distillation from it draws.
+
+    Raises:
+        InvalidValueError: ``directory`` is not a checkpoint folder (names ``option``).
+    """
     from splice_neural.model.checkpoint import read_checkpoint_config
     from splice_neural.model.config import ModelConfig
     from splice_neural.train.config import TrainConfig
@@ -106,7 +111,7 @@ def _init_config(directory: Path) -> Any:
     try:
         document = read_checkpoint_config(directory)
     except FileNotFoundError as error:
-        raise InvalidValueError(f"--init: {directory} is not a SPLICE checkpoint folder ({error})") from error
+        raise InvalidValueError(f"{option}: {directory} is not a SPLICE checkpoint folder ({error})") from error
     train_dict = document.get("train")
     config = TrainConfig.from_dict(train_dict) if train_dict else TrainConfig()
     return config.merged({"model": ModelConfig.from_dict(document["model"]).to_dict()})
@@ -129,7 +134,7 @@ def build_config(args: argparse.Namespace) -> Any:
             config, resumed = TrainConfig.from_dict(train_dict), True
     init = None if resumed else init_checkpoint(args)
     if init is not None:
-        config = _init_config(init)
+        config = checkpoint_train_config(init)
     overrides = read_overrides(args.config)
     if args.minutes is not None:
         if resumed and args.minutes != config.minutes and not getattr(args, "replan", False):
@@ -150,20 +155,32 @@ def build_config(args: argparse.Namespace) -> Any:
     return merged
 
 
+def training_records(data: str | Path) -> Any:
+    """The train split of data cache ``data``, kept in memory after first use (records
+    are small: P x (32³ + 64³) bools).
+
+    Raises:
+        InvalidValueError: ``data`` is not a folder, or has no training records.
+    """
+    from splice_neural.data import RecordDataset
+
+    folder = Path(data)
+    if not folder.is_dir():
+        raise InvalidValueError(f"--data: {folder} is not a directory")
+    records = RecordDataset(folder, split="train", cache=True)
+    if len(records) == 0:
+        raise InvalidValueError(f"--data: {folder} has no training records")
+    return records
+
+
 def run(args: argparse.Namespace) -> int:
     """Load the data cache, train, print a JSON summary (main process)."""
     from splice_neural.data import RecordDataset
     from splice_neural.train.trainer import Trainer
 
     config = build_config(args)
-    data = Path(args.data)
-    if not data.is_dir():
-        raise InvalidValueError(f"--data: {data} is not a directory")
-    # Records are small (P x (32³ + 64³) bools); keep them in memory after first use.
-    train_records = RecordDataset(data, split="train", cache=True)
-    if len(train_records) == 0:
-        raise InvalidValueError(f"--data: {data} has no training records")
-    val_records = RecordDataset(data, split="test")
+    train_records = training_records(args.data)
+    val_records = RecordDataset(Path(args.data), split="test")
     trainer = Trainer(
         config,
         train_records,

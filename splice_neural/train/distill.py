@@ -26,7 +26,6 @@ function of ``(seed, step)``, like the trainer's.
 from __future__ import annotations
 
 import json
-import math
 import os
 import time
 from collections.abc import Sequence
@@ -43,7 +42,7 @@ from safetensors.torch import load_file
 from splice_core.atomic import write_atomic, write_text_atomic
 from splice_core.errors import InvalidValueError
 from splice_core.known_fields import from_known_fields
-from splice_neural.checkpoint_files import WEIGHTS_FILE
+from splice_neural.checkpoint_files import WEIGHTS_FILE, state_blob
 from splice_neural.model.checkpoint import save_checkpoint
 from splice_neural.model.config import ModelConfig
 from splice_neural.model.network import SpliceModel
@@ -51,6 +50,13 @@ from splice_neural.model.pose import transform_gaussians
 from splice_neural.torch_state import torch_run_state
 from splice_neural.train.batch import MomentCache, Sampler, TrainingBatch, build_batch, default_sampler
 from splice_neural.train.config import TrainConfig
+from splice_neural.train.trainer import (
+    CHECKPOINT_DIR,
+    METRICS_FILE,
+    OPTIMIZER_FILE,
+    RAW_WEIGHTS_FILE,
+    learning_rate,
+)
 
 #: Model fields a student may change: the decoder's. Everything the encoder and the
 #: mixer read must stay the teacher's, or the copied weights would not fit.
@@ -67,11 +73,8 @@ DECODER_FIELDS = frozenset(
         "attention_readout",
     }
 )
-CHECKPOINT_DIR = "checkpoint"
-OPTIMIZER_FILE = "optimizer.pt"
-RAW_WEIGHTS_FILE = "raw_weights.safetensors"
+#: The output folder is laid out like the trainer's, with its own state file.
 STATE_FILE = "distill_state.json"
-METRICS_FILE = "metrics.jsonl"
 LOSS_NAMES = ("total", "distill", "truth", "attention", "sign_agreement")
 
 
@@ -202,13 +205,6 @@ def distillation_losses(
     return total, torch.stack([total, distill, truth, attn, agree]).detach().float()
 
 
-def learning_rate(config: DistillConfig, step: int, progress: float) -> float:
-    """Linear warm-up, then cosine decay over ``progress`` in [0, 1]."""
-    warm = min(1.0, (step + 1) / config.lr_warmup_steps) if config.lr_warmup_steps else 1.0
-    floor = config.lr_final_fraction
-    return config.lr * warm * (floor + (1.0 - floor) * 0.5 * (1.0 + math.cos(math.pi * min(1.0, progress))))
-
-
 class Distiller:
     """Trains a student decoder against ``teacher`` on ``records`` (see module docstring).
 
@@ -311,9 +307,7 @@ class Distiller:
             "distill": self.config.to_dict(),
         } | (extra or {})
         save_checkpoint(self.averaged_student(), self.student.config, self.checkpoint_dir, metadata=metadata)
-        from safetensors.torch import save
-
-        raw = save({k: t.contiguous() for k, t in self.student.state_dict().items()})
+        raw = state_blob(self.student.state_dict(), "splice-raw-weights", 1)
         write_atomic(self.checkpoint_dir / RAW_WEIGHTS_FILE, lambda file: file.write(raw))
         write_atomic(self.checkpoint_dir / OPTIMIZER_FILE, lambda file: torch.save(self.optimizer.state_dict(), file))
         state = {"step": self.step, "elapsed_s": elapsed, "config": self.config.to_dict()}

@@ -18,14 +18,16 @@ import json
 from pathlib import Path
 
 from splice_core.errors import InvalidValueError
-from splice_neural.train.command import read_overrides
+from splice_neural.train.command import checkpoint_train_config, read_overrides, training_records
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The options of ``distill``."""
     parser.add_argument("--data", required=True, help="prepared data cache (its train split is used)")
     parser.add_argument("--out", required=True, help="output directory (metrics, checkpoint)")
-    parser.add_argument("--teacher", default=None, help="checkpoint to distil (default: the bundled one)")
+    parser.add_argument(
+        "--teacher", default=None, help="checkpoint to distil: a folder or a bundled name (default: default)"
+    )
     parser.add_argument("--minutes", type=float, default=None, help="planned length (default 60)")
     parser.add_argument("--sitting-minutes", type=float, default=None, metavar="M", help="stop after M minutes")
     parser.add_argument("--max-steps", type=int, default=None, help="stop after this many steps of this sitting")
@@ -57,35 +59,22 @@ def build_config(args: argparse.Namespace):
 
 def run(args: argparse.Namespace) -> int:
     """Distil, print a JSON summary."""
-    from splice_neural.bundled import DEFAULT_CHECKPOINT_DIR
-    from splice_neural.data import RecordDataset
-    from splice_neural.model.checkpoint import load_checkpoint, read_checkpoint_config
-    from splice_neural.train.config import TrainConfig
+    from splice_neural.bundled import resolve_checkpoint
+    from splice_neural.model.checkpoint import load_checkpoint
     from splice_neural.train.distill import Distiller
 
     config = build_config(args)
-    teacher_dir = Path(args.teacher) if args.teacher else DEFAULT_CHECKPOINT_DIR
-    if not (teacher_dir / "config.json").is_file():
-        raise InvalidValueError(f"--teacher: {teacher_dir} is not a SPLICE checkpoint folder")
-    train_dict = read_checkpoint_config(teacher_dir).get("train")
-    teacher_train = TrainConfig.from_dict(train_dict) if train_dict else TrainConfig()
-    teacher = load_checkpoint(teacher_dir)
-    teacher_train = teacher_train.merged({"model": teacher.config.to_dict()})
-    data = Path(args.data)
-    if not data.is_dir():
-        raise InvalidValueError(f"--data: {data} is not a directory")
-    records = RecordDataset(data, split="train", cache=True)
-    if len(records) == 0:
-        raise InvalidValueError(f"--data: {data} has no training records")
+    teacher_dir = resolve_checkpoint(args.teacher)
+    teacher_train = checkpoint_train_config(teacher_dir, "--teacher")
     distiller = Distiller(
-        teacher,
+        load_checkpoint(teacher_dir),
         teacher_train,
         config,
-        records,
+        training_records(args.data),
         args.out,
         resume=args.resume,
         sitting_minutes=args.sitting_minutes,
-        teacher_name=teacher_dir.name if args.teacher is None else str(teacher_dir),
+        teacher_name=teacher_dir.name if args.teacher is None else str(args.teacher),
     )
     print(json.dumps(distiller.run(max_steps=args.max_steps), indent=2))
     return 0

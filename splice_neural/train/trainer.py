@@ -23,7 +23,7 @@ import time
 from collections.abc import Iterator, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 import torch
@@ -59,7 +59,15 @@ STATE_FILE = "train_state.json"
 METRICS_FILE = "metrics.jsonl"
 
 
-def learning_rate(config: TrainConfig, step: int, progress: float) -> float:
+class WarmupCosine(Protocol):
+    """The schedule fields :func:`learning_rate` reads (TrainConfig, DistillConfig)."""
+
+    lr: float
+    lr_warmup_steps: int
+    lr_final_fraction: float
+
+
+def learning_rate(config: WarmupCosine, step: int, progress: float) -> float:
     """Linear warm-up over ``lr_warmup_steps``, then cosine decay over ``progress`` in [0, 1]
     to ``lr_final_fraction · lr``."""
     warm = min(1.0, (step + 1) / config.lr_warmup_steps) if config.lr_warmup_steps else 1.0
