@@ -286,9 +286,10 @@ class Distiller:
         self.optimizer.step()
         with torch.no_grad():
             decay = min(self.config.ema_decay, (1 + self.step) / (10 + self.step))
-            for name, value in self.student.state_dict().items():
+            # Only the decoder trains; the copied encoder and mixer stay as they are.
+            for name, value in self.student.decoder.state_dict().items():
                 if value.dtype.is_floating_point:
-                    self.ema[name].lerp_(value, 1.0 - decay)
+                    self.ema[f"decoder.{name}"].lerp_(value, 1.0 - decay)
         self.step += 1
         return components
 
@@ -298,14 +299,14 @@ class Distiller:
         model.load_state_dict(self.ema)
         return model.eval()
 
-    def save(self, elapsed: float, extra: dict[str, Any] | None = None) -> None:
+    def save(self, elapsed: float) -> None:
         """Checkpoint (averaged weights), raw weights, optimizer, then the state file."""
         metadata = {
             "step": self.step,
             "elapsed_s": elapsed,
             "distilled_from": self.teacher_name,
             "distill": self.config.to_dict(),
-        } | (extra or {})
+        }
         save_checkpoint(self.averaged_student(), self.student.config, self.checkpoint_dir, metadata=metadata)
         raw = state_blob(self.student.state_dict(), "splice-raw-weights", 1)
         write_atomic(self.checkpoint_dir / RAW_WEIGHTS_FILE, lambda file: file.write(raw))
