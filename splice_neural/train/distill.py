@@ -95,6 +95,10 @@ class DistillConfig:
     n_surface: int = attrs.field(default=2048, validator=v.ge(0))
     truth_weight: float = attrs.field(default=0.25, validator=v.ge(0))
     attention_weight: float = attrs.field(default=0.1, validator=v.ge(0))
+    augment: dict[str, Any] = attrs.field(factory=dict)
+    """Changes to the teacher's edit augmentation (:class:`~splice_neural.train.config.AugmentConfig`
+    fields). The teacher labels whatever the batch holds, so the student can be shown
+    edits the teacher never trained on, e.g. part rotations beyond its ±30°."""
     steps_per_batch: int = attrs.field(default=2, validator=v.ge(1))
     """Student steps on each teacher batch: the teacher's decode costs about four
     student steps, so reusing its targets once buys more updates per minute."""
@@ -238,9 +242,17 @@ class Distiller:
         for parameter in self.teacher.parameters():
             parameter.requires_grad_(False)
         self.config = config
-        self.batch_config = teacher_train.merged(
-            {"batch_shapes": config.batch_shapes, "n_uniform": config.n_uniform, "n_surface": config.n_surface}
-        )
+        try:
+            self.batch_config = teacher_train.merged(
+                {
+                    "batch_shapes": config.batch_shapes,
+                    "n_uniform": config.n_uniform,
+                    "n_surface": config.n_surface,
+                    "augment": config.augment,
+                }
+            )
+        except (TypeError, ValueError) as error:
+            raise InvalidValueError(f"distill augment: {error}") from error
         self.records = records
         self.out_dir = Path(out_dir)
         self.sitting_seconds = None if sitting_minutes is None else 60.0 * sitting_minutes

@@ -5,6 +5,8 @@
     splice distill --data cache/ --out runs/fast --minutes 100
     splice distill --data cache/ --out runs/fast --resume          # continue the same plan
     splice distill --data cache/ --out runs/w96 --config '{"student": {"width": 96}}'
+    splice distill --data cache/ --out runs/fast --resume --minutes 160 \
+        --config '{"augment": {"part_rotate_prob": 0.4, "rotate_max_angle": 1.5708}}'
 
 The result, ``OUT/checkpoint``, is a normal checkpoint folder: every command's
 ``--checkpoint`` takes it, and shapes saved with the teacher decode with it unchanged
@@ -46,8 +48,10 @@ def build_config(args: argparse.Namespace):
     if args.resume and state.is_file():
         data = json.loads(state.read_text(encoding="utf-8"))["config"]
     overrides = read_overrides(args.config)
-    if "student" in overrides:
-        overrides["student"] = {**data.get("student", DistillConfig().student), **overrides["student"]}
+    defaults = DistillConfig()
+    for nested in ("student", "augment"):  # merged field by field, not replaced
+        if isinstance(overrides.get(nested), dict):
+            overrides[nested] = {**data.get(nested, getattr(defaults, nested)), **overrides[nested]}
     data = {**data, **overrides}
     if args.minutes is not None:
         data["minutes"] = args.minutes

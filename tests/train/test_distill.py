@@ -136,3 +136,23 @@ def test_the_command_merges_student_fields_and_rejects_bad_json(tmp_path):
     args.config = '{"no_such_field": 1}'
     with pytest.raises(InvalidValueError, match="no_such_field"):
         build_config(args)
+
+
+def test_augment_changes_reach_the_batches_and_unknown_ones_are_named(teacher, tiny_train, records, tmp_path):
+    wide = {"part_rotate_prob": 0.9, "rotate_max_angle": 1.5}
+    distiller = _distiller(teacher, tiny_train, records, tmp_path, augment=wide)
+    assert distiller.batch_config.augment.part_rotate_prob == 0.9
+    assert distiller.batch_config.augment.rotate_max_angle == 1.5
+    assert distiller.batch_config.augment.part_edit_prob == tiny_train().augment.part_edit_prob
+    with pytest.raises(InvalidValueError, match="augment.*no_such_knob"):
+        _distiller(teacher, tiny_train, records, tmp_path / "bad", augment={"no_such_knob": 1})
+
+
+def test_resumed_augment_changes_merge_with_the_stored_ones(tmp_path):
+    state = tmp_path / "checkpoint" / "distill_state.json"
+    state.parent.mkdir()
+    stored = DistillConfig(augment={"part_rotate_prob": 0.4}).to_dict()
+    state.write_text(json.dumps({"step": 3, "elapsed_s": 1.0, "config": stored}))
+    args = argparse.Namespace(out=str(tmp_path), resume=True, config='{"augment": {"rotate_max_angle": 1.2}}', minutes=None)
+    config = build_config(args)
+    assert config.augment == {"part_rotate_prob": 0.4, "rotate_max_angle": 1.2}
