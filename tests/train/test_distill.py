@@ -153,6 +153,8 @@ def test_resumed_augment_changes_merge_with_the_stored_ones(tmp_path):
     state.parent.mkdir()
     stored = DistillConfig(augment={"part_rotate_prob": 0.4}).to_dict()
     state.write_text(json.dumps({"step": 3, "elapsed_s": 1.0, "config": stored}))
-    args = argparse.Namespace(out=str(tmp_path), resume=True, config='{"augment": {"rotate_max_angle": 1.2}}', minutes=None)
+    args = argparse.Namespace(
+        out=str(tmp_path), resume=True, config='{"augment": {"rotate_max_angle": 1.2}}', minutes=None
+    )
     config = build_config(args)
     assert config.augment == {"part_rotate_prob": 0.4, "rotate_max_angle": 1.2}
