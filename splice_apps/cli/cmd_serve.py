@@ -61,6 +61,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default=None,
         help="model checkpoint folder, or a bundled one by name: default, fast (default: default)",
     )
+    parser.add_argument(
+        "--preview",
+        default=None,
+        metavar="CHECKPOINT",
+        help="a faster decoder of the same codes whose mesh shows at once after each edit, until the main "
+        "one's is ready: a folder or a bundled name, or 'none' (default: fast with the default checkpoint)",
+    )
     parser.add_argument("--device", default=None, help="cpu, cuda, ... (default: automatic)")
     parser.add_argument(
         "--reference",
@@ -163,6 +170,7 @@ def network_for_import(model: object | None, checkpoint: Path | None, device: st
 
 def run(args: argparse.Namespace) -> int:
     from splice_apps.server import EditorApp, EditorServer, EditorState, build_backend
+    from splice_apps.server.backends import build_preview
     from splice_apps.server.mesh_import import MeshImporter
     from splice_apps.server.server import is_loopback
 
@@ -188,6 +196,10 @@ def run(args: argparse.Namespace) -> int:
     if choice.warning:
         bar = "!" * 78
         print(f"{bar}\nsplice serve: WARNING: {choice.warning}\n{bar}", file=sys.stderr, flush=True)
+    preview, preview_line = build_preview(
+        choice, args.backend, args.preview, args.checkpoint, device=args.device, precision=args.precision
+    )
+    print(preview_line, flush=True)
     state = EditorState(
         editor,
         choice.backend,
@@ -196,6 +208,8 @@ def run(args: argparse.Namespace) -> int:
         session_path=session_path,
         export_path=session_path.with_name(session_path.name.removesuffix(".npz").removesuffix(".session") + ".glb"),
         backend_label=choice.label,
+        preview_backend=None if preview is None else preview.backend,
+        preview_label=None if preview is None else preview.label,
     )
     for spec in args.reference:
         name, sep, file = spec.partition("=")

@@ -25,9 +25,10 @@ Embedding it::
 
 from splice_apps.server.app import EditorApp, Response
 from splice_apps.server.backends import BackendChoice, build_backend
+from splice_apps.server.decode_tier import Decoded
 from splice_apps.server.limits import ServerLimits
 from splice_apps.server.server import EditorServer
-from splice_apps.server.state import Decoded, EditorState
+from splice_apps.server.state import EditorState
 from splice_apps.server.workspace import Workspace
 
 __all__ = [

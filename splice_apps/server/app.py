@@ -11,11 +11,14 @@ method   path                  body -> effect
 GET      ``/``                 the page
 GET      ``/static/...``       the page's scripts, styles and the bundled three.js
 GET      ``/api/state``        the state (:meth:`EditorState.snapshot`)
-GET      ``/api/mesh``         the current mesh (:func:`payload.mesh_payload`)
+GET      ``/api/mesh``         the current mesh (:func:`payload.mesh_payload`);
+                               ``?quality=preview``: the faster decoder's while the
+                               main one has not decoded the shape yet
 GET      ``/api/attention/P``  attention to part P at the current mesh's vertices
                                (:func:`payload.attention_payload`)
 GET      ``/api/export.glb``   the current mesh as a GLB download
-POST     ``/api/select``       ``{"part": i | null}`` or ``{"face": f, "version": v}``
+POST     ``/api/select``       ``{"part": i | null}`` or ``{"face": f, "version": v,
+                               "quality"?}`` (the quality of the mesh clicked)
 POST     ``/api/transform``    ``{"mode", "part", "delta"}``: one gizmo drag, one edit
 POST     ``/api/apply``        ``{"op", "params", "raw": bool}``: any registered op
 POST     ``/api/copy``         ``{"offset"?}``: copy the selected part
@@ -52,10 +55,12 @@ import os
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
+from urllib.parse import parse_qs
 
 import attrs
 
 from splice_apps.server import fields
+from splice_apps.server.decode_tier import FINAL, QUALITIES
 from splice_apps.server.errors import BadRequest, ImportUnavailableError, error_body, status_for
 from splice_apps.server.import_request import parse_import_query
 from splice_apps.server.mesh_import import MeshImporter
@@ -98,6 +103,14 @@ class Response:
     def json(self) -> Any:
         """The body parsed as JSON (for tests)."""
         return json.loads(self.body)
+
+
+def mesh_quality(query: str) -> str:
+    """The ``quality`` asked for in a ``GET /api/mesh`` query string (default ``final``)."""
+    values = parse_qs(query).get("quality", [FINAL])
+    if len(values) != 1 or values[0] not in QUALITIES:
+        raise BadRequest(f"mesh: quality must be one of {', '.join(QUALITIES)}, got {', '.join(values)!r}")
+    return values[0]
 
 
 def json_response(data: Any, status: int = 200) -> Response:
@@ -165,7 +178,7 @@ class EditorApp:
         """Answer one request (``path`` without the query string, which is ``query``)."""
         try:
             if method == "GET":
-                return self._get(path)
+                return self._get(path, query)
             if method == "POST":
                 upload = self._uploads.get(path)
                 if upload is not None:
@@ -197,11 +210,11 @@ class EditorApp:
         snapshot["import"] = {"available": False} if self.importer is None else self.importer.describe()
         return snapshot
 
-    def _get(self, path: str) -> Response:
+    def _get(self, path: str, query: str = "") -> Response:
         if path == "/api/state":
             return json_response(self.snapshot())
         if path == "/api/mesh":
-            version, decoded = self.state.current_mesh()
+            version, decoded = self.state.current_mesh(mesh_quality(query))
             return json_response(mesh_payload(version, decoded))
         if path.startswith(ATTENTION_PREFIX):
             part = _path_index(path[len(ATTENTION_PREFIX) :], "attention")
@@ -234,7 +247,8 @@ class EditorApp:
     def _select(self, body: dict[str, Any]) -> Any:
         if "face" in body:
             version = fields.optional(body, "version", int)
-            return self.state.select_face(fields.index(body, "face"), version)
+            quality = fields.optional(body, "quality", str, FINAL)
+            return self.state.select_face(fields.index(body, "face"), version, quality)
         if "part" not in body:
             raise BadRequest("select: give 'part' (an index or null) or 'face'")
         return self.state.select(None if body["part"] is None else fields.index(body, "part"))

@@ -1,7 +1,8 @@
 """Which decoder the editor draws with: the trained checkpoint, a random stand-in, or boxes.
 
-``splice serve`` asks :func:`build_backend`; tests build their own backend and hand it
-to :class:`~splice_apps.server.state.EditorState` directly.
+``splice serve`` asks :func:`build_backend`, and :func:`build_preview` for the faster
+decoder whose meshes the page shows while the main one works; tests build their own
+backends and hand them to :class:`~splice_apps.server.state.EditorState` directly.
 """
 
 from __future__ import annotations
@@ -14,10 +15,14 @@ import attrs
 from splice_core.backend import DecoderBackend
 from splice_core.errors import InvalidValueError
 from splice_core.plugins import PluginRegistry
+from splice_neural.bundled import DEFAULT_CHECKPOINT_DIR, FAST_CHECKPOINT_DIR, resolve_checkpoint
 from splice_neural.decoding import default_checkpoint_dir, load_model, make_backend
 
 #: ``--backend`` value for the network-free ``proxy`` backend (:mod:`splice_backends.proxy`).
 PROXY = "proxy"
+
+#: ``--preview`` value that turns the preview decoder off.
+NO_PREVIEW = "none"
 
 #: A small decoder used, randomly initialised, when no checkpoint exists yet.
 RANDOM_MODEL_SIZE: dict[str, Any] = {
@@ -100,6 +105,51 @@ def build_backend(
         return BackendChoice(backend, label, warning, model)
     backend = make_backend(name, model=model, device=device, precision=precision)
     return BackendChoice(backend, f"{name}{_precision_note(backend)} · checkpoint", model=model)
+
+
+def build_preview(
+    main: BackendChoice,
+    name: str,
+    preview: str | os.PathLike[str] | None,
+    checkpoint: str | os.PathLike[str] | None = None,
+    device: str | None = None,
+    precision: str = "fp32",
+) -> tuple[BackendChoice | None, str]:
+    """The editor's preview decoder (or None) and a line saying what it is.
+
+    Args:
+        main: the main decoder (:func:`build_backend`).
+        name: its backend name; the preview uses the same backend and precision.
+        preview: a checkpoint folder or bundled name; ``none`` for no preview; None for
+            the default: the bundled ``fast`` when the main checkpoint is the bundled
+            ``default``, else no preview.
+        checkpoint: the main checkpoint as given (None: the bundled default).
+    Raises:
+        InvalidValueError: ``preview`` is not a checkpoint, or it does not read the main
+            checkpoint's codes (its part encoder or pose mixer differs).
+    """
+    from splice_neural.model.shared_codes import code_mismatch
+
+    if str(preview) == NO_PREVIEW:
+        return None, f"previews off (--preview {NO_PREVIEW})"
+    if main.model is None or main.warning:
+        return None, "no preview decoder (no trained main decoder)"
+    if preview is None:
+        if resolve_checkpoint(checkpoint).resolve() != DEFAULT_CHECKPOINT_DIR.resolve():
+            return None, "no preview decoder (--preview CHECKPOINT adds one)"
+        if not (FAST_CHECKPOINT_DIR / "config.json").is_file():
+            return None, "no preview decoder (the bundled fast checkpoint is missing)"
+        preview = "fast"
+    model = load_model(preview, device=device)
+    reason = code_mismatch(main.model, model)
+    if reason:
+        raise InvalidValueError(
+            f"--preview {preview}: it does not read the main checkpoint's codes ({reason}); "
+            "give one distilled from it (splice distill) or --preview none"
+        )
+    backend = make_backend(name, model=model, device=device, precision=precision)
+    label = f"{name}{_precision_note(backend)} · {preview}"
+    return BackendChoice(backend, label, model=model), f"previews decode with {preview} ({resolve_checkpoint(preview)})"
 
 
 def _precision_note(backend: DecoderBackend) -> str:

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from splice_apps.server.state import Decoded
+from splice_apps.server.decode_tier import Decoded
 from splice_neural.meshing.heat_scale import heat_colors, heat_stops_hex
 
 
@@ -19,9 +19,10 @@ def mesh_payload(version: int, decoded: Decoded) -> dict[str, Any]:
     """The mesh of shape version ``version``.
 
     Returns:
-        ``{"version", "n_vertices", "n_faces", "seconds", "timings",
+        ``{"version", "quality", "n_vertices", "n_faces", "seconds", "timings",
         "vertices"}`` (V*3 float32), ``"faces"`` (F*3 uint32), ``"face_part"`` (F int32,
         -1 where unknown) and ``"colors"`` (F*3 uint8 RGB), each base64 of the raw bytes.
+        ``quality`` is ``final`` or ``preview`` (:mod:`.decode_tier`).
     """
     result = decoded.result
     if result is None or len(result.mesh.faces) == 0:
@@ -42,6 +43,7 @@ def mesh_payload(version: int, decoded: Decoded) -> dict[str, Any]:
         timings = dict(result.timings)
     return {
         "version": int(version),
+        "quality": decoded.quality,
         "n_vertices": len(vertices),
         "n_faces": len(faces),
         "seconds": decoded.seconds,

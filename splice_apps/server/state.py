@@ -8,13 +8,19 @@ behaviour here is tested in Python without a browser.
 Threads: methods may be called from several request threads. Editing state is guarded
 by one lock and decoding by another, so a long decode never blocks reading the state
 or making the next edit; decoding always works on an immutable shape snapshot.
+
+Two decoders (optional): with a ``preview_backend`` (a faster decoder that reads the
+same codes, such as the bundled ``fast`` checkpoint beside ``default``),
+:meth:`EditorState.current_mesh` with ``quality="preview"`` answers with the faster
+decoder's mesh unless the main one already has the shape, so the page can show an
+edit at once and swap in the final mesh when it is ready
+(:mod:`~splice_apps.server.decode_tier`).
 """
 
 from __future__ import annotations
 
 import os
 import threading
-import time
 from collections import OrderedDict
 from collections.abc import Mapping
 from pathlib import Path
@@ -23,6 +29,7 @@ from typing import Any
 import attrs
 import numpy as np
 
+from splice_apps.server.decode_tier import FINAL, MESH_CACHE_SIZE, PREVIEW, QUALITIES, Decoded, DecodeTier
 from splice_apps.server.gizmo import gizmo_edit
 from splice_apps.server.mix_sources import load_source, source_name, unique_name
 from splice_apps.server.slider import is_own_last_edit, reference_part, slider_params
@@ -35,7 +42,6 @@ from splice_core.gaussian import Gaussian
 from splice_core.op import lookup_op
 from splice_core.params import parse_value
 from splice_core.shape import PartShape
-from splice_neural.decoding import decode_mesh
 from splice_neural.meshing import MeshResult, export_mesh
 from splice_neural.meshing.attention import vertex_attention
 from splice_neural.meshing.corner_grid import MAX_RESOLUTION
@@ -48,8 +54,6 @@ from splice_ops.mix import MixOp
 from splice_ops.refine import RefineOp
 from splice_ops.vary import VaryOp
 
-#: Decoded meshes kept (undo and redo of recent edits then cost nothing).
-MESH_CACHE_SIZE = 16
 #: Meshes whose per-vertex attention is kept (switching the part viewed then costs nothing).
 ATTENTION_CACHE_SIZE = 4
 #: Default file names for saving when the editor was not opened from a session file.
@@ -59,25 +63,6 @@ DEFAULT_EXPORT_PATH = Path("splice-editor.glb")
 COPY_GAP = 0.04
 #: The reference every session has: its own original shape.
 ORIGINAL_REFERENCE = "original"
-
-
-@attrs.frozen(eq=False)
-class Decoded:
-    """A decoded shape.
-
-    Attributes:
-        shape: the shape that was decoded.
-        result: its mesh, or None when the shape has no valid parts.
-        seconds: wall time the decode took.
-    """
-
-    shape: PartShape
-    result: MeshResult | None
-    seconds: float
-
-    @property
-    def n_faces(self) -> int:
-        return 0 if self.result is None else len(self.result.mesh.faces)
 
 
 class EditorState:
@@ -92,6 +77,8 @@ class EditorState:
         session_path: where :meth:`save` writes by default.
         export_path: where :meth:`export` writes by default.
         backend_label: how the backend is described to the user.
+        preview_backend: a faster decoder of the same codes, for preview meshes (or None).
+        preview_label: how the preview decoder is described to the user.
     """
 
     def __init__(
@@ -104,6 +91,8 @@ class EditorState:
         session_path: str | os.PathLike[str] | None = None,
         export_path: str | os.PathLike[str] | None = None,
         backend_label: str | None = None,
+        preview_backend: DecoderBackend | None = None,
+        preview_label: str | None = None,
     ) -> None:
         if int(resolution) != resolution or not 8 <= resolution <= MAX_RESOLUTION:
             raise InvalidValueError(f"resolution must be an integer from 8 to {MAX_RESOLUTION}, got {resolution!r}")
@@ -118,10 +107,17 @@ class EditorState:
         self._version = 0
         #: The version last saved (or opened): an edit, undo or redo since makes the session unsaved.
         self._saved_version = 0
-        self._last_decode: Decoded | None = None
         self._lock = threading.RLock()
+        # One lock for both decoders: two decodes at once on the same cores run far
+        # slower than one after the other.
         self._decode_lock = threading.Lock()
-        self._meshes: OrderedDict[int, Decoded] = OrderedDict()
+        self._final = DecodeTier(backend, self.resolution, method, FINAL)
+        self._preview = (
+            None if preview_backend is None else DecodeTier(preview_backend, self.resolution, method, PREVIEW)
+        )
+        self.preview_label = preview_label or (
+            None if preview_backend is None else str(getattr(preview_backend, "name", type(preview_backend).__name__))
+        )
         #: id(Decoded) -> (that Decoded, (V, P) attention at its mesh's vertices)
         self._attention: OrderedDict[int, tuple[Decoded, np.ndarray]] = OrderedDict()
         #: Recent shape versions, so a click on a mesh an edit has replaced still resolves.
@@ -189,6 +185,7 @@ class EditorState:
                     for name, s in sorted(self.editor.references.items())
                 ],
                 "backend": self.backend_label,
+                "preview": self.preview_label,
                 "refine": DIFFUSION_SERVICE in self.editor.services and RefineOp.name in self.editor.ops,
                 "vary": DIFFUSION_SERVICE in self.editor.services and VaryOp.name in self.editor.ops,
                 "resolution": self.resolution,
@@ -196,49 +193,35 @@ class EditorState:
                 "unsaved": self._version != self._saved_version,
                 "export_path": str(self.export_path),
                 "last_decode": None
-                if self._last_decode is None
-                else {"seconds": self._last_decode.seconds, "faces": self._last_decode.n_faces},
+                if self._final.last is None
+                else {"seconds": self._final.last.seconds, "faces": self._final.last.n_faces},
             }
 
     # --- meshes ----------------------------------------------------------------------
 
-    def mesh(self, shape: PartShape | None = None) -> Decoded:
-        """The decoded mesh of ``shape`` (default: the current shape), from the cache when it has it."""
+    def mesh(self, shape: PartShape | None = None, quality: str = FINAL) -> Decoded:
+        """The mesh of ``shape`` (default: the current shape), from a cache when one has it.
+
+        Args:
+            quality: ``final`` (the main decoder) or ``preview``: the main decoder's mesh
+                if it has the shape already, else the preview decoder's (the main one's
+                when there is no preview decoder). The result's ``quality`` says which.
+        """
+        if quality not in QUALITIES:
+            raise InvalidValueError(f"mesh quality must be one of {', '.join(QUALITIES)}, got {quality!r}")
         if shape is None:
             shape = self.shape
         with self._decode_lock:
-            cached = self._meshes.get(id(shape))
-            if cached is not None and cached.shape is shape:
-                self._meshes.move_to_end(id(shape))
-                return cached
-            start = time.perf_counter()
-            # Re-evaluate only where the edit can have changed the field, starting from
-            # the last mesh decoded (usually the shape just before the edit).
-            last = self._last_decode
-            reuse = {}
-            if last is not None and last.result is not None:
-                reuse = {"previous": last.result, "previous_shape": last.shape}
-            result = (
-                decode_mesh(
-                    shape, self.backend, resolution=self.resolution, method=self.method, follow_shape=True, **reuse
-                )
-                if shape.n_valid
-                else None
-            )
-            decoded = Decoded(shape=shape, result=result, seconds=time.perf_counter() - start)
-            self._meshes[id(shape)] = decoded  # holding the shape keeps its id from being reused
-            while len(self._meshes) > MESH_CACHE_SIZE:
-                self._meshes.popitem(last=False)
-        with self._lock:
-            self._last_decode = decoded
-        return decoded
+            if quality == PREVIEW and self._preview is not None and self._final.cached(shape) is None:
+                return self._preview.decode(shape)
+            return self._final.decode(shape)
 
-    def current_mesh(self) -> tuple[int, Decoded]:
-        """``(version, mesh)`` of the current shape, consistent with each other."""
+    def current_mesh(self, quality: str = FINAL) -> tuple[int, Decoded]:
+        """``(version, mesh)`` of the current shape, consistent with each other (see :meth:`mesh`)."""
         while True:
             with self._lock:
                 version, shape = self._version, self.editor.shape
-            decoded = self.mesh(shape)
+            decoded = self.mesh(shape, quality)
             with self._lock:
                 if self._version == version:
                     return version, decoded
@@ -301,7 +284,7 @@ class EditorState:
             self._selection = index
             return index
 
-    def select_face(self, face: int, version: int | None = None) -> int | None:
+    def select_face(self, face: int, version: int | None = None, quality: str = FINAL) -> int | None:
         """Select the part that owns face ``face`` of a drawn mesh (the face the user clicked).
 
         Part indices never change (a delete only marks a part invalid), so a click on a
@@ -312,6 +295,7 @@ class EditorState:
             face: index into the faces of the mesh of shape version ``version``.
             version: the :attr:`version` of the mesh the click was on (default: current);
                 one of the last :data:`MESH_CACHE_SIZE` versions.
+            quality: that mesh's ``quality`` (its faces are a preview's or the final's).
         Returns:
             the selected part index (None when the mesh has no part information).
         """
@@ -320,7 +304,13 @@ class EditorState:
             shape = self._shapes_by_version.get(wanted)
         if shape is None:
             raise InvalidValueError(f"select: mesh version {version} is unknown or too old; click again")
-        decoded = self.mesh(shape)
+        if quality not in QUALITIES:
+            raise InvalidValueError(f"select: mesh quality must be one of {', '.join(QUALITIES)}, got {quality!r}")
+        # The faces of exactly the mesh clicked: a preview's even when the final one has
+        # arrived since.
+        tier = self._preview if quality == PREVIEW and self._preview is not None else self._final
+        with self._decode_lock:
+            decoded = tier.decode(shape)
         face_part = None if decoded.result is None else decoded.result.face_part
         if face_part is None:
             return self.select(None)
@@ -523,7 +513,8 @@ class EditorState:
             # A click on a mesh of the old session must not select a part of the new one,
             # and the old mesh is no starting point for decoding an unrelated shape.
             self._shapes_by_version.clear()
-            self._last_decode = None
+            for tier in self._tiers():
+                tier.forget()
             self._new_version()
             self._saved_version = self._version
             return written
@@ -537,6 +528,9 @@ class EditorState:
         return written
 
     # --- internals -------------------------------------------------------------------
+
+    def _tiers(self) -> list[DecodeTier]:
+        return [self._final] if self._preview is None else [self._final, self._preview]
 
     def _changed(self) -> None:
         self._new_version()

@@ -17,6 +17,7 @@ import trimesh
 
 from splice_apps.server import EditorApp, EditorServer
 from splice_apps.server.mesh_import import MeshImporter
+from splice_backends.proxy import GaussianBoxBackend
 from splice_core.samples import geometric_chair
 from tests.tiny_models import tiny_model
 
@@ -54,7 +55,8 @@ def test_select_drag_undo_interpolate_attention_and_import_in_a_real_browser(mak
     node = shutil.which("node")
     assert node, "Node.js is needed to drive Chromium (apt-get install nodejs npm)"
     assert (E2E_DIR / "node_modules" / "playwright-core").is_dir(), f"run: npm ci --prefix {E2E_DIR}"
-    state = make_state(resolution=64)
+    # A preview decoder (a softer box proxy): the page shows its mesh first, then the final one.
+    state = make_state(resolution=64, preview_backend=GaussianBoxBackend(width=0.05), preview_label="soft boxes")
     shots = tmp_path / "screenshots"
     (tmp_path / "uploads").mkdir()
     stool = write_stool_obj(tmp_path / "uploads" / "stool.obj")
@@ -62,7 +64,7 @@ def test_select_drag_undo_interpolate_attention_and_import_in_a_real_browser(mak
     timeout_ms = str(SCRIPT_TIMEOUT_S * 1000)
     with EditorServer(EditorApp(state, importer=importer), port=0) as server:
         command = [node, str(SCRIPT), "--url", server.url, "--out", str(shots), "--timeout", timeout_ms]
-        command += ["--import", str(stool), "--import-parts", str(STOOL_PARTS)]
+        command += ["--import", str(stool), "--import-parts", str(STOOL_PARTS), "--expect-preview"]
         completed = subprocess.run(
             command,
             capture_output=True,

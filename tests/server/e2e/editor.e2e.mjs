@@ -14,6 +14,8 @@
 // checks that the new session shows N parts and no history. Screenshots go to DIR. Prints
 // one JSON line with the results; exits 0 on success, 1 on a failed check, 2 on timeout.
 // --showcase adds a copy and a rotate for a documentation screenshot (showcase.png).
+// --expect-preview: the server has a preview decoder; the drag's mesh must show as a
+// preview first and then as the final mesh.
 
 import fs from 'node:fs';
 import os from 'node:os';
@@ -48,9 +50,10 @@ function check(condition, message) {
 }
 
 async function waitForVersion(page, version) {
-  // The state and the mesh on screen both at `version`, and nothing in flight.
+  // The state and the final mesh on screen both at `version`, and nothing in flight.
   await page.waitForFunction(
-    (v) => document.body.dataset.version === String(v) && document.body.dataset.meshVersion === String(v) && document.body.dataset.busy === '0',
+    (v) => document.body.dataset.version === String(v) && document.body.dataset.meshVersion === String(v)
+      && document.body.dataset.meshQuality === 'final' && document.body.dataset.busy === '0',
     version,
     { timeout: stepTimeout },
   );
@@ -123,9 +126,16 @@ try {
   step('selected', { part: target, label });
 
   // Drag the gizmo's X arrow: one drag, one history entry.
+  const previewsBefore = await page.evaluate(() => Number(document.body.dataset.previews || 0));
   const released = await dragGizmo(page, 'X', 90, 0);
+  await page.waitForFunction(() => document.body.dataset.meshVersion === '1', null, { timeout: stepTimeout, polling: 5 });
+  results.timings.release_to_first_mesh_ms = Date.now() - released;
   await waitForVersion(page, 1);
   results.timings.release_to_mesh_ms = Date.now() - released;
+  if (args['expect-preview']) {
+    const previews = await page.evaluate(() => Number(document.body.dataset.previews || 0));
+    check(previews === previewsBefore + 1, `the drag showed one preview before the final mesh (${previews - previewsBefore})`);
+  }
   const moved = await page.evaluate(() => window.splice.state);
   check(moved.history.entries.length === 1, `one drag made one history entry (got ${moved.history.entries.length})`);
   check(moved.history.entries[0].op === 'move', `the entry is a move (got ${moved.history.entries[0].op})`);

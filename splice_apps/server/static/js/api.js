@@ -71,6 +71,7 @@ function bytes(base64) {
 export function decodeMesh(payload) {
   return {
     version: payload.version,
+    quality: payload.quality || 'final', // 'preview': the faster decoder's, the final one follows
     nFaces: payload.n_faces,
     seconds: payload.seconds,
     vertices: new Float32Array(bytes(payload.vertices).buffer),

@@ -2,7 +2,9 @@
 //
 // The server is the one source of truth: every action POSTs, gets the new state back
 // and redraws from it. The mesh is fetched whenever the state's version moves past the
-// mesh on screen (one request at a time; the newest version wins). With the attention
+// mesh on screen (one request at a time; the newest version wins). When the server has a
+// preview decoder (state.preview), its faster mesh is shown first and the final one
+// replaces it as soon as it is decoded. With the attention
 // view on, the selected part's attention at the mesh's vertices is fetched the same way
 // whenever the part or the mesh changes, and drawn as a heat map. An import uploads the
 // file and waits while the server encodes and fits it (the status line counts the
@@ -18,6 +20,7 @@ class EditorPage {
   constructor() {
     this.state = null;
     this.meshVersion = -1;
+    this.meshQuality = 'final'; // of the mesh on screen: 'preview' until the final one lands
     this.meshLoading = false;
     this.pending = 0; // requests in flight
     this.attentionOn = false;
@@ -138,7 +141,7 @@ class EditorPage {
 
   #pick(face) {
     if (face === null) this.#post('/api/select', { part: null });
-    else this.#post('/api/select', { face, version: this.meshVersion });
+    else this.#post('/api/select', { face, version: this.meshVersion, quality: this.meshQuality });
   }
 
   async #transform(mode, delta) {
@@ -163,6 +166,7 @@ class EditorPage {
   #wantedAttention() {
     const part = this.state ? this.state.selection : null;
     if (!this.attentionOn || part === null || !this.state || this.state.version !== this.meshVersion) return null;
+    if (this.meshQuality !== 'final') return null; // attention is read on the final mesh
     return { part, version: this.meshVersion };
   }
 
@@ -221,23 +225,43 @@ class EditorPage {
     if (this.meshLoading) return;
     this.meshLoading = true;
     this.#status();
+    let failed = false;
     try {
-      const mesh = decodeMesh(await get('/api/mesh'));
-      this.meshVersion = mesh.version;
-      this.lastMesh = mesh;
-      this.viewer.setMesh(mesh);
-      if (this.state && mesh.version === this.state.version) this.#syncSelection();
-      document.body.dataset.meshVersion = String(mesh.version);
-      if (this.attention) this.#showAttention(null); // its colours belong to the old mesh
-      this.#refreshAttention();
+      if (this.state && this.state.preview) {
+        this.#showMesh(decodeMesh(await get('/api/mesh?quality=preview')));
+        // Then the final mesh, unless the preview request got it already (the server had
+        // it) or the shape moved on meanwhile (the next round previews the newer one).
+        if (this.meshQuality === 'preview' && this.state.version === this.meshVersion) {
+          this.#showMesh(decodeMesh(await get('/api/mesh')));
+        }
+      } else {
+        this.#showMesh(decodeMesh(await get('/api/mesh')));
+      }
     } catch (error) {
+      failed = true;
       this.#error(error);
     } finally {
       this.meshLoading = false;
       this.#gizmoWhenCurrent();
       this.#status();
     }
-    if (this.state && this.state.version !== this.meshVersion) this.#loadMesh();
+    if (!this.state) return;
+    if (this.state.version !== this.meshVersion || (!failed && this.meshQuality !== 'final')) this.#loadMesh();
+  }
+
+  #showMesh(mesh) {
+    this.meshVersion = mesh.version;
+    this.meshQuality = mesh.quality;
+    this.lastMesh = mesh;
+    this.viewer.setMesh(mesh);
+    if (this.state && mesh.version === this.state.version) this.#syncSelection();
+    document.body.dataset.meshVersion = String(mesh.version);
+    document.body.dataset.meshQuality = mesh.quality;
+    if (mesh.quality === 'preview') document.body.dataset.previews = String(Number(document.body.dataset.previews || 0) + 1);
+    if (this.attention) this.#showAttention(null); // its colours belong to the old mesh
+    this.#gizmoWhenCurrent(); // a drag may start from a preview: the gizmo reads the state's pose
+    this.#refreshAttention();
+    this.#status();
   }
 
   #status() {
@@ -251,6 +275,8 @@ class EditorPage {
       status.textContent = budget > 0
         ? `importing ${name}: encoding and fitting, ${elapsed} s (fit budget ${budget} s)…`
         : `importing ${name}: encoding, ${elapsed} s…`;
+    } else if (this.meshLoading && this.meshQuality === 'preview' && this.state && this.meshVersion === this.state.version) {
+      status.textContent = `preview in ${this.lastMesh.seconds.toFixed(2)} s · decoding the final mesh…`;
     } else if (this.meshLoading) status.textContent = 'decoding…';
     else if (this.attentionLoading) status.textContent = 'reading attention…';
     else if (this.pending > 0) status.textContent = 'working…';
