@@ -8,7 +8,12 @@ the smallest and the largest part of each shape, alternating the direction of th
 so the shape stays near where it started. The first mesh is fetched before timing (the
 page does that when it opens).
 
+With ``--preview CHECKPOINT`` the server also has a preview decoder, and each release
+is timed as the page then does it: ``GET /api/mesh?quality=preview`` (release-to-preview)
+and then ``GET /api/mesh`` (release-to-final).
+
     python benchmarks/editor_latency.py [--resolution 64] [--repeats 5] [--backend eager]
+    python benchmarks/editor_latency.py --preview fast --shape ../shared/data/chair/test/partnet_3223.npz
 
 Also imported by ``benchmarks/meshing.py`` for its ``editor`` section. Timings are
 only meaningful on a quiet machine.
@@ -21,6 +26,7 @@ import http.client
 import json
 import statistics
 import time
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -54,13 +60,17 @@ def smallest_and_largest(shape) -> dict[str, int]:
     return {"smallest": min(volumes, key=volumes.get), "largest": max(volumes, key=volumes.get)}
 
 
-def release_to_mesh(backend, shape, name: str, resolution: int = 64, repeats: int = 5) -> list[dict]:
+def release_to_mesh(
+    backend, shape, name: str, resolution: int = 64, repeats: int = 5, preview_backend=None
+) -> list[dict]:
     """Release-to-mesh rows for the smallest and the largest part of ``shape``.
 
     Returns:
         one row per part: ``shape``, ``part``, ``label``, ``which``, ``seconds`` (the
-        ``repeats`` timings), ``median_seconds``, ``decode_seconds`` (the server's own
-        decode time of the last one) and ``mesh_bytes``.
+        ``repeats`` timings to the final mesh), ``median_seconds``, ``decode_seconds``
+        (the server's own decode time of the last one) and ``mesh_bytes``; with a
+        ``preview_backend`` also ``preview_seconds`` and ``median_preview_seconds``
+        (release to the preview mesh read).
     """
     from splice_apps.server.app import EditorApp
     from splice_apps.server.server import EditorServer
@@ -68,13 +78,13 @@ def release_to_mesh(backend, shape, name: str, resolution: int = 64, repeats: in
     from splice_core.editor import Editor
 
     chosen = smallest_and_largest(shape)
-    state = EditorState(Editor(shape), backend, resolution=resolution)
+    state = EditorState(Editor(shape), backend, resolution=resolution, preview_backend=preview_backend)
     rows = []
     with EditorServer(EditorApp(state), port=0) as server:
         connection = http.client.HTTPConnection("127.0.0.1", server.port, timeout=120)
         _request(connection, server.token, "GET", "/api/mesh")
         for which, part in chosen.items():
-            seconds, size = [], 0
+            seconds, previews, size = [], [], 0
             for k in range(repeats):
                 sign = 1.0 if k % 2 == 0 else -1.0
                 delta = {"offset": [sign * MOVE, 0.0, 0.0]}
@@ -86,6 +96,9 @@ def release_to_mesh(backend, shape, name: str, resolution: int = 64, repeats: in
                     "/api/transform",
                     {"mode": "translate", "part": part, "delta": delta},
                 )
+                if preview_backend is not None:
+                    _request(connection, server.token, "GET", "/api/mesh?quality=preview")
+                    previews.append(round(time.perf_counter() - start, 4))
                 size = len(_request(connection, server.token, "GET", "/api/mesh"))
                 seconds.append(round(time.perf_counter() - start, 4))
             rows.append(
@@ -100,6 +113,9 @@ def release_to_mesh(backend, shape, name: str, resolution: int = 64, repeats: in
                     "mesh_bytes": size,
                 }
             )
+            if previews:
+                median = round(statistics.median(previews), 4)
+                rows[-1] |= {"preview_seconds": previews, "median_preview_seconds": median}
         connection.close()
     return rows
 
@@ -114,12 +130,25 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--backend", default="eager")
     parser.add_argument("--precision", default="auto")
+    parser.add_argument("--preview", default=None, metavar="CHECKPOINT", help="a preview decoder (e.g. fast)")
+    parser.add_argument("--shape", default=None, help="a data record (.npz) to encode instead of the sample chair")
     args = parser.parse_args()
     model = load_model(args.checkpoint)
     backend = make_backend(args.backend, model=model, device="cpu", precision=args.precision)
-    rows = release_to_mesh(backend, encode_sample(model), "sample-chair", args.resolution, args.repeats)
+    preview = None
+    if args.preview:
+        preview = make_backend(args.backend, model=load_model(args.preview), device="cpu", precision=args.precision)
+    if args.shape:
+        from splice_neural.encoding import encode_file
+
+        shape, name = encode_file(model, args.shape), Path(args.shape).stem
+    else:
+        shape, name = encode_sample(model), "sample-chair"
+    rows = release_to_mesh(backend, shape, name, args.resolution, args.repeats, preview)
     report = {
         "threads": torch.get_num_threads(),
+        "checkpoint": args.checkpoint or "default",
+        "preview": args.preview,
         "backend": backend.name,
         "precision": getattr(backend, "precision", "fp32"),
         "resolution": args.resolution,
