@@ -69,6 +69,8 @@ from splice_neural.metrics.iou import iou
 LEGACY_C2F = {"coarse_resolution": 32, "band": 4.0, "slope_band": 0.0, "final_dilation": 1, "follow_surface": False}
 #: |logit| below which a sign flip counts as inside the surface band (the update's bound).
 SURFACE_BAND = 0.6
+#: Timed meshes per (shape, resolution) after the first (see ``meshing_rows``).
+MESH_REPEATS = 3
 SECTIONS = ("throughput", "meshing", "profile", "colouring", "edits", "editor")
 
 #: Decoder variants measured for throughput, in report order.
@@ -286,9 +288,16 @@ def meshing_rows(backend, shape, name: str, resolutions: list[int], dense_max: i
     rows = []
     for resolution in resolutions:
         row = {"shape": name, "resolution": resolution, "backend": backend.name, "precision": backend.precision}
-        start = time.perf_counter()
-        mesh = decode_mesh(shape, backend, resolution=resolution, follow_shape=True)
-        row["mesh_seconds_with_colours"] = round(time.perf_counter() - start, 3)
+        # The first decode of a shape also builds oneDNN kernels for its part count and
+        # call sizes (the editor pays that once per session); the warm median is what
+        # every later mesh of the same shape costs.
+        seconds = []
+        for _ in range(1 + MESH_REPEATS):
+            start = time.perf_counter()
+            mesh = decode_mesh(shape, backend, resolution=resolution, follow_shape=True)
+            seconds.append(time.perf_counter() - start)
+        row["mesh_seconds_first_call"] = round(seconds[0], 3)
+        row["mesh_seconds_warm_median"] = round(float(np.median(seconds[1:])), 3)
         row["mesh_queries"] = int(mesh.queries)
         spec = mesh.grid.spec
         row["mesh_grid_cells_per_axis"] = int(spec.resolution)
