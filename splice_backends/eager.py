@@ -16,4 +16,4 @@ class EagerBackend(TorchBackend):
     def _decode_tensors(
         self, h: torch.Tensor, valid: torch.Tensor, points: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor]:
-        return self.model.decode(h, valid, points)
+        return self.model.decode(h, valid, points, self.attention_parts)

@@ -80,7 +80,12 @@ class OnnxRuntimeBackend(TorchBackend):
                 "network); use --precision fp32, or --backend eager for bf16"
             )
         # No call padding: the kernel-per-shape cost it avoids is oneDNN's, not ONNX Runtime's.
-        super().__init__(model, device="cpu", batch_size=batch_size, precision="fp32", call_bucket=None)
+        # Every part, always: the trace records one part count's branch, and the exported
+        # graph has to take any number of parts (the eager backends restrict to the
+        # nearest DEFAULT_ATTENTION_PARTS, which changes results only within its bound).
+        super().__init__(
+            model, device="cpu", batch_size=batch_size, precision="fp32", call_bucket=None, attention_parts=0
+        )
         self.threads = int(threads) if threads is not None else torch.get_num_threads()
         embed_graph, decode_graph = export_embed_decode(self.model)
         options = session_options(self.threads)

@@ -45,6 +45,20 @@ def padded_size(count: int, bucket: int | None = CALL_BUCKET) -> int:
     return -(-count // bucket) * bucket
 
 
+def resolve_attention_parts(value: int | str, config: Any) -> int:
+    """The ``attention_parts`` a backend decodes with (see :class:`TorchBackend`)."""
+    from splice_neural.model.decoder import DEFAULT_ATTENTION_PARTS
+
+    biased = bool(getattr(config, "attention_gaussian_bias", False))
+    if value == "auto":
+        return DEFAULT_ATTENTION_PARTS if biased else 0
+    if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+        raise InvalidValueError(f"attention_parts must be 'auto' or an integer >= 0, got {value!r}")
+    if value and not biased:
+        raise InvalidValueError("attention_parts needs a model with the Gaussian distance bias (it picks the nearest)")
+    return value
+
+
 def default_batch(device: torch.device) -> int:
     """:data:`CPU_BATCH` on a CPU, else :data:`GPU_BATCH`."""
     return CPU_BATCH if device.type == "cpu" else GPU_BATCH
@@ -71,6 +85,10 @@ class TorchBackend:
             device has bf16 units and the model's measured sign-flip share allows it, see
             :mod:`splice_core.precision`). :attr:`precision` holds the one in use.
         autocast_bf16: older spelling of ``precision="bf16"`` (True wins over ``precision``).
+        attention_parts: each query point attends to its K nearest parts only (by
+            Mahalanobis distance, where the model has the distance bias; 0: all parts).
+            Default ``"auto"``: :data:`~splice_neural.model.decoder.DEFAULT_ATTENTION_PARTS`
+            with the bias, else 0. :attr:`attention_parts` holds the one in use.
     """
 
     name = "torch"
@@ -83,6 +101,7 @@ class TorchBackend:
         precision: str = "fp32",
         autocast_bf16: bool = False,
         call_bucket: int | str | None = "auto",
+        attention_parts: int | str = "auto",
     ) -> None:
         self.device = choose_device(device)
         self.model = model.to(self.device).eval()
@@ -98,6 +117,7 @@ class TorchBackend:
         # Gaussian-biased attention without cross-part mixing: an edit changes the field
         # only near the parts it touched (the self-attention ablation mixes all parts).
         self.attention_is_local = bool(getattr(config, "attention_gaussian_bias", False)) and self.per_part
+        self.attention_parts = resolve_attention_parts(attention_parts, config)
         self._cache: OrderedDict[tuple[int, ...], tuple[tuple[Part, ...], torch.Tensor]] = OrderedDict()
         self.embedded_parts = 0  # parts actually run through the mixer (for tests/benchmarks)
 

@@ -26,6 +26,7 @@ class TorchScriptBackend(TorchBackend):
         precision: str = "fp32",
         autocast_bf16: bool = False,
         call_bucket: int | str | None = "auto",
+        attention_parts: int | str = "auto",
     ) -> None:
         super().__init__(
             model,
@@ -34,6 +35,7 @@ class TorchScriptBackend(TorchBackend):
             precision=precision,
             autocast_bf16=autocast_bf16,
             call_bucket=call_bucket,
+            attention_parts=attention_parts,
         )
         with warnings.catch_warnings():  # torch 2.13 marks jit.script deprecated; it is what we ship
             warnings.simplefilter("ignore", DeprecationWarning)
@@ -45,4 +47,4 @@ class TorchScriptBackend(TorchBackend):
     def _decode_tensors(
         self, h: torch.Tensor, valid: torch.Tensor, points: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor]:
-        return self.scripted.decode(h, valid, points)
+        return self.scripted.decode(h, valid, points, self.attention_parts)

@@ -111,17 +111,21 @@ class MultiHeadAttention(nn.Module):
         valid: torch.Tensor,
         distance: torch.Tensor | None = None,
         local: list[torch.Tensor] | None = None,
+        selected: torch.Tensor | None = None,
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """
         Args:
             queries: (B, N, Dq)
             keys: (B, P, Dkv) (also the values)
             valid: (B, P) bool; False keys get no weight.
-            distance: optional (B, N, P) float32 squared distances; adds ``-w_h·d`` to
-                head h's scores.
+            distance: optional (B, N, P) float32 squared distances (B, N, K with
+                ``selected``); adds ``-w_h·d`` to head h's scores.
             local: optional per point-and-part features, as consecutive slices
-                (B, N, P, F_i) of F = ΣF_i features; each head adds
-                ``(Σ_p w_hp · local_p) @ local_proj[h]`` to its output.
+                (B, N, P, F_i) of F = ΣF_i features (B, N, K, F_i with ``selected``);
+                each head adds ``(Σ_p w_hp · local_p) @ local_proj[h]`` to its output.
+            selected: optional (B, N, K) int64: each point attends only to these K
+                parts (see :class:`~splice_neural.model.decoder.OccupancyDecoder`);
+                every other part gets weight 0.
         Returns:
             output (B, N, Dq), weights (B, N, P) float32 (mean over heads).
         """
@@ -134,15 +138,27 @@ class MultiHeadAttention(nn.Module):
         v = self._block_diagonal(self.to_v(keys))
         scores = torch.matmul(q, k.transpose(1, 2)).float()  # (B, N, H·P)
         scores = scores.reshape(batch, length, self.heads, parts)
+        key_valid = valid[:, None, None, :]  # (B, 1, 1, P)
+        index = torch.zeros(0, dtype=torch.long, device=queries.device)
+        if selected is not None:
+            # The scores GEMM over all parts is cheap; what a restriction saves is the
+            # per-(point, part) work after it (bias, softmax, the local features' mixing).
+            index = selected.unsqueeze(2).expand(batch, length, self.heads, selected.shape[-1])
+            scores = scores.gather(3, index)  # (B, N, H, K)
+            key_valid = valid[:, None, :].expand(batch, length, parts).gather(2, selected).unsqueeze(2)
         if distance is not None:
             weight = F.softplus(self.bias_weight_raw).reshape(1, 1, self.heads, 1)
             scores = torch.addcmul(scores, distance.unsqueeze(2), weight, value=-1.0)
         # Decoding passes only valid parts, so the mask is skipped when it masks nothing
         # (a pass over the scores); a trace keeps it, to stay general.
         if torch.jit.is_tracing() or not bool(valid.all()):
-            scores = scores.masked_fill(~valid[:, None, None, :], self.masked_score)
-        weights = softmax_last(scores)  # (B, N, H, P)
-        out = torch.matmul(weights.reshape(batch, length, self.heads * parts).to(v.dtype), v)  # (B, N, Dq)
+            scores = scores.masked_fill(~key_valid, self.masked_score)
+        weights = softmax_last(scores)  # (B, N, H, P), or (B, N, H, K) over the selected parts
+        all_weights = weights
+        if selected is not None:
+            all_weights = torch.zeros(batch, length, self.heads, parts, dtype=weights.dtype, device=weights.device)
+            all_weights = all_weights.scatter(3, index, weights)
+        out = torch.matmul(all_weights.reshape(batch, length, self.heads * parts).to(v.dtype), v)  # (B, N, Dq)
         if self.use_local and local is not None:
             # Slice by slice: the same sum as one (B, N, P, F) tensor, without building it
             # (on a CPU that concatenation cost more than the products).
@@ -153,7 +169,7 @@ class MultiHeadAttention(nn.Module):
                 extra = torch.matmul(mixed.reshape(batch, length, -1), self._local_projection(start, stop))
                 out = out + extra.to(out.dtype)
                 start = stop
-        return self.to_out(out), weights.mean(dim=2)
+        return self.to_out(out), all_weights.mean(dim=2)
 
 
 class FeedForward(nn.Module):
@@ -195,10 +211,12 @@ class CrossAttentionBlock(nn.Module):
         valid: torch.Tensor,
         distance: torch.Tensor | None = None,
         local: list[torch.Tensor] | None = None,
+        selected: torch.Tensor | None = None,
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """x (B, N, D), parts (B, P, Dkv), valid (B, P), distance (B, N, P) or None,
-        local: slices (B, N, P, F_i) or None -> x (B, N, D), weights (B, N, P)."""
-        attended, weights = self.attention(self.norm_q(x), self.norm_kv(parts), valid, distance, local)
+        local: slices (B, N, P, F_i) or None, selected (B, N, K) or None (then distance
+        and local hold the K selected parts) -> x (B, N, D), weights (B, N, P)."""
+        attended, weights = self.attention(self.norm_q(x), self.norm_kv(parts), valid, distance, local, selected)
         x = x + attended
         x = x + self.ffn(x)
         return x, weights

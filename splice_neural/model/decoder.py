@@ -20,6 +20,13 @@ from splice_neural.model.pose import PackedGaussian
 MAX_DISTANCE = 1.0e4
 #: Part-frame coordinates are clamped to ±this many standard deviations before encoding.
 LOCAL_CLAMP = 8.0
+#: Parts a query point attends to when decoding (the nearest by Mahalanobis distance;
+#: 0: all). The distance bias already gives far parts almost no weight: on a dense 64³
+#: grid of real chair partnet_2320 (19 parts) the 8 nearest change 0 (default) and 1
+#: (fast) of 274,625 signs, the largest logit change within 3 logits of the surface
+#: being 0.35 and 0.14; on partnet_3223 (11 parts) none (``benchmarks/attention_parts.py``).
+#: Per point, the work after the scores then stops growing with the part count.
+DEFAULT_ATTENTION_PARTS = 8
 
 
 class OccupancyDecoder(nn.Module):
@@ -99,14 +106,26 @@ class OccupancyDecoder(nn.Module):
         """
         return self.part_frame(g_packed, points).pow(2).sum(-1).clamp_max(self.max_distance)
 
-    def forward(self, h: torch.Tensor, valid: torch.Tensor, points: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """See class docstring."""
+    def forward(
+        self, h: torch.Tensor, valid: torch.Tensor, points: torch.Tensor, attention_parts: int = 0
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """See class docstring. ``attention_parts`` K > 0 (with the distance bias): each
+        point attends only to its K nearest parts by Mahalanobis distance (when there
+        are more than K), see :data:`DEFAULT_ATTENTION_PARTS`."""
         distance: torch.Tensor | None = None
         local: list[torch.Tensor] | None = None
+        selected: torch.Tensor | None = None
         if self.distance_bias:
             h, g_packed = split_gaussian(h, self.embed_dim)
             frame = self.part_frame(g_packed, points)
             distance = frame.pow(2).sum(-1).clamp_max(self.max_distance)
+            if 0 < attention_parts < distance.shape[-1]:
+                rank = distance  # masked parts last, so they never take a valid part's place
+                if not bool(valid.all()):
+                    rank = distance.masked_fill(~valid[:, None, :], float("inf"))
+                selected = rank.topk(attention_parts, dim=-1, largest=False, sorted=False).indices  # (B, N, K)
+                distance = distance.gather(2, selected)
+                frame = frame.gather(2, selected.unsqueeze(-1).expand(-1, -1, -1, 3))
             if self.use_local:
                 # u = ℓ/4: octave k has a period of 8/2^k standard deviations.
                 local = self.local_features.pieces(frame.clamp(-self.local_clamp, self.local_clamp) * 0.25)
@@ -115,7 +134,7 @@ class OccupancyDecoder(nn.Module):
         total = torch.zeros(points.shape[0], points.shape[1], h.shape[1], device=points.device)
         weights = total
         for index, block in enumerate(self.blocks):
-            x, weights = block(x, h, valid, distance, local if index == 0 else None)
+            x, weights = block(x, h, valid, distance, local if index == 0 else None, selected)
             if self.mean_readout:
                 total = total + weights
         attention = total / float(len(self.blocks)) if self.mean_readout else weights

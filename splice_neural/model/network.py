@@ -60,9 +60,12 @@ class EmbedDecode(nn.Module):
         return self.mixer(z, g_packed, valid)
 
     @torch.jit.export
-    def decode(self, h: torch.Tensor, valid: torch.Tensor, points: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """h (B, P, H), valid (B, P), points (B, N, 3) -> logits (B, N), attention (B, N, P)."""
-        return self.decoder(h, valid, points)
+    def decode(
+        self, h: torch.Tensor, valid: torch.Tensor, points: torch.Tensor, attention_parts: int = 0
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """h (B, P, H), valid (B, P), points (B, N, 3) -> logits (B, N), attention (B, N, P);
+        ``attention_parts`` K > 0: each point attends to its K nearest parts only."""
+        return self.decoder(h, valid, points, attention_parts)
 
     def forward(
         self, z: torch.Tensor, g_packed: torch.Tensor, valid: torch.Tensor, points: torch.Tensor
@@ -137,9 +140,12 @@ class SpliceModel(nn.Module):
         """z (B, P, Z), g_packed (B, P, 15), valid (B, P) -> h (B, P, H)."""
         return self.mixer(z, g_packed, valid)
 
-    def decode(self, h: torch.Tensor, valid: torch.Tensor, points: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """h (B, P, H), valid (B, P), points (B, N, 3) -> logits (B, N), attention (B, N, P)."""
-        return self.decoder(h, valid, points)
+    def decode(
+        self, h: torch.Tensor, valid: torch.Tensor, points: torch.Tensor, attention_parts: int = 0
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """h (B, P, H), valid (B, P), points (B, N, 3) -> logits (B, N), attention (B, N, P);
+        ``attention_parts`` K > 0: each point attends to its K nearest parts only."""
+        return self.decoder(h, valid, points, attention_parts)
 
     def embed_decode(self) -> EmbedDecode:
         """The embed + decode path as one module (shares weights), for TorchScript."""

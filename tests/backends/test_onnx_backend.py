@@ -30,7 +30,8 @@ def pairs():
     out = {}
     for local in LOCAL_FEATURES:
         model = tiny_model(seed=3, latent_dim=DIM_Z, attention_local_features=local)
-        out[local] = (EagerBackend(model, device="cpu"), OnnxRuntimeBackend(model, threads=1))
+        # ONNX decodes with every part; so must the eager reference it is held to.
+        out[local] = (EagerBackend(model, device="cpu", attention_parts=0), OnnxRuntimeBackend(model, threads=1))
     return out
 
 
@@ -68,7 +69,7 @@ def test_onnx_matches_eager(pairs, local, shape, deleted, n_points, seed):
 )
 def test_onnx_matches_eager_on_the_ablations(config):
     model = tiny_model(seed=5, latent_dim=DIM_Z, **config)
-    eager, onnx = EagerBackend(model, device="cpu"), OnnxRuntimeBackend(model, threads=1)
+    eager, onnx = EagerBackend(model, device="cpu", attention_parts=0), OnnxRuntimeBackend(model, threads=1)
     points = np.random.default_rng(0).uniform(-0.6, 0.6, (700, 3)).astype(np.float32)
     a = eager.occupancy(eager.embed(small_chair()), points, with_attention=True)
     b = onnx.occupancy(onnx.embed(small_chair()), points, with_attention=True)
