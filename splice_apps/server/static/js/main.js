@@ -254,7 +254,8 @@ class EditorPage {
     this.meshQuality = mesh.quality;
     this.lastMesh = mesh;
     this.viewer.setMesh(mesh);
-    if (this.state && mesh.version === this.state.version) this.#syncSelection();
+    // A drag may have started on the preview; the final mesh must not move the gizmo under it.
+    if (this.state && mesh.version === this.state.version && !this.viewer.isDragging()) this.#syncSelection();
     document.body.dataset.meshVersion = String(mesh.version);
     document.body.dataset.meshQuality = mesh.quality;
     if (mesh.quality === 'preview') document.body.dataset.previews = String(Number(document.body.dataset.previews || 0) + 1);

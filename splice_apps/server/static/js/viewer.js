@@ -127,6 +127,11 @@ export class Viewer {
     this.gizmo.enabled = enabled;
   }
 
+  /** Whether a gizmo drag is in progress (its pose must not be reset under the pointer). */
+  isDragging() {
+    return Boolean(this.dragStart);
+  }
+
   /** Gizmo mode: translate, rotate or scale (scale always works in the part's axes). */
   setMode(mode) {
     this.mode = mode;
