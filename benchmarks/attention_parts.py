@@ -7,6 +7,9 @@ occupancy sign changes (the bound ``DEFAULT_ATTENTION_PARTS`` is held to: at mos
 of the grid, the same as for bf16), the largest logit change overall and within
 ``NEAR_SURFACE`` logits of the surface; and, interleaved on one 8192-point call of
 points near the shape, the decoder's points per second with all parts and with K.
+``scaling``: the same speed comparison on shapes of ``--scaling`` part counts (the first
+shape's parts drawn with replacement, moved to random places in the box) for 16,384
+points uniform in the box, where all parts' cost grows with the count.
 
     python benchmarks/attention_parts.py [--checkpoint fast] [--parts 4 6 8] [--shapes partnet_2320 partnet_3223]
 
@@ -69,6 +72,7 @@ def main() -> None:
     parser.add_argument("--parts", nargs="*", type=int, default=[4, 6, 8], help="the K to compare")
     parser.add_argument("--resolution", type=int, default=64)
     parser.add_argument("--rounds", type=int, default=3, help="interleaved speed rounds")
+    parser.add_argument("--scaling", nargs="*", type=int, default=[4, 16, 48], help="part counts for the scaling rows")
     args = parser.parse_args()
     model = load_model(args.checkpoint)
     rng = np.random.default_rng(0)
@@ -79,8 +83,10 @@ def main() -> None:
         "resolution": args.resolution,
         "shapes": [],
     }
+    first = None
     for name in args.shapes:
         shape = encode_file(model, Path(args.data) / "chair" / "test" / f"{name}.npz")
+        first = shape if first is None else first
         row = {"shape": name, "parts": shape.n_valid, "by_k": {}}
         full_backend = EagerBackend(model, device="cpu", attention_parts=0)
         full = dense_logits(full_backend.field(shape, with_attention=False), args.resolution).volume.reshape(-1)
@@ -101,7 +107,27 @@ def main() -> None:
         row["points_per_second_median"] = {key: round(float(np.median(v))) for key, v in rates.items()}
         report["shapes"].append(row)
         print(json.dumps(row), flush=True)
+    report["scaling"] = scaling(model, first, args.scaling, max(args.parts), args.rounds, rng)
     print(json.dumps(report, indent=2))
+
+
+def scaling(model, shape, counts: list[int], parts: int, rounds: int, rng: np.random.Generator) -> list[dict]:
+    """Points per second with all parts and with ``parts``, for shapes of ``counts`` parts."""
+    backend = EagerBackend(model, device="cpu", attention_parts=0)
+    h_all = backend.embed(shape).h  # (1, P, H): the last 15 numbers are each part's packed pose
+    points = torch.from_numpy(rng.uniform(-0.55, 0.55, (1, 16384, 3)).astype(np.float32))
+    rows = []
+    for count in counts:
+        h = h_all[:, rng.integers(0, h_all.shape[1], count)].clone()
+        h[0, :, -15:-12] = torch.from_numpy(rng.uniform(-0.4, 0.4, (count, 3)).astype(np.float32))  # centres
+        rates: dict[str, list[float]] = {"all": [], str(parts): []}
+        for _ in range(rounds):
+            rates["all"].append(decoder_rate(model, h, points, 0))
+            rates[str(parts)].append(decoder_rate(model, h, points, parts))
+        medians = {key: round(float(np.median(v))) for key, v in rates.items()}
+        rows.append({"parts": count, "points_per_second_median": medians})
+        print(json.dumps(rows[-1]), flush=True)
+    return rows
 
 
 if __name__ == "__main__":
