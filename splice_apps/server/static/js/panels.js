@@ -39,7 +39,8 @@ export class Panels {
   render(state) {
     this.state = state;
     $('shape-name').textContent = `${state.name || 'shape'} · ${state.parts.filter((p) => p.valid).length} parts`;
-    $('backend').textContent = `decoder: ${state.backend} · ${state.resolution}³`;
+    const preview = state.preview ? ` · previews: ${state.preview}` : '';
+    $('backend').textContent = `decoder: ${state.backend} · ${state.resolution}³${preview}`;
     $('selection-label').textContent = state.selection === null ? 'nothing selected: click a part' : state.selection_label;
     $('selection-label').dataset.part = state.selection === null ? '' : String(state.selection);
     for (const id of ['copy', 'delete', 'deselect', 'mode-translate', 'mode-rotate', 'mode-scale']) {
