@@ -10,7 +10,15 @@ how well it reconstructs the part in the first place.
 
 An axis is only measured where the part's shape defines it: the decoded variances
 along neighbouring principal axes must differ by :data:`AXIS_SEPARATION` (a leg has
-one well-defined axis, a slab its normal, a ball none). The error of one rotation is
+one well-defined axis, a slab its normal, a ball none), before the rotation and after
+it. Why after too: where two variances sit just above the separation (an airplane's
+fuselage is nearly round across), decoding noise after a turn can swap or spin those two
+axes, and the check then reported up to 89° for a part that had turned: the fast
+decoder's airplane "regression" of up to 11° (median at 90°) was that, while on the
+principal axis it turned the parts as well as the default (median 0.3-0.5° against
+0.4-1.0°). Rotations whose decoded part no longer defines an axis it defined before are
+listed in ``undefined_after`` instead of being scored (a part that did not turn keeps
+its shape, so that cannot hide a frozen part). The error of one rotation is
 the largest angle between an expected and a decoded well-defined axis, in degrees (0
 when the part turned exactly; about the edit's angle when it did not turn at all).
 """
@@ -80,9 +88,10 @@ def rotation_errors(
     """The rotation check for ``part`` of ``shape``.
 
     Returns:
-        ``{"part", "label", "defined_axes", "errors": {"x30": degrees, ...}}``; errors
-        are NaN when the part has fewer than :data:`MIN_VOXELS` decoded voxels (before
-        or after) or its shape defines no axis.
+        ``{"part", "label", "defined_axes", "undefined_after", "errors": {"x30":
+        degrees, ...}}``; errors are NaN when the part has fewer than
+        :data:`MIN_VOXELS` decoded voxels (before or after) or its shape defines no
+        axis, before or (listed in ``undefined_after``) after the rotation.
     """
     registry = registry if registry is not None else PluginRegistry()
     before = decoded_part_points(backend, shape, part, resolution)
@@ -94,6 +103,7 @@ def rotation_errors(
     before_axes, variances = principal_axes(before)
     measured = defined_axes(variances)
     row["defined_axes"] = measured
+    row["undefined_after"] = []
     for axis_name in axes:
         for angle in angles:
             editor = Editor(shape, registry=registry)
@@ -104,8 +114,13 @@ def rotation_errors(
             if len(after) < MIN_VOXELS:
                 row["errors"][key] = float("nan")
                 continue
-            after_axes, _ = principal_axes(after)
-            row["errors"][key] = axis_error_degrees(turned @ before_axes, after_axes, measured)
+            after_axes, after_variances = principal_axes(after)
+            still = [k for k in measured if k in defined_axes(after_variances)]
+            if not still:
+                row["errors"][key] = float("nan")
+                row["undefined_after"].append(key)
+                continue
+            row["errors"][key] = axis_error_degrees(turned @ before_axes, after_axes, still)
     return row
 
 

@@ -21,12 +21,18 @@ MAX_DISTANCE = 1.0e4
 #: Part-frame coordinates are clamped to ±this many standard deviations before encoding.
 LOCAL_CLAMP = 8.0
 #: Parts a query point attends to when decoding (the nearest by Mahalanobis distance;
-#: 0: all). The distance bias already gives far parts almost no weight: on a dense 64³
-#: grid of real chair partnet_2320 (19 parts) the 8 nearest change 0 (default) and 1
-#: (fast) of 274,625 signs, the largest logit change within 3 logits of the surface
-#: being 0.35 and 0.14; on partnet_3223 (11 parts) none (``benchmarks/attention_parts.py``).
-#: Per point, the work after the scores then stops growing with the part count.
+#: 0: all), in shapes of at least RESTRICT_FACTOR times as many parts. The distance bias
+#: already gives far parts almost no weight: on a dense 64³ grid of real chair
+#: partnet_2320 (19 parts) the 8 nearest change 0 (default) and 1 (fast) of 274,625
+#: signs, the largest logit change within 3 logits of the surface being 0.34 and 0.14;
+#: on partnet_3223 (11) and 37107 (13) none (``benchmarks/attention_parts.py``). Per
+#: point the work after the scores then stops growing with the part count.
 DEFAULT_ATTENTION_PARTS = 8
+#: A shape is restricted only from this many times ``attention_parts`` parts on: below,
+#: choosing the nearest (top-k, gathers, scattering the weights back) costs about what it
+#: saves. Measured with K = 8 on 2 cores, fp32: 0.92-1.0× the decoder's speed at 11 and 13
+#: parts, 1.06-1.23× at 16-19, 1.43× (default) and 2.14× (fast) at 48.
+RESTRICT_FACTOR = 2
 
 
 class OccupancyDecoder(nn.Module):
@@ -56,6 +62,7 @@ class OccupancyDecoder(nn.Module):
         self.gaussian = PackedGaussian(config.endpoint_radius)
         self.use_local = config.attention_local_features
         self.local_clamp = LOCAL_CLAMP
+        self.restrict_factor = RESTRICT_FACTOR
         self.local_features = FourierFeatures(3, config.local_frequencies)
         local_dim = self.local_features.out_dim if self.use_local else 0
         self.blocks = nn.ModuleList(
@@ -110,8 +117,8 @@ class OccupancyDecoder(nn.Module):
         self, h: torch.Tensor, valid: torch.Tensor, points: torch.Tensor, attention_parts: int = 0
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """See class docstring. ``attention_parts`` K > 0 (with the distance bias): each
-        point attends only to its K nearest parts by Mahalanobis distance (when there
-        are more than K), see :data:`DEFAULT_ATTENTION_PARTS`."""
+        point attends only to its K nearest parts by Mahalanobis distance, in shapes of
+        at least :data:`RESTRICT_FACTOR` × K parts (see :data:`DEFAULT_ATTENTION_PARTS`)."""
         distance: torch.Tensor | None = None
         local: list[torch.Tensor] | None = None
         selected: torch.Tensor | None = None
@@ -119,7 +126,7 @@ class OccupancyDecoder(nn.Module):
             h, g_packed = split_gaussian(h, self.embed_dim)
             frame = self.part_frame(g_packed, points)
             distance = frame.pow(2).sum(-1).clamp_max(self.max_distance)
-            if 0 < attention_parts < distance.shape[-1]:
+            if attention_parts > 0 and distance.shape[-1] >= self.restrict_factor * attention_parts:
                 rank = distance  # masked parts last, so they never take a valid part's place
                 if not bool(valid.all()):
                     rank = distance.masked_fill(~valid[:, None, :], float("inf"))

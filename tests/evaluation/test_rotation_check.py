@@ -53,3 +53,26 @@ def test_exact_decoder_turns_parts_and_a_frozen_one_does_not(label):
     # a turn about x tilts both the back's normal and the leg's long axis: the frozen decoder misses it
     assert frozen["errors"]["x30"] > 20.0 and frozen["errors"]["x90"] > 60.0, frozen
     assert summarize([exact])["30"] < 6.0 and summarize([frozen])["90"] > 40.0
+
+
+class _BallsAfterRotation(_IgnoresRotations):
+    """Turns a rotated part into a ball (equal radii): its axes are gone after the edit."""
+
+    def field(self, shape, with_attention=True):
+        balls = {
+            i: shape[i].with_pose(
+                Gaussian(center=shape[i].g.center, radii=np.full(3, shape[i].g.radii.mean()), rotation=np.eye(3))
+            )
+            for i in range(len(shape))
+            if not np.allclose(shape[i].g.rotation, self.original[i].g.rotation)
+        }
+        return self.inner.field(shape.replace_parts(balls) if balls else shape, with_attention)
+
+
+def test_an_axis_the_part_no_longer_defines_after_the_turn_is_not_scored():
+    shape = geometric_chair()
+    part = shape.labels.index("back")
+    row = rotation_errors(_BallsAfterRotation(shape), shape, part, angles=(30.0,), axes=("x", "z"), resolution=40)
+    assert row["defined_axes"]
+    assert row["undefined_after"] == ["x30", "z30"] and all(np.isnan(v) for v in row["errors"].values())
+    assert summarize([row])["30_measured"] == 0

@@ -13,7 +13,7 @@ from splice_core import InvalidValueError
 from splice_core.backend import PARITY_ATOL
 from splice_core.gaussian import Gaussian
 from splice_core.shape import PartShape
-from splice_neural.model.decoder import DEFAULT_ATTENTION_PARTS
+from splice_neural.model.decoder import DEFAULT_ATTENTION_PARTS, RESTRICT_FACTOR
 from tests.strategies import DIM_Z, box_part, shapes, small_chair
 from tests.tiny_models import tiny_model
 
@@ -69,13 +69,13 @@ def test_a_restriction_that_bites_changes_the_field_and_keeps_weights_normalised
     assert attention.shape == (len(points), len(shape))
     np.testing.assert_allclose(attention.sum(1), 1.0, atol=1e-5)
     assert np.all((attention > 0).sum(1) <= 2)  # every head's weight is on the same two parts
-    # As many parts as the shape has (or more) is the unrestricted decoder, exactly.
-    same_logits, _ = _decode(model, shape, len(shape), points)
+    # Fewer than RESTRICT_FACTOR × K parts are not restricted: the decoder is the full one.
+    same_logits, _ = _decode(model, shape, len(shape) // RESTRICT_FACTOR + 1, points)
     np.testing.assert_array_equal(same_logits, full_logits)
 
 
 @settings(max_examples=12, deadline=None)
-@given(shapes(min_parts=1, max_parts=12), st.integers(1, 6), st.integers(0, 1000))
+@given(shapes(min_parts=1, max_parts=12), st.integers(1, 5), st.integers(0, 1000))
 def test_torchscript_restricts_attention_like_eager(model, shape, parts, seed):
     eager = EagerBackend(model, device="cpu", attention_parts=parts)
     scripted = _scripted(model, parts)
@@ -113,10 +113,10 @@ def test_training_batches_with_masked_parts_still_decode_with_a_restriction(mode
     valid = torch.tensor([[True, True, True, False, False], [True] * 5])
     points = torch.rand(2, 64, 3) - 0.5
     with torch.no_grad():
-        logits, attention = model.decode(h, valid, points, 3)
+        logits, attention = model.decode(h, valid, points, 2)
     assert torch.isfinite(logits).all()
     assert torch.all(attention[0, :, 3:] == 0.0)  # masked parts are ranked last: never selected
-    assert torch.all((attention[1] > 0).sum(-1) <= 3)
+    assert torch.all((attention[1] > 0).sum(-1) <= 2)
     torch.testing.assert_close(attention.sum(-1), torch.ones(2, 64))
 
 
