@@ -45,13 +45,12 @@ def padded_size(count: int, bucket: int | None = CALL_BUCKET) -> int:
     return -(-count // bucket) * bucket
 
 
-def resolve_attention_parts(value: int | str, config: Any) -> int:
-    """The ``attention_parts`` a backend decodes with (see :class:`TorchBackend`)."""
-    from splice_neural.model.decoder import DEFAULT_ATTENTION_PARTS
-
-    biased = bool(getattr(config, "attention_gaussian_bias", False))
+def resolve_attention_parts(value: int | str, model: Any) -> int:
+    """The ``attention_parts`` a backend decodes ``model`` with (see :class:`TorchBackend`):
+    ``"auto"`` is the decoder's ``default_attention_parts`` (0 where it has none)."""
+    biased = bool(getattr(model.config, "attention_gaussian_bias", False))
     if value == "auto":
-        return DEFAULT_ATTENTION_PARTS if biased else 0
+        return int(getattr(getattr(model, "decoder", None), "default_attention_parts", 0))
     if isinstance(value, bool) or not isinstance(value, int) or value < 0:
         raise InvalidValueError(f"attention_parts must be 'auto' or an integer >= 0, got {value!r}")
     if value and not biased:
@@ -117,7 +116,7 @@ class TorchBackend:
         # Gaussian-biased attention without cross-part mixing: an edit changes the field
         # only near the parts it touched (the self-attention ablation mixes all parts).
         self.attention_is_local = bool(getattr(config, "attention_gaussian_bias", False)) and self.per_part
-        self.attention_parts = resolve_attention_parts(attention_parts, config)
+        self.attention_parts = resolve_attention_parts(attention_parts, model)
         self._cache: OrderedDict[tuple[int, ...], tuple[tuple[Part, ...], torch.Tensor]] = OrderedDict()
         self.embedded_parts = 0  # parts actually run through the mixer (for tests/benchmarks)
 

@@ -63,6 +63,9 @@ class OccupancyDecoder(nn.Module):
         self.use_local = config.attention_local_features
         self.local_clamp = LOCAL_CLAMP
         self.restrict_factor = RESTRICT_FACTOR
+        #: The ``attention_parts`` backends decode with by default (``"auto"``): picking the
+        #: nearest needs the distance bias.
+        self.default_attention_parts = DEFAULT_ATTENTION_PARTS if self.distance_bias else 0
         self.local_features = FourierFeatures(3, config.local_frequencies)
         local_dim = self.local_features.out_dim if self.use_local else 0
         self.blocks = nn.ModuleList(

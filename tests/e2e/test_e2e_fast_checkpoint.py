@@ -11,7 +11,7 @@ from splice_neural.bundled import FAST_CHECKPOINT_DIR
 from splice_neural.decoding import load_model, make_backend
 from splice_neural.metrics.iou import iou
 
-#: The shipped pair on the sample chair at 48³: IoU 0.990 before the edits, 0.974 after
+#: The shipped pair on the sample chair at 48³: IoU 0.992 before the edits, 0.975 after
 #: (docs/training/README.md, "The fast decoder"); the bound leaves room for float noise.
 MIN_AGREEMENT_IOU = 0.95
 
