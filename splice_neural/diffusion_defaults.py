@@ -29,3 +29,18 @@ GENERATION_GUIDANCE = 2.0
 #: picture partnet_2320 got a scatter of small pieces under its seat where 1 gives four
 #: legs: a count of parts below the seat rewards fragments.
 COMPLETION_GUIDANCE = 1.0
+
+#: Draws a random shape may take with a well-formedness check (``splice generate
+#: --tries``; :func:`~splice_neural.diffusion.generate_shapes` ``tries``): a shape the
+#: check refuses is drawn again with a new seed, up to this many draws in all.
+GENERATION_TRIES = 4
+
+#: A generated shape is well formed with at least this many valid parts ...
+WELL_FORMED_MIN_PARTS = 4
+#: ... and at least this share of its decoded mesh's area in one connected component.
+WELL_FORMED_LARGEST_SHARE = 0.9
+#: The check meshes at this resolution with the bundled ``fast`` decoder (same codes as
+#: the default). On 96 generated shapes (16 per category and seed, seeds 0 and 1) its
+#: verdict agreed with the default decoder's at 64³ on 92, and 76 of the 77 it passed
+#: were well formed there (32³: 82 agreed, 69 of 73); a check took 0.08 s on 2 cores.
+WELL_FORMED_CHECK_RESOLUTION = 48

@@ -16,7 +16,13 @@ from splice_core.errors import InvalidValueError
 from splice_core.params import parse_value
 from splice_core.shape import PartShape
 from splice_neural.bundled import DEFAULT_DIFFUSION_DIR
-from splice_neural.diffusion_defaults import COMPLETION_GUIDANCE, COMPLETION_RESAMPLE, GENERATION_GUIDANCE
+from splice_neural.diffusion_defaults import (
+    COMPLETION_GUIDANCE,
+    COMPLETION_RESAMPLE,
+    GENERATION_GUIDANCE,
+    GENERATION_TRIES,
+    WELL_FORMED_CHECK_RESOLUTION,
+)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -43,6 +49,21 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     gen.add_argument(
         "--category", help="random shapes of this category (e.g. chair; a category-conditioned checkpoint)"
+    )
+    gen.add_argument(
+        "--tries",
+        type=int,
+        default=None,
+        help=f"random shapes: draws per shape at most (default {GENERATION_TRIES}); a shape with fewer than 4 "
+        f"parts or a mesh not in one piece ({WELL_FORMED_CHECK_RESOLUTION}³ with --check-with) is drawn "
+        "again; 1 keeps every first draw and loads no decoder",
+    )
+    gen.add_argument(
+        "--check-with",
+        metavar="CHECKPOINT",
+        default=None,
+        help="random shapes: the SPLICE checkpoint that meshes each draw for the check "
+        "(default: the bundled fast; it must decode the codes the diffusion model draws)",
     )
     mode = gen.add_mutually_exclusive_group()
     mode.add_argument(
@@ -129,6 +150,14 @@ def run_generate(args: argparse.Namespace) -> int:
         raise InvalidValueError("--guidance is for random shapes and --complete (--structure keeps the poses)")
     if args.category is not None and (args.complete is not None or args.structure is not None):
         raise InvalidValueError("--category is for random shapes (completion uses the shape's own category)")
+    random_shapes = args.complete is None and args.structure is None
+    if not random_shapes and (args.tries is not None or args.check_with is not None):
+        raise InvalidValueError("--tries and --check-with are for random shapes (not --complete or --structure)")
+    tries = GENERATION_TRIES if args.tries is None else args.tries
+    if tries < 1:
+        raise InvalidValueError(f"--tries must be >= 1, got {tries}")
+    if tries == 1 and args.check_with is not None:
+        raise InvalidValueError("--check-with needs --tries > 1 (one draw is never checked)")
     model = _load_model(args.checkpoint)
     sampling = {"n": args.n, "seed": args.seed, "steps": args.steps, "eta": args.eta}
     # Unset, the library's own defaults apply (guided generation, unguided completion).
@@ -140,11 +169,35 @@ def run_generate(args: argparse.Namespace) -> int:
     elif args.structure is not None:
         shapes = generate_with_structure(model, load_shape(args.structure), **sampling)
     else:
-        shapes = generate_shapes(model, category=args.category, **guided)
+        check = None
+        if tries > 1:
+            from splice_neural.diffusion.well_formed import CHECK_CHECKPOINT, well_formed_check
+
+            check = well_formed_check(args.check_with or CHECK_CHECKPOINT)
+            decodes, draws = check.backend.model.config.latent_dim, model.config.latent_dim
+            if decodes != draws:
+                raise InvalidValueError(
+                    f"the check's decoder ({args.check_with or CHECK_CHECKPOINT}) reads codes of size {decodes}, the "
+                    f"diffusion model draws codes of size {draws}: pass --check-with CHECKPOINT (the autoencoder "
+                    "the diffusion model was trained on) or --tries 1"
+                )
+        shapes = generate_shapes(model, category=args.category, check=check, tries=tries, **guided)
     for index, shape in enumerate(shapes):
         path = save_shape(shape, numbered_path(args.out, index, len(shapes)))
-        print(f"{path}  ({shape.n_valid} parts)")
+        print(f"{path}  ({shape.n_valid} parts{_draw_note(shape)})")
     return 0
+
+
+def _draw_note(shape: PartShape) -> str:
+    """``, draw 2`` / ``, 4 draws, none passed the check: the first is kept`` for a checked random shape."""
+    from splice_neural.diffusion.generate import CHECK_PASSED
+
+    draws = shape.metadata.get("draws")
+    if draws is None:
+        return ""
+    if shape.metadata.get("check") == CHECK_PASSED:
+        return "" if draws == "1" else f", draw {draws}"
+    return f", {draws} draws, none passed the check: the first is kept"
 
 
 def load_training_shapes(paths: list[Path]) -> list[PartShape]:

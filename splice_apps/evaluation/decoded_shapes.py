@@ -16,6 +16,9 @@ import attrs
 import numpy as np
 
 from splice_core.shape import PartShape
+from splice_neural.meshing.fragments import mesh_fragments
+
+__all__ = ["Decoded", "ShapeDecoder", "decode_mesh_grid", "decode_shape", "mesh_fragments", "shape_key"]
 
 
 @attrs.frozen(eq=False)
@@ -86,21 +89,3 @@ class ShapeDecoder:
     def decodes(self) -> int:
         """Distinct shapes decoded so far."""
         return len(self._memo)
-
-
-def mesh_fragments(mesh: Any) -> dict[str, float]:
-    """Connected components of a mesh (faces sharing an edge) and how its area splits.
-
-    Returns:
-        ``components`` (0 for an empty mesh), ``largest_area_fraction`` (share of the
-        area in the largest component) and ``stray_area_fraction`` (1 minus that); both
-        fractions NaN for an empty mesh.
-    """
-    import trimesh
-
-    if len(mesh.faces) == 0:
-        return {"components": 0, "largest_area_fraction": float("nan"), "stray_area_fraction": float("nan")}
-    labels = trimesh.graph.connected_component_labels(mesh.face_adjacency, node_count=len(mesh.faces))
-    area = np.bincount(labels, weights=mesh.area_faces)
-    largest = float(area.max() / area.sum()) if area.sum() > 0 else float("nan")
-    return {"components": int(len(area)), "largest_area_fraction": largest, "stray_area_fraction": 1.0 - largest}

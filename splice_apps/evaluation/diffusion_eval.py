@@ -52,6 +52,7 @@ from splice_apps.evaluation.diffusion_setup import (
     DEFAULT_CONFIG,
     DEFAULT_REFINE_HOLD,
     SEAT_WORD,
+    Check,
     DiffusionEvalConfig,
     RealShape,
     complete_chair,
@@ -137,7 +138,8 @@ def structure_row(shape: PartShape, decoded: Decoded) -> dict[str, Any]:
     fragments = mesh_fragments(decoded.mesh)
     largest = fragments["largest_area_fraction"]
     well_formed = shape.n_valid >= MIN_VALID_PARTS and math.isfinite(largest) and largest >= LARGEST_COMPONENT_SHARE
-    return {"valid_parts": shape.n_valid, **fragments, "well_formed": bool(well_formed)}
+    draws = int(shape.metadata.get("draws", 1))
+    return {"valid_parts": shape.n_valid, **fragments, "well_formed": bool(well_formed), "draws": draws}
 
 
 def _structure_summary(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
@@ -148,6 +150,7 @@ def _structure_summary(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "valid_parts_mean": _mean(r["valid_parts"] for r in rows),
         "components_mean": _mean(r["components"] for r in rows),
         "largest_area_fraction_mean": _mean(r["largest_area_fraction"] for r in rows),
+        "draws_mean": _mean(r.get("draws", 1) for r in rows),
     }
 
 
@@ -157,6 +160,7 @@ def generation_metrics(
     test: Sequence[RealShape],
     train: Sequence[RealShape],
     config: DiffusionEvalConfig = DEFAULT_CONFIG,
+    check: Check | None = None,
 ) -> dict[str, Any]:
     """Structure and distribution quality of ``config.n_generate`` generated shapes per group.
 
@@ -167,6 +171,8 @@ def generation_metrics(
         train: real train shapes; ``n_generate`` of each group's (a seeded pick) are scored
             against the test shapes as the reference a perfect generator would reach.
         config: sizes and seed.
+        check: the generation's well-formedness check (``splice generate``'s); None keeps
+            every first draw.
     Returns:
         ``groups`` (name -> ``category``, ``structure`` summary, ``generated``,
         ``train_reference`` and ``autoencoded_reference`` set scores, ``mmd_ratio_to_train``,
@@ -178,7 +184,7 @@ def generation_metrics(
         refs = [s for s in test if category is None or s.category == category]
         pool = [s for s in train if category is None or s.category == category]
         picked = [pool[i] for i in np.random.default_rng(config.seed).permutation(len(pool))[: config.n_generate]]
-        shapes = generate_group(model, config, category)
+        shapes = generate_group(model, config, category, check)
         decoded = [decoder(shape) for shape in shapes]
         rows = [structure_row(shape, d) for shape, d in zip(shapes, decoded, strict=True)]
         references = _clouds_of_records(refs, config.n_points, config.seed)
@@ -390,14 +396,17 @@ def evaluate_diffusion(
     train: Sequence[RealShape],
     config: DiffusionEvalConfig = DEFAULT_CONFIG,
     progress: Progress | None = None,
+    check: Check | None = None,
 ) -> dict[str, Any]:
     """All four measurements (see the module docstring) on one decoder.
 
     Args:
         test: real test shapes, encoded (``load_real_shapes(data, "test", encoder)``).
         train: real train shapes (surface points only are used).
+        check: generation's well-formedness check (see :func:`generation_metrics`).
     Returns:
-        ``config``, ``model`` (its diffusion config), ``resolution``, ``generation``,
+        ``config``, ``model`` (its diffusion config), ``resolution``, ``generation_tries``
+        (draws per generated shape at most: 1 without a check), ``generation``,
         ``refine``, ``extreme_edit``, ``completion``, ``seconds`` (per measurement).
     """
     say = progress or (lambda line: None)
@@ -411,11 +420,12 @@ def evaluate_diffusion(
         "real_test_shapes": len(test),
         "real_train_shapes": len(train),
         "skipped_too_many_parts": len(encoded) - len(fitting),
+        "generation_tries": config.generation_tries if check is not None else 1,
     }
     seconds: dict[str, float] = {}
     measurements: list[tuple[str, Callable[[], dict[str, Any]]]] = [
         ("refine", lambda: refine_metrics(model, decoder, refine_shapes, config.refine_ts, config.seed)),
-        ("generation", lambda: generation_metrics(model, decoder, test, train, config)),
+        ("generation", lambda: generation_metrics(model, decoder, test, train, config, check)),
         ("extreme_edit", lambda: extreme_edit_metrics(model, decoder, fitting[: config.n_extreme], seed=config.seed)),
         ("completion", lambda: completion_metrics(model, encoded, config)),
     ]
@@ -482,9 +492,14 @@ def run_diffusion_evaluation(
     decoder = ShapeDecoder(backend, config.resolution)
     test = load_real_shapes(data, "test", encoder)
     train = load_real_shapes(data, "train")
-    results = evaluate_diffusion(model, decoder, test, train, config, progress) | {"source": source}
+    check = None
+    if config.generation_tries > 1:
+        from splice_neural.diffusion.well_formed import well_formed_check_for
+
+        check = well_formed_check_for(encoder)
+    results = evaluate_diffusion(model, decoder, test, train, config, progress, check) | {"source": source}
     start = time.perf_counter()
-    image = diffusion_picture(model, decoder, [s.shape for s in test if s.shape is not None], config)
+    image = diffusion_picture(model, decoder, [s.shape for s in test if s.shape is not None], config, check=check)
     results["seconds"]["picture"] = round(time.perf_counter() - start, 2)
     paths = {"json": out / "diffusion.json", "markdown": out / "diffusion.md", "picture": out / "diffusion.png"}
     save_png(image, paths["picture"])
@@ -503,7 +518,12 @@ def run_from_args(args: argparse.Namespace) -> int:
     if not args.out:
         print("error: --diffusion needs --out OUTDIR (the folder for diffusion.json, .md and .png)", file=sys.stderr)
         return 2
-    config = DiffusionEvalConfig(n_generate=args.n_generate, resolution=args.resolution, seed=args.seed)
+    tries = {} if args.generation_tries is None else {"generation_tries": args.generation_tries}
+    try:
+        config = DiffusionEvalConfig(n_generate=args.n_generate, resolution=args.resolution, seed=args.seed, **tries)
+    except ValueError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
     try:
         model = load_diffusion(args.diffusion)
         encoder = load_model(args.checkpoint)

@@ -19,6 +19,7 @@ from splice_apps.evaluation.decoded_shapes import ShapeDecoder
 from splice_apps.evaluation.diffusion_setup import (
     DEFAULT_CONFIG,
     DEFAULT_REFINE_HOLD,
+    Check,
     DiffusionEvalConfig,
     complete_chair,
     completion_chairs,
@@ -89,6 +90,8 @@ def picture_grid(rows: Sequence[tuple[str, Sequence[Sequence[Frame]]]], size: in
     Args:
         rows: ``(title, cells)`` per row; each cell is a sequence of frames.
         size: pixel width and height of one frame.
+    ``check``: the generation's well-formedness check, as in the measurements.
+
     Returns:
         (H, W, 3) uint8 RGB.
     """
@@ -132,6 +135,7 @@ def diffusion_picture(
     generated: int = 8,
     completions: int = 4,
     refinements: int = 4,
+    check: Check | None = None,
 ) -> np.ndarray:
     """Rows of generated shapes, completions (kept input | completed) and refinements
     (before | after at ``config.refine_ts[0]``), made with the same calls and seeds as the
@@ -142,7 +146,7 @@ def diffusion_picture(
     """
     categories = [s.metadata.get("category") for s in test_shapes]
     per_group = [
-        [(shape, category or "") for shape in generate_group(model, config, category)]
+        [(shape, category or "") for shape in generate_group(model, config, category, check)]
         for category in generation_groups(model, (c for c in categories if c))
     ]
     gen_cells = [

@@ -63,6 +63,7 @@ def _generation(generation: dict[str, Any]) -> list[str]:
             g["structure"]["components_mean"],
             g["structure"]["largest_area_fraction_mean"],
             g["generated"].get("empty"),
+            g["structure"].get("draws_mean", 1.0),
         )
         for name, g in generation["groups"].items()
     ]
@@ -76,6 +77,7 @@ def _generation(generation: dict[str, Any]) -> list[str]:
             "components",
             "largest component area",
             "empty meshes",
+            "draws per shape",
         ),
         structure,
     )
@@ -99,6 +101,15 @@ def _generation(generation: dict[str, Any]) -> list[str]:
                 )
         sets.append((name, "generated MMD / train MMD", None, None, g["mmd_ratio_to_train"], None, None))
     return lines + _table(("group", "set", "clouds", "references", "MMD-CD", "COV-CD", "1-NNA-CD"), sets)
+
+
+def _draws(results: dict[str, Any]) -> str:
+    tries = results.get("generation_tries", 1)
+    if tries <= 1:
+        return "every generated shape is the model's first draw"
+    return (
+        f"a generated shape is drawn up to {tries} times until the well-formedness check passes it (splice generate's)"
+    )
 
 
 def _held_label(key: str) -> str:
@@ -205,7 +216,7 @@ def markdown_section(results: dict[str, Any], picture: str | None = None, headin
         f"{results.get('real_test_shapes', '?')} real test and {results.get('real_train_shapes', '?')} real train "
         f"shapes; seed {results.get('config', {}).get('seed', '?')}; guidance of generation "
         f"{results.get('config', {}).get('generation_guidance', 1.0)} and of completion "
-        f"{results.get('config', {}).get('completion_guidance', 1.0)} (1 = none).",
+        f"{results.get('config', {}).get('completion_guidance', 1.0)} (1 = none); {_draws(results)}.",
         "",
     ]
     lines += _targets(results)

@@ -9,7 +9,7 @@ with the same arguments, so the results are bit-identical and a shared memoised 
 from __future__ import annotations
 
 import re
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -18,7 +18,15 @@ import numpy as np
 
 from splice_core.shape import PartShape
 from splice_neural.diffusion import DiffusionModel, complete_shapes, generate_shapes, refine_shape
-from splice_neural.diffusion_defaults import COMPLETION_GUIDANCE, COMPLETION_RESAMPLE, GENERATION_GUIDANCE
+from splice_neural.diffusion_defaults import (
+    COMPLETION_GUIDANCE,
+    COMPLETION_RESAMPLE,
+    GENERATION_GUIDANCE,
+    GENERATION_TRIES,
+)
+
+#: ``check(shape) -> bool``: False for a generated shape to draw again.
+Check = Callable[[PartShape], bool]
 
 #: Label words of the parts a completion keeps, and of the part legs must lie below.
 KEEP_WORDS = ("seat", "back")
@@ -42,6 +50,8 @@ class DiffusionEvalConfig:
         completion_resample: RePaint resampling per completion step (the library's default).
         generation_guidance: classifier-free guidance of generated shapes (the library's default).
         completion_guidance: the same for completions.
+        generation_tries: draws per generated shape at most, when the evaluation is given
+            a well-formedness check (``splice generate``'s default).
         frame_size: pixel size of one frame of the picture.
     """
 
@@ -56,6 +66,7 @@ class DiffusionEvalConfig:
     completion_tries: int = attrs.field(default=4, validator=attrs.validators.ge(1))
     completion_resample: int = attrs.field(default=COMPLETION_RESAMPLE, validator=attrs.validators.ge(1))
     generation_guidance: float = attrs.field(default=GENERATION_GUIDANCE, validator=attrs.validators.gt(0))
+    generation_tries: int = attrs.field(default=GENERATION_TRIES, validator=attrs.validators.ge(1))
     completion_guidance: float = attrs.field(default=COMPLETION_GUIDANCE, validator=attrs.validators.gt(0))
     frame_size: int = 160
 
@@ -116,11 +127,22 @@ def generation_groups(model: DiffusionModel, categories: Iterable[str]) -> list[
     return shared if shared else [None]
 
 
-def generate_group(model: DiffusionModel, config: DiffusionEvalConfig, category: str | None) -> list[PartShape]:
-    """``config.n_generate`` shapes of ``category`` (None: any), seed ``config.seed``."""
-    guidance = config.generation_guidance
+def generate_group(
+    model: DiffusionModel, config: DiffusionEvalConfig, category: str | None, check: Check | None = None
+) -> list[PartShape]:
+    """``config.n_generate`` shapes of ``category`` (None: any), seed ``config.seed``; with
+    a ``check`` (``splice generate``'s well-formedness check) each refused shape is drawn
+    again, up to ``config.generation_tries`` draws, else every first draw is kept."""
+    tries = config.generation_tries if check is not None else 1
     return generate_shapes(
-        model, config.n_generate, config.seed, steps=config.steps, category=category, guidance=guidance
+        model,
+        config.n_generate,
+        config.seed,
+        steps=config.steps,
+        category=category,
+        guidance=config.generation_guidance,
+        check=check,
+        tries=tries,
     )
 
 

@@ -163,6 +163,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     diffusion.add_argument(
         "--resolution", type=int, default=64, metavar="R", help="meshing grid of every decode (default 64)"
     )
+    diffusion.add_argument(
+        "--generation-tries",
+        type=int,
+        default=None,
+        metavar="N",
+        help="draws per generated shape at most, with splice generate's well-formedness check "
+        "(default: splice generate's, 4; 1: the model's first draws, no check)",
+    )
     diffusion.add_argument("--seed", type=int, default=0, help="seeds every measurement (default 0)")
 
 

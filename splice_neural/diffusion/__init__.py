@@ -21,6 +21,7 @@ from splice_neural.diffusion.rescale import TokenScaling, random_shape_scale, to
 from splice_neural.diffusion.sampler import Known, ddim_sample, noise_tokens
 from splice_neural.diffusion.schedule import NoiseSchedule
 from splice_neural.diffusion.shape_set import load_shape_set, save_shape_set
+from splice_neural.diffusion.well_formed import WellFormedCheck, well_formed_check
 
 __all__ = [
     "DEFAULT_DIFFUSION_DIR",
@@ -31,6 +32,7 @@ __all__ = [
     "NoiseSchedule",
     "TokenScaling",
     "TrainResult",
+    "WellFormedCheck",
     "complete_shapes",
     "ddim_sample",
     "encode_training_set",
@@ -45,6 +47,7 @@ __all__ = [
     "save_shape_set",
     "token_layout",
     "train_diffusion",
+    "well_formed_check",
 ]
 
 _LAZY = {

@@ -1,7 +1,9 @@
 """Generation with the part-set diffusion model; every result is an ordinary ``PartShape``.
 
 * :func:`generate_shapes` — random whole shapes; the number of parts is whatever the
-  validity flags say at the end.
+  validity flags say at the end. With a ``check`` (e.g.
+  :class:`~splice_neural.diffusion.well_formed.WellFormedCheck`) the shapes it refuses
+  are drawn again, up to ``tries`` draws each.
 * :func:`complete_shapes` — part completion: the given parts are held (RePaint
   replacement of their tokens at every step) and the other slots are inpainted.
 * :func:`generate_with_structure` — structure-preserving generation: every pose ``g`` and
@@ -14,7 +16,7 @@ All functions are pure given ``seed``; ``n`` results are sampled as one batch.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import attrs
 import torch
@@ -91,6 +93,20 @@ def _new_parts(slots: list, start: int = 0) -> list[Part]:
     return [Part(z=z, g=g) for z, g, valid in slots[start:] if valid]
 
 
+#: The ``check`` metadata of a checked random shape: the check passed it, or refused every draw.
+CHECK_PASSED, CHECK_FAILED = "passed", "failed"
+#: Seeds of the later draws of :func:`generate_shapes` (``seed + draw * RETRY_SEED_STRIDE``).
+RETRY_SEED_STRIDE = 1_000_003
+
+
+def _check_tries(tries: int, check: Callable[[PartShape], bool] | None) -> int:
+    if isinstance(tries, bool) or int(tries) != tries or tries < 1:
+        raise InvalidValueError(f"tries must be a positive integer, got {tries!r}")
+    if tries > 1 and check is None:
+        raise InvalidValueError("tries > 1 needs a check that says which shapes to draw again")
+    return int(tries)
+
+
 def generate_shapes(
     model: DiffusionModel,
     n: int = 1,
@@ -99,6 +115,8 @@ def generate_shapes(
     eta: float = 1.0,
     category: str | None = None,
     guidance: float = GENERATION_GUIDANCE,
+    check: Callable[[PartShape], bool] | None = None,
+    tries: int = 1,
 ) -> list[PartShape]:
     """Sample ``n`` random shapes.
 
@@ -113,25 +131,57 @@ def generate_shapes(
             None samples any category.
         guidance: classifier-free guidance scale for ``category`` (1: none; ignored
             without a category), see :data:`~splice_neural.diffusion_defaults.GENERATION_GUIDANCE`.
+        check: ``check(shape) -> bool``, False for a shape to draw again (e.g.
+            :class:`~splice_neural.diffusion.well_formed.WellFormedCheck`); None keeps
+            every first draw.
+        tries: draws per shape at most, the first included (> 1 needs ``check``). The
+            refused shapes are drawn again together, draw ``k`` seeded
+            ``seed + k * RETRY_SEED_STRIDE``; a shape refused every time keeps its first draw.
     Returns:
         ``n`` shapes with unlabelled parts. A set whose flags all come out invalid keeps
-        its most confident slot, so every shape has at least one part.
+        its most confident slot, so every shape has at least one part. With a ``check``
+        each shape's metadata records ``draws`` (how many it took) and ``check``
+        (:data:`CHECK_PASSED` or :data:`CHECK_FAILED`).
     """
     n = _check_n(n)
-    flag = token_layout(model.config.latent_dim)["valid"]
+    tries = _check_tries(tries, check)
     rows = category_rows(model, category, n)
     _check_guidance(guidance)
-    x = _sample(model, n, seed, steps, eta, known=None, category=rows, guidance=float(guidance))
     metadata = {GENERATOR_KEY: "random", "seed": seed} | ({"category": category} if category else {})
-    shapes = []
-    for index in range(n):
-        slots = decode_tokens(model, x[index])
-        parts = _new_parts(slots)
-        if not parts:
-            z, g, _ = slots[int(x[index, :, flag].argmax())]
-            parts = [Part(z=z, g=g)]
-        shapes.append(PartShape(parts=parts, metadata={**metadata, "index": index}))
-    return shapes
+
+    def draw(indices: list[int], draw_seed: int) -> list[PartShape]:
+        picked = None if rows is None else rows[indices]
+        x = _sample(model, len(indices), draw_seed, steps, eta, known=None, category=picked, guidance=float(guidance))
+        return [_random_shape(model, x[row], {**metadata, "index": index}) for row, index in enumerate(indices)]
+
+    shapes = draw(list(range(n)), seed)
+    if check is None:
+        return shapes
+    passed = [bool(check(shape)) for shape in shapes]
+    draws = [1] * n
+    for attempt in range(1, tries):
+        again = [index for index in range(n) if not passed[index]]
+        if not again:
+            break
+        for index, shape in zip(again, draw(again, seed + attempt * RETRY_SEED_STRIDE), strict=True):
+            draws[index] += 1
+            if check(shape):
+                shapes[index], passed[index] = shape, True
+    return [
+        shape.with_metadata(draws=str(draws[i]), check=CHECK_PASSED if passed[i] else CHECK_FAILED)
+        for i, shape in enumerate(shapes)
+    ]
+
+
+def _random_shape(model: DiffusionModel, tokens: torch.Tensor, metadata: dict) -> PartShape:
+    """One sampled set (P, D) -> a shape of its valid slots (the most confident one if none is)."""
+    slots = decode_tokens(model, tokens)
+    parts = _new_parts(slots)
+    if not parts:
+        flag = token_layout(model.config.latent_dim)["valid"]
+        z, g, _ = slots[int(tokens[:, flag].argmax())]
+        parts = [Part(z=z, g=g)]
+    return PartShape(parts=parts, metadata=metadata)
 
 
 def complete_shapes(

@@ -26,7 +26,10 @@ def test_train_then_generate(tmp_path, chairs):
     assert (ckpt / "weights.safetensors").is_file() and (ckpt / "train_log.jsonl").is_file()
 
     out = tmp_path / "gen.shape.npz"
-    assert _run(["generate", "--checkpoint", str(ckpt), "--out", str(out), "--n", "2", "--steps", "4"]) == 0
+    assert (
+        _run(["generate", "--checkpoint", str(ckpt), "--out", str(out), "--n", "2", "--steps", "4", "--tries", "1"])
+        == 0
+    )
     assert load_shape(tmp_path / "gen-000.shape.npz").n_valid >= 1
     assert load_shape(tmp_path / "gen-001.shape.npz").n_valid >= 1
 
@@ -47,17 +50,19 @@ def test_conditioned_training_and_generation_by_category(tmp_path, chairs):
     train = ["diffusion-train", "--data", str(data), "--out", str(ckpt), "--steps", "3", "--no-progress", *tiny]
     assert _run([*train, "--conditioned", "--prediction", "preconditioned"]) == 0
     out = tmp_path / "table.shape.npz"
-    assert _run(["generate", "--checkpoint", str(ckpt), "--out", str(out), "--steps", "3", "--category", "table"]) == 0
+    table = ["generate", "--checkpoint", str(ckpt), "--out", str(out), "--steps", "3", "--category", "table"]
+    assert _run([*table, "--tries", "1"]) == 0
     assert load_shape(out).metadata["category"] == "table"
     unguided = tmp_path / "plain.shape.npz"
     plain = ["generate", "--checkpoint", str(ckpt), "--out", str(unguided), "--steps", "3", "--category", "table"]
+    plain += ["--tries", "1"]
     assert _run([*plain, "--guidance", "1"]) == 0  # the guided default is tested on a random model
     with pytest.raises(InvalidValueError, match="guidance"):
         _run([*plain, "--guidance", "0"])
     with pytest.raises(InvalidValueError, match="--guidance is for"):
         _run(["generate", "--checkpoint", str(ckpt), "--out", str(out), "--structure", str(out), "--guidance", "2"])
     with pytest.raises(InvalidValueError, match="unknown category 'lamp'"):
-        _run(["generate", "--checkpoint", str(ckpt), "--out", str(out), "--category", "lamp"])
+        _run(["generate", "--checkpoint", str(ckpt), "--out", str(out), "--category", "lamp", "--tries", "1"])
     bare = save_shape_set([attrs.evolve(c, metadata={}) for c in chairs], tmp_path / "bare.npz")
     with pytest.raises(InvalidValueError, match="no training shape has 'category'"):
         _run(["diffusion-train", "--data", str(bare), "--out", str(tmp_path / "c2"), "--steps", "1", "--conditioned"])
@@ -112,3 +117,34 @@ def test_refine_command_is_one_undoable_replayable_edit(tmp_path, chairs):
     assert main(free) == 0
     assert Editor.open(session).history.entries[-1].params["keep"] == "none"
     assert main(["refine", str(session), "--diffusion", str(tmp_path / "missing")]) == 2
+
+
+def test_generate_draws_again_what_the_check_refuses(tmp_path, chairs, capsys):
+    from splice_neural.model.checkpoint import save_checkpoint
+    from tests.tiny_models import tiny_model, tiny_model_config
+
+    data = save_shape_set(chairs, tmp_path / "encoded.npz")
+    ckpt = tmp_path / "ckpt"
+    tiny = ["--width", "32", "--layers", "1", "--heads", "4", "--max-parts", "12", "--threads", "1"]
+    assert (
+        _run(["diffusion-train", "--data", str(data), "--out", str(ckpt), "--steps", "2", "--no-progress", *tiny]) == 0
+    )
+    decoder = save_checkpoint(tiny_model(), tiny_model_config(), tmp_path / "decoder")
+    out = tmp_path / "gen.shape.npz"
+    base = ["generate", "--checkpoint", str(ckpt), "--out", str(out), "--n", "2", "--steps", "3"]
+    assert _run([*base, "--tries", "2", "--check-with", str(decoder)]) == 0
+    for index in range(2):
+        meta = load_shape(tmp_path / f"gen-00{index}.shape.npz").metadata
+        assert meta["check"] in ("passed", "failed")
+        assert meta["draws"] in ("1", "2") and (meta["check"] == "passed" or meta["draws"] == "2")
+    assert "gen-000.shape.npz" in capsys.readouterr().out
+    assert _run([*base, "--tries", "1"]) == 0
+    assert "draws" not in load_shape(tmp_path / "gen-000.shape.npz").metadata
+    with pytest.raises(InvalidValueError, match="codes of size"):  # the bundled fast decoder reads another size
+        _run(base)
+    with pytest.raises(InvalidValueError, match="--tries must be >= 1"):
+        _run([*base, "--tries", "0"])
+    with pytest.raises(InvalidValueError, match="--check-with needs --tries > 1"):
+        _run([*base, "--tries", "1", "--check-with", str(decoder)])
+    with pytest.raises(InvalidValueError, match="for random shapes"):
+        _run([*base, "--structure", str(out), "--tries", "2"])

@@ -248,6 +248,15 @@ def test_eval_cli_with_a_diffusion_checkpoint(tiny_data, tmp_path, capsys) -> No
     results = json.loads((tmp_path / "out" / "diffusion.json").read_text(), parse_constant=_no_nan)
     assert results["config"]["seed"] == 3 and results["resolution"] == 12
     assert results["generation"]["groups"]["all"]["structure"]["shapes"] == 2
+    # splice generate's check, here with the tiny decoder (the bundled fast one reads other codes)
+    assert results["generation_tries"] == 4
+    assert all(1 <= row["draws"] <= 4 for row in results["generation"]["groups"]["all"]["rows"])
+    assert "drawn up to 4 times" in (tmp_path / "out" / "diffusion.md").read_text()
+    assert main(argv + ["--n-generate", "2", "--resolution", "12", "--generation-tries", "1"]) == 0
+    results = json.loads((tmp_path / "out" / "diffusion.json").read_text(), parse_constant=_no_nan)
+    assert results["generation_tries"] == 1
+    assert all(row["draws"] == 1 for row in results["generation"]["groups"]["all"]["rows"])
+    assert main(argv + ["--generation-tries", "0"]) == 2
     assert (tmp_path / "out" / "diffusion.md").read_text().startswith("## Diffusion")
     assert (tmp_path / "out" / "diffusion.png").stat().st_size > 0
 

@@ -1,0 +1,74 @@
+"""Whether a generated shape is well formed: enough parts, and a decoded mesh in one piece.
+
+The diffusion model sometimes draws a set whose parts do not meet (a leg floating under
+a seat, a stray slab) or that has too few parts. :func:`~splice_neural.diffusion.
+generate_shapes` takes a check and draws the shapes it refuses again
+(``splice generate --tries``); :class:`WellFormedCheck` is the one the command line uses.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import attrs
+
+from splice_core.shape import PartShape
+from splice_neural.diffusion_defaults import (
+    WELL_FORMED_CHECK_RESOLUTION,
+    WELL_FORMED_LARGEST_SHARE,
+    WELL_FORMED_MIN_PARTS,
+)
+
+#: The bundled decoder the default check meshes with.
+CHECK_CHECKPOINT = "fast"
+
+
+@attrs.frozen
+class WellFormedCheck:
+    """``check(shape) -> bool``: at least ``min_parts`` valid parts and at least
+    ``largest_share`` of the mesh area (``backend`` at ``resolution``³) in one component.
+
+    Attributes:
+        backend: a decoder backend of the codes the diffusion model draws.
+        resolution: meshing grid, cells per axis.
+        min_parts: fewest valid parts.
+        largest_share: least share of the area in the largest connected component.
+    """
+
+    backend: Any
+    resolution: int = attrs.field(default=WELL_FORMED_CHECK_RESOLUTION, validator=attrs.validators.ge(8))
+    min_parts: int = attrs.field(default=WELL_FORMED_MIN_PARTS, validator=attrs.validators.ge(1))
+    largest_share: float = attrs.field(default=WELL_FORMED_LARGEST_SHARE)
+
+    def __call__(self, shape: PartShape) -> bool:
+        from splice_neural.decoding import decode_mesh
+        from splice_neural.meshing.fragments import mesh_fragments
+
+        if shape.n_valid < self.min_parts:
+            return False
+        mesh = decode_mesh(shape, self.backend, resolution=self.resolution).mesh
+        share = mesh_fragments(mesh)["largest_area_fraction"]
+        return math.isfinite(share) and share >= self.largest_share
+
+
+def well_formed_check(
+    checkpoint: Any = CHECK_CHECKPOINT, resolution: int = WELL_FORMED_CHECK_RESOLUTION
+) -> WellFormedCheck:
+    """The check with a decoder loaded from ``checkpoint`` (a folder or a bundled name;
+    default the bundled ``fast``, whose codes are the default checkpoint's)."""
+    from splice_neural.decoding import load_model, make_backend
+
+    backend = make_backend("eager", model=load_model(checkpoint), device="cpu", precision="auto")
+    return WellFormedCheck(backend=backend, resolution=resolution)
+
+
+def well_formed_check_for(model: Any, resolution: int = WELL_FORMED_CHECK_RESOLUTION) -> WellFormedCheck:
+    """The check for codes of SPLICE ``model``: with the bundled ``fast`` decoder where it
+    reads them (it was distilled from the default checkpoint), else with ``model`` itself."""
+    from splice_neural.decoding import load_model, make_backend
+    from splice_neural.model.shared_codes import code_mismatch
+
+    fast = load_model(CHECK_CHECKPOINT)
+    checker = model if code_mismatch(model, fast) else fast
+    return WellFormedCheck(make_backend("eager", model=checker, device="cpu", precision="auto"), resolution)
