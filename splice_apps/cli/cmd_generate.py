@@ -22,6 +22,8 @@ from splice_neural.diffusion_defaults import (
     GENERATION_GUIDANCE,
     GENERATION_TRIES,
     WELL_FORMED_CHECK_RESOLUTION,
+    WELL_FORMED_LARGEST_SHARE,
+    WELL_FORMED_MIN_PARTS,
 )
 
 
@@ -54,9 +56,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--tries",
         type=int,
         default=None,
-        help=f"random shapes: draws per shape at most (default {GENERATION_TRIES}); a shape with fewer than 4 "
-        f"parts or a mesh not in one piece ({WELL_FORMED_CHECK_RESOLUTION}³ with --check-with) is drawn "
-        "again; 1 keeps every first draw and loads no decoder",
+        help=f"random shapes: draws per shape at most (default {GENERATION_TRIES}); a shape with fewer than "
+        f"{WELL_FORMED_MIN_PARTS} parts, or whose mesh ({WELL_FORMED_CHECK_RESOLUTION}³, --check-with) has less "
+        f"than {WELL_FORMED_LARGEST_SHARE:.0%} of its area in one piece, is drawn again; 1 keeps every first draw "
+        "and loads no decoder",
     )
     gen.add_argument(
         "--check-with",
