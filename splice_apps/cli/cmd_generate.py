@@ -58,8 +58,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default=None,
         help=f"random shapes: draws per shape at most (default {GENERATION_TRIES}); a shape with fewer than "
         f"{WELL_FORMED_MIN_PARTS} parts, or whose mesh ({WELL_FORMED_CHECK_RESOLUTION}³, --check-with) has less "
-        f"than {WELL_FORMED_LARGEST_SHARE:.0%} of its area in one piece, is drawn again; 1 keeps every first draw "
-        "and loads no decoder",
+        f"than {WELL_FORMED_LARGEST_SHARE * 100:.0f} %% of its area in one piece, is drawn again; 1 keeps every "
+        "first draw and loads no decoder",
     )
     gen.add_argument(
         "--check-with",
