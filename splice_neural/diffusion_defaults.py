@@ -44,3 +44,14 @@ WELL_FORMED_LARGEST_SHARE = 0.9
 #: verdict agreed with the default decoder's at 64³ on 92, and 76 of the 77 it passed
 #: were well formed there (32³: 82 agreed, 69 of 73); a check took 0.08 s on 2 cores.
 WELL_FORMED_CHECK_RESOLUTION = 48
+
+#: Noise level and seeded draws at which :mod:`splice_neural.diffusion.plausibility`
+#: probes each part.
+PLAUSIBLE_PROBE_T = 50
+PLAUSIBLE_PROBE_DRAWS = 8
+#: A part is plausible at or below this residual (radii and rotation columns of the
+#: clean-token prediction, mean squared error): the 99th percentile over the 708 parts of
+#: the 82 real training shapes the bundled model takes, with the bundled model. With it
+#: 1.1 % of those parts, 7.7 % of the parts of the 21 real test shapes and all parts of
+#: the extreme edit (8 test shapes, ``stretch_edit``) are implausible.
+PLAUSIBLE_RESIDUAL = 0.0027

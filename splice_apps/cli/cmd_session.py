@@ -57,7 +57,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     refine.add_argument("--steps", type=int, default=None, help="denoising steps (default: t, every step)")
     held = refine.add_mutually_exclusive_group()
     held.add_argument(
-        "--keep-positions", action="store_true", help="hold every part's centre (the default; kept for old scripts)"
+        "--keep-positions",
+        action="store_true",
+        help="re-draw every part, holding its centre (keep=positions; the default holds whole the parts the "
+        "model finds plausible and refines the rest so)",
     )
     held.add_argument("--keep-poses", action="store_true", help="hold every part's pose and refine only the part codes")
     held.add_argument(
@@ -143,7 +146,8 @@ def run_refine(args: argparse.Namespace) -> int:
     params = [f"t={args.t}"]
     if args.steps is not None:
         params.append(f"steps={args.steps}")
-    params.append("keep=" + ("poses" if args.keep_poses else "none" if args.free else "positions"))
+    keep = "poses" if args.keep_poses else "none" if args.free else "positions" if args.keep_positions else "plausible"
+    params.append(f"keep={keep}")
     if args.keep_parts:
         params.append(f"keep_parts={args.keep_parts}")
     edit_args = argparse.Namespace(

@@ -51,6 +51,7 @@ from splice_apps.evaluation.diffusion_markdown import markdown_section
 from splice_apps.evaluation.diffusion_setup import (
     DEFAULT_CONFIG,
     DEFAULT_REFINE_HOLD,
+    DEFAULT_REFINE_PLAUSIBLE,
     SEAT_WORD,
     Check,
     DiffusionEvalConfig,
@@ -206,12 +207,18 @@ def generation_metrics(
 
 # --- 2. refine of unedited shapes --------------------------------------------------------
 
-#: Suffixes of the refine rows made with something held: every centre (``keep=positions``,
-#: what ``refine`` does by default) and every pose (``keep=poses``). Rows without one are
-#: the free refine (``keep=none``).
+#: Suffixes of the refine rows made with something held: refine's default (``keep=plausible``:
+#: the plausible parts whole, the centres of the rest), every centre (``keep=positions``)
+#: and every pose (``keep=poses``), each with its (held components, keep_plausible). Rows
+#: without one are the free refine (``keep=none``).
+PLAUSIBLE_KEPT = "_plausible_kept"
 POSITIONS_HELD = "_positions_held"
 POSES_HELD = "_poses_held"
-HELD_MODES = {POSITIONS_HELD: DEFAULT_REFINE_HOLD, POSES_HELD: ("center", "radii", "rotation")}
+HELD_MODES = {
+    PLAUSIBLE_KEPT: (DEFAULT_REFINE_HOLD, DEFAULT_REFINE_PLAUSIBLE),
+    POSITIONS_HELD: (("center",), False),
+    POSES_HELD: (("center", "radii", "rotation"), False),
+}
 
 
 def refine_metrics(
@@ -230,7 +237,7 @@ def refine_metrics(
     Returns:
         ``shapes``, ``t``, per-shape ``rows`` (``iou_t{t}``, and ``iou_t{t}{suffix}`` for
         the first ``t`` with each suffix of :data:`HELD_MODES`) and ``summary`` per such
-        key (``t{t}``, ``t{t}_positions_held``, ``t{t}_poses_held``): ``iou_mean``,
+        key (``t{t}``, ``t{t}_plausible_kept``, ``t{t}_positions_held``, ``t{t}_poses_held``): ``iou_mean``,
         ``iou_min``, ``at_target_fraction`` (IoU >= ``REFINE_IOU``).
     """
     rows = []
@@ -240,8 +247,8 @@ def refine_metrics(
         row: dict[str, Any] = {"name": shape.metadata.get("name", str(k)), "parts": shape.n_valid}
         for t in ts:
             row[f"iou_t{t}"] = iou(decoder(refine_at(model, shape, t, seed + k)).occupied, before)
-        for suffix, hold in HELD_MODES.items() if ts else ():
-            held = refine_at(model, shape, ts[0], seed + k, hold=hold)
+        for suffix, (hold, plausible) in HELD_MODES.items() if ts else ():
+            held = refine_at(model, shape, ts[0], seed + k, hold=hold, keep_plausible=plausible)
             row[f"iou_t{ts[0]}{suffix}"] = iou(decoder(held).occupied, before)
         rows.append(row)
     summary = {}
@@ -282,8 +289,9 @@ def extreme_edit_metrics(
     t: int = 100,
     seed: int = 0,
 ) -> dict[str, Any]:
-    """:func:`stretch_edit` each shape, refine it with every part centre held
-    (``keep_positions``, so the model cannot simply undo the stretch; seed ``seed + k``).
+    """:func:`stretch_edit` each shape and refine it as ``refine`` does by default (the
+    plausible parts held whole, every other part's centre held, so the model cannot simply
+    undo the stretch; seed ``seed + k``).
 
     Returns:
         ``shapes``, the edit's settings, per-shape ``rows`` and their ``mean``: for
@@ -294,7 +302,7 @@ def extreme_edit_metrics(
     rows = []
     for k, shape in enumerate(shapes):
         edited = stretch_edit(shape, stretch, squash)
-        refined = refine_shape(model, edited, t=t, keep_positions=True, seed=seed + k)
+        refined = refine_shape(model, edited, t=t, keep_positions=True, keep_plausible=True, seed=seed + k)
         original = decoder(shape)
         row: dict[str, Any] = {"original": mesh_fragments(original.mesh)}
         for name, state in (("edited", edited), ("refined", refined)):

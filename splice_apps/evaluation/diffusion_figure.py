@@ -19,6 +19,7 @@ from splice_apps.evaluation.decoded_shapes import ShapeDecoder
 from splice_apps.evaluation.diffusion_setup import (
     DEFAULT_CONFIG,
     DEFAULT_REFINE_HOLD,
+    DEFAULT_REFINE_PLAUSIBLE,
     Check,
     DiffusionEvalConfig,
     complete_chair,
@@ -173,8 +174,8 @@ def diffusion_picture(
     if config.refine_ts:
         t = config.refine_ts[0]
         for k, shape in enumerate(fitting[:refinements]):
-            after = refine_at(model, shape, t, config.seed + k, hold=DEFAULT_REFINE_HOLD)
-            refine_cells.append([(decoder(shape).mesh, "input"), (decoder(after).mesh, f"refined t={t}, centres held")])
+            after = refine_at(model, shape, t, config.seed + k, DEFAULT_REFINE_HOLD, DEFAULT_REFINE_PLAUSIBLE)
+            refine_cells.append([(decoder(shape).mesh, "input"), (decoder(after).mesh, f"refined t={t} (default)")])
     rows = [
         ("generated", gen_cells),
         ("completion: seat + back kept (grey-blue), added parts (orange)", completion_cells),

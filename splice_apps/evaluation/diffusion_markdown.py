@@ -113,8 +113,10 @@ def _draws(results: dict[str, Any]) -> str:
 
 
 def _held_label(key: str) -> str:
+    if key.endswith("_plausible_kept"):
+        return "plausible parts held, centres of the rest (keep=plausible, refine's default)"
     if key.endswith("_positions_held"):
-        return "every centre held (keep=positions, refine's default)"
+        return "every centre held (keep=positions)"
     if key.endswith("_poses_held"):
         return "every pose held (keep=poses)"
     return "nothing held (keep=none)"
@@ -156,7 +158,8 @@ def _extreme(extreme: dict[str, Any]) -> list[str]:
         "### Extreme-edit repair",
         "",
         f"{extreme['shapes']} real test shapes: part centres stretched ×{extreme['stretch']} along x, parts "
-        f"squashed ×{extreme['squash']} in y and z, then refined at t={extreme['t']} with every centre held. "
+        f"squashed ×{extreme['squash']} in y and z, then refined at t={extreme['t']} as refine does by default "
+        "(plausible parts held, centres of the rest). "
         "Means over shapes.",
         "",
     ] + _table(("state", "connected components", "area outside the largest", "IoU to the un-stretched shape"), rows)

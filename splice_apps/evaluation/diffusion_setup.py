@@ -146,15 +146,25 @@ def generate_group(
     )
 
 
-#: What ``refine`` holds by default (``keep=positions``): every part's centre.
+#: What ``refine`` holds by default (``keep=plausible``): every part's centre, and every
+#: part the model finds plausible whole (:data:`DEFAULT_REFINE_PLAUSIBLE`).
 DEFAULT_REFINE_HOLD = ("center",)
+DEFAULT_REFINE_PLAUSIBLE = True
 
 
-def refine_at(model: DiffusionModel, shape: PartShape, t: int, seed: int, hold: tuple[str, ...] = ()) -> PartShape:
+def refine_at(
+    model: DiffusionModel,
+    shape: PartShape,
+    t: int,
+    seed: int,
+    hold: tuple[str, ...] = (),
+    keep_plausible: bool = False,
+) -> PartShape:
     """``shape`` refined at noise level ``t`` (t denoising steps, the paper's setting),
-    holding the token components ``hold`` of every part (``("center",)`` is refine's
-    default ``keep=positions``; nothing held is ``keep=none``)."""
-    return refine_shape(model, shape, t=t, seed=seed, hold=hold)
+    holding the token components ``hold`` of every part (``("center",)`` is
+    ``keep=positions``, with ``keep_plausible`` refine's default ``keep=plausible``;
+    nothing held is ``keep=none``)."""
+    return refine_shape(model, shape, t=t, seed=seed, hold=hold, keep_plausible=keep_plausible)
 
 
 def label_words(label: str | None) -> set[str]:

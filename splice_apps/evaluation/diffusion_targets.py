@@ -52,7 +52,11 @@ def target_rows(results: dict[str, Any]) -> list[dict[str, Any]]:
     Sections missing from ``results`` give no rows."""
     rows: list[dict[str, Any]] = []
     summary = results.get("refine", {}).get("summary", {})
-    labels = (("t100_positions_held", "refine (centres held, the default)"), ("t100", "free refine (keep=none)"))
+    labels = (
+        ("t100_plausible_kept", "refine (the default: plausible parts held, centres of the rest)"),
+        ("t100_positions_held", "refine keep=positions (every part re-drawn, centres held)"),
+        ("t100", "free refine (keep=none)"),
+    )
     for key, label in labels:
         refine = summary.get(key)
         if refine is not None:

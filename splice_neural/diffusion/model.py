@@ -90,6 +90,7 @@ class DiffusionModel(nn.Module):
         seed: int = 0,
         eta: float = 1.0,
         keep_poses: bool = False,
+        keep_plausible: bool = False,
     ) -> PartShape:
         """:func:`splice_neural.diffusion.refine.refine_shape` with this model."""
         from splice_neural.diffusion.refine import refine_shape
@@ -104,6 +105,7 @@ class DiffusionModel(nn.Module):
             seed=seed,
             eta=eta,
             keep_poses=keep_poses,
+            keep_plausible=keep_plausible,
         )
 
     def vary(self, shape: PartShape, parts: Sequence[int], seed: int = 0, steps: int = 50) -> PartShape:

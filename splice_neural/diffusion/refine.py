@@ -45,6 +45,7 @@ def refine_shape(
     eta: float = 1.0,
     keep_poses: bool = False,
     hold: Collection[str] = (),
+    keep_plausible: bool = False,
 ) -> PartShape:
     """Noise ``shape`` to step ``t`` and denoise it.
 
@@ -65,6 +66,9 @@ def refine_shape(
         hold: components of every valid part to hold, any of :data:`COMPONENTS`
             (``keep_positions`` is ``hold=("center",)``, ``keep_poses`` the three pose
             components); what ``benchmarks/diffusion_components.py`` varies.
+        keep_plausible: also hold whole every part the model finds plausible
+            (:func:`~splice_neural.diffusion.plausibility.plausible_parts`, probed with
+            ``seed``): only the parts it would draw otherwise are refined.
     Returns:
         a new shape with the same parts (same indices, labels, validity).
     Raises:
@@ -91,6 +95,12 @@ def refine_shape(
         raise InvalidValueError(f"refine: keep_parts {sorted(kept - set(indices))} are not valid parts of the shape")
     if t == 0 or not indices:
         return shape
+    if keep_plausible:
+        from splice_neural.diffusion.plausibility import plausible_parts
+
+        kept |= set(plausible_parts(model, shape, seed=seed))
+        if kept >= set(indices):
+            return shape
 
     z, g, valid = shape_slots(shape, config.max_parts, config.latent_dim)
     x0 = slot_tensor(model, z, g, valid)[None]

@@ -108,7 +108,7 @@ def test_refine_command_is_one_undoable_replayable_edit(tmp_path, chairs):
     editor = Editor.open(session)
     entry = editor.history.entries[-1]
     assert entry.op == "refine" and entry.params["t"] == 40 and editor.history.cursor == 1
-    assert entry.params["keep"] == "positions"  # the default
+    assert entry.params["keep"] == "plausible"  # the default
     assert editor.shape.parts[0] == chairs[0].parts[0]  # held
     assert editor.shape != chairs[0]
     assert main(["undo", str(session)]) == 0

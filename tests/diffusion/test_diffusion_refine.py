@@ -53,11 +53,29 @@ def test_keep_positions_keeps_centres(model, chairs):
 def test_refine_holds_centres_by_default_and_moves_them_only_when_free(model, chairs):
     shape = chairs[2]
     default = RefineOp(t=80, steps=8).apply(shape, _ctx(model))
-    assert default == RefineOp(t=80, steps=8, keep="positions").apply(shape, _ctx(model))
+    assert default == RefineOp(t=80, steps=8, keep="plausible").apply(shape, _ctx(model))
     free = RefineOp(t=80, steps=8, keep="none").apply(shape, _ctx(model))
     assert all(np.array_equal(a.g.center, b.g.center) for a, b in zip(shape.parts, default.parts, strict=True))
     assert not all(np.array_equal(a.g.center, b.g.center) for a, b in zip(shape.parts, free.parts, strict=True))
-    assert RefineOp.from_params({}).params()["keep"] == "positions"
+    assert RefineOp.from_params({}).params()["keep"] == "plausible"
+
+
+def test_the_default_refine_holds_exactly_the_plausible_parts(model, chairs, monkeypatch):
+    import splice_neural.diffusion.plausibility as plausibility
+
+    shape = chairs[2]
+    monkeypatch.setattr(plausibility, "plausible_parts", lambda model, shape, seed=0: (0, 2))
+    out = RefineOp(t=80, steps=8).apply(shape, _ctx(model))
+    positions = RefineOp(t=80, steps=8, keep="positions").apply(shape, _ctx(model))
+    for index, (before, after) in enumerate(zip(shape.parts, out.parts, strict=True)):
+        if index in (0, 2):
+            assert after == before  # held whole
+        else:
+            assert np.array_equal(after.g.center, before.g.center) and not np.array_equal(after.z, before.z)
+    assert out != positions
+    every = tuple(shape.valid_indices)
+    monkeypatch.setattr(plausibility, "plausible_parts", lambda model, shape, seed=0: every)
+    assert RefineOp(t=80, steps=8).apply(shape, _ctx(model)) is shape  # nothing to refine
 
 
 def test_keep_poses_refines_only_the_codes(model, chairs):

@@ -82,3 +82,24 @@ def diffusion_dir():
     from splice_neural.bundled import DEFAULT_DIFFUSION_DIR
 
     return DEFAULT_DIFFUSION_DIR
+
+
+def test_the_shipped_model_finds_the_sample_plausible_and_a_squashed_seat_not(diffusion):
+    import attrs
+
+    from splice_core.gaussian import Gaussian
+    from splice_neural.diffusion.plausibility import part_residuals, plausible_parts
+
+    shape = sample_shape("chair")
+    seat = shape.labels.index("seat")
+    part = shape.parts[seat]
+    squashed = Gaussian(center=part.g.center, radii=part.g.radii * [1.0, 0.3, 1.0], rotation=part.g.rotation)
+    edited = shape.replace_parts({seat: attrs.evolve(part, g=squashed)})
+    assert part_residuals(diffusion, edited)[seat] > 3 * part_residuals(diffusion, shape)[seat]
+    assert seat in plausible_parts(diffusion, shape) and seat not in plausible_parts(diffusion, edited)
+    # the default refine then re-draws the squashed seat (its centre held) and holds the rest whole
+    refined = refine_shape(diffusion, edited, t=100, seed=0, keep_positions=True, keep_plausible=True)
+    assert refined.parts[seat] != edited.parts[seat]
+    assert np.array_equal(refined.parts[seat].g.center, part.g.center)
+    held = plausible_parts(diffusion, edited)
+    assert all(refined.parts[i] == edited.parts[i] for i in held)

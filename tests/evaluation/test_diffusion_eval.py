@@ -169,7 +169,13 @@ def _check_ranges(results: dict) -> None:
         for row in group["rows"]:
             assert row["valid_parts"] >= 1 and fraction(row["largest_area_fraction"])
     refine = results["refine"]
-    assert refine["shapes"] >= 1 and set(refine["summary"]) == {"t100", "t10", "t100_positions_held", "t100_poses_held"}
+    assert refine["shapes"] >= 1 and set(refine["summary"]) == {
+        "t100",
+        "t10",
+        "t100_plausible_kept",
+        "t100_positions_held",
+        "t100_poses_held",
+    }
     for summary in refine["summary"].values():
         assert 0.0 <= summary["iou_min"] <= summary["iou_mean"] <= 1.0 and fraction(summary["at_target_fraction"])
     extreme = results["extreme_edit"]["mean"]
@@ -198,7 +204,8 @@ def test_unconditional_evaluation_is_in_range_and_deterministic(real) -> None:
         ">= 0.5",
         "3 of 4",
         "1-NNA-CD",
-        "| refine (centres held, the default) t=100",
+        "| refine (the default: plausible parts held, centres of the rest) t=100",
+        "| refine keep=positions",
         "| free refine",
     ):
         assert target in text
@@ -262,8 +269,9 @@ def test_eval_cli_with_a_diffusion_checkpoint(tiny_data, tmp_path, capsys) -> No
 
 
 def test_the_refine_row_called_default_holds_what_the_refine_op_holds_by_default() -> None:
-    from splice_apps.evaluation.diffusion_setup import DEFAULT_REFINE_HOLD
-    from splice_ops.refine import KEEP_POSITIONS, RefineOp
+    from splice_apps.evaluation.diffusion_setup import DEFAULT_REFINE_HOLD, DEFAULT_REFINE_PLAUSIBLE
+    from splice_ops.refine import KEEP_PLAUSIBLE, RefineOp
 
-    assert RefineOp.from_params({}).keep == KEEP_POSITIONS
-    assert DEFAULT_REFINE_HOLD == ("center",)  # keep=positions holds the centres
+    assert RefineOp.from_params({}).keep == KEEP_PLAUSIBLE
+    # keep=plausible holds the plausible parts whole and the centres of the rest
+    assert DEFAULT_REFINE_HOLD == ("center",) and DEFAULT_REFINE_PLAUSIBLE

@@ -233,7 +233,7 @@ export class Panels {
     $('delete').addEventListener('click', () => this.actions.remove());
     $('deselect').addEventListener('click', () => this.actions.selectPart(null));
     $('refine-all').addEventListener('click', () => this.actions.refine({ t: 100, keep: 'none' }));
-    $('refine-positions').addEventListener('click', () => this.actions.refine({ t: 100, keep: 'positions' }));
+    $('refine-positions').addEventListener('click', () => this.actions.refine({ t: 100, keep: 'plausible' }));
     $('refine-poses').addEventListener('click', () => this.actions.refine({ t: 100, keep: 'poses' }));
     $('refine-others').addEventListener('click', () => this.actions.refine({ t: 100, keep_parts: [this.state.selection] }));
     $('vary').addEventListener('click', () => this.actions.vary());
