@@ -32,12 +32,15 @@ class DiffusionService(Protocol):
         seed: int = 0,
         eta: float = 1.0,
         keep_poses: bool = False,
+        keep_plausible: bool = False,
     ) -> PartShape:
         """Noise ``shape`` to step ``t`` and denoise it; ``keep_parts`` come back bit-identical,
         ``keep_positions`` holds every part's centre, ``keep_poses`` every part's whole
-        Gaussian (only the codes change). Which parts exist never changes. The refine op
-        passes ``keep_poses`` only when it is set, so a service without it still serves
-        the other modes."""
+        Gaussian (only the codes change), ``keep_plausible`` also holds whole every part the
+        model finds plausible. Which parts exist never changes. The refine op passes
+        ``keep_poses`` and ``keep_plausible`` only when set, so a service without them still
+        serves the other modes (without ``keep_plausible`` the default refine is
+        ``keep_positions`` alone; without ``keep_poses``, ``keep=poses`` is an error)."""
         ...
 
     def vary(self, shape: PartShape, parts: Sequence[int], seed: int = 0, steps: int = 50) -> PartShape:

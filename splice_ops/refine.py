@@ -114,13 +114,15 @@ class RefineOp(Operation):
         model = diffusion_service(ctx.services, self.name)
         kept = select_parts(shape, self.keep_parts) if self.keep_parts is not None else ()
         options = {}
-        optional = {KEEP_POSES: "keep_poses", KEEP_PLAUSIBLE: "keep_plausible"}
-        if self.keep in optional:
-            if optional[self.keep] not in inspect.signature(model.refine).parameters:
+        accepts = inspect.signature(model.refine).parameters
+        if self.keep == KEEP_POSES:
+            if "keep_poses" not in accepts:
                 raise InvalidValueError(
-                    f"refine keep={self.keep}: the diffusion service {type(model).__name__} does not support it"
+                    f"refine keep=poses: the diffusion service {type(model).__name__} does not support it"
                 )
-            options = {optional[self.keep]: True}
+            options = {"keep_poses": True}
+        if self.keep == KEEP_PLAUSIBLE and "keep_plausible" in accepts:
+            options = {"keep_plausible": True}  # a service without it refines as keep=positions
         return model.refine(
             shape,
             t=self.t,

@@ -118,6 +118,9 @@ def test_a_service_without_keep_poses_still_serves_the_other_modes(model, chairs
     assert RefineOp(t=40, steps=4, keep="positions").apply(chairs[0], _ctx(old)) != chairs[0]
     with pytest.raises(InvalidValueError, match="keep=poses.*does not support it"):
         RefineOp(t=40, steps=4, keep="poses").apply(chairs[0], _ctx(old))
+    # the default (keep=plausible) refines such a service as keep=positions
+    default = RefineOp(t=40, steps=4).apply(chairs[0], _ctx(old))
+    assert default == RefineOp(t=40, steps=4, keep="positions").apply(chairs[0], _ctx(old))
 
 
 def test_deleted_parts_stay_deleted(model, chairs):
