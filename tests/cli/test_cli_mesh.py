@@ -28,7 +28,9 @@ def test_import_decode_export_render(checkpoint, tmp_path, capsys) -> None:
     assert float(shape.metadata["fit_budget_seconds"]) == 0.5 and int(shape.metadata["fit_steps"]) >= 1
     out = capsys.readouterr().out
     assert "fitting the part codes" in out
-    assert ("kept the fit" if shape.metadata["fit_kept"] == "fitted" else "kept the encoder's codes") in out
+    # which verdict a 0.5 s fit earns depends on how many steps the machine ran in it
+    verdicts = {"fitted": "kept the fit (", "partly": "kept the fit for ", "encoder": "kept the encoder's codes"}
+    assert verdicts[shape.metadata["fit_kept"]] in out
     assert shape.metadata["fit_judge"] == "surface"
     plain = tmp_path / "plain.shape.npz"
     assert main(["import", str(source), "--out", str(plain), "--checkpoint", str(checkpoint), "--no-fit"]) == 0
