@@ -53,5 +53,6 @@ PLAUSIBLE_PROBE_DRAWS = 8
 #: clean-token prediction, mean squared error): the 99th percentile over the 708 parts of
 #: the 82 real training shapes the bundled model takes, with the bundled model. With it
 #: 1.1 % of those parts, 7.7 % of the parts of the 21 real test shapes and all parts of
-#: the extreme edit (8 test shapes, ``stretch_edit``) are implausible.
+#: the extreme edit (8 test shapes, ``stretch_edit``) are implausible
+#: (``benchmarks/plausibility.py``, ``docs/benchmarks/plausibility_december22.json``).
 PLAUSIBLE_RESIDUAL = 0.0027
