@@ -16,8 +16,9 @@ fuselage is nearly round across), decoding noise after a turn can swap or spin t
 axes, and the check then reported up to 89° for a part that had turned: the fast
 decoder's airplane "regression" of up to 11° (median at 90°) was that, while on the
 principal axis it turned the parts as well as the default (median 0.3-0.5° against
-0.4-1.0°). Rotations whose decoded part no longer defines an axis it defined before are
-listed in ``undefined_after`` instead of being scored (a part that did not turn keeps
+0.4-1.0°). A rotation is scored on the axes the decoded part defines both before and
+after it; one after which the part defines none of them is listed in ``undefined_after``
+instead of being scored (a part that did not turn keeps
 its shape, so that cannot hide a frozen part). The error of one rotation is
 the largest angle between an expected and a decoded well-defined axis, in degrees (0
 when the part turned exactly; about the edit's angle when it did not turn at all).

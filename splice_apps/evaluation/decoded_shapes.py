@@ -18,7 +18,15 @@ import numpy as np
 from splice_core.shape import PartShape
 from splice_neural.meshing.fragments import mesh_fragments
 
-__all__ = ["Decoded", "ShapeDecoder", "decode_mesh_grid", "decode_shape", "mesh_fragments", "shape_key"]
+__all__ = [
+    "Decoded",
+    "MemoisedCheck",
+    "ShapeDecoder",
+    "decode_mesh_grid",
+    "decode_shape",
+    "mesh_fragments",
+    "shape_key",
+]
 
 
 @attrs.frozen(eq=False)
@@ -89,3 +97,19 @@ class ShapeDecoder:
     def decodes(self) -> int:
         """Distinct shapes decoded so far."""
         return len(self._memo)
+
+
+class MemoisedCheck:
+    """A shape check (``check(shape) -> bool``, e.g. generation's well-formedness check)
+    asked once per distinct shape, keyed like :class:`ShapeDecoder`: the picture repeats
+    the measurements' seeded generation, and its checks then cost nothing."""
+
+    def __init__(self, check: Any) -> None:
+        self.check = check
+        self._memo: dict[str, bool] = {}
+
+    def __call__(self, shape: PartShape) -> bool:
+        key = shape_key(shape)
+        if key not in self._memo:
+            self._memo[key] = bool(self.check(shape))
+        return self._memo[key]

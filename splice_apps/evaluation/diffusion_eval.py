@@ -45,7 +45,13 @@ from typing import Any
 import attrs
 import numpy as np
 
-from splice_apps.evaluation.decoded_shapes import Decoded, ShapeDecoder, decode_mesh_grid, mesh_fragments
+from splice_apps.evaluation.decoded_shapes import (
+    Decoded,
+    MemoisedCheck,
+    ShapeDecoder,
+    decode_mesh_grid,
+    mesh_fragments,
+)
 from splice_apps.evaluation.diffusion_figure import diffusion_picture
 from splice_apps.evaluation.diffusion_markdown import markdown_section
 from splice_apps.evaluation.diffusion_setup import (
@@ -504,7 +510,7 @@ def run_diffusion_evaluation(
     if config.generation_tries > 1:
         from splice_neural.diffusion.well_formed import well_formed_check_for
 
-        check = well_formed_check_for(encoder)
+        check = MemoisedCheck(well_formed_check_for(encoder))
     results = evaluate_diffusion(model, decoder, test, train, config, progress, check) | {"source": source}
     start = time.perf_counter()
     image = diffusion_picture(model, decoder, [s.shape for s in test if s.shape is not None], config, check=check)

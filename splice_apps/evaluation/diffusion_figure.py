@@ -91,8 +91,6 @@ def picture_grid(rows: Sequence[tuple[str, Sequence[Sequence[Frame]]]], size: in
     Args:
         rows: ``(title, cells)`` per row; each cell is a sequence of frames.
         size: pixel width and height of one frame.
-    ``check``: the generation's well-formedness check, as in the measurements.
-
     Returns:
         (H, W, 3) uint8 RGB.
     """
@@ -140,7 +138,8 @@ def diffusion_picture(
 ) -> np.ndarray:
     """Rows of generated shapes, completions (kept input | completed) and refinements
     (before | after at ``config.refine_ts[0]``), made with the same calls and seeds as the
-    measurements, so a shared ``decoder`` decodes nothing twice.
+    measurements, so a shared ``decoder`` decodes nothing twice; ``check`` is the
+    generation's well-formedness check, as in the measurements.
 
     Returns:
         (H, W, 3) uint8 RGB.

@@ -57,18 +57,23 @@ def well_formed_check(
 ) -> WellFormedCheck:
     """The check with a decoder loaded from ``checkpoint`` (a folder or a bundled name;
     default the bundled ``fast``, whose codes are the default checkpoint's)."""
-    from splice_neural.decoding import load_model, make_backend
+    from splice_neural.decoding import load_model
 
-    backend = make_backend("eager", model=load_model(checkpoint), device="cpu", precision="auto")
-    return WellFormedCheck(backend=backend, resolution=resolution)
+    return _check_with(load_model(checkpoint), resolution)
 
 
 def well_formed_check_for(model: Any, resolution: int = WELL_FORMED_CHECK_RESOLUTION) -> WellFormedCheck:
     """The check for codes of SPLICE ``model``: with the bundled ``fast`` decoder where it
     reads them (it was distilled from the default checkpoint), else with ``model`` itself."""
-    from splice_neural.decoding import load_model, make_backend
+    from splice_neural.decoding import load_model
     from splice_neural.model.shared_codes import code_mismatch
 
     fast = load_model(CHECK_CHECKPOINT)
-    checker = model if code_mismatch(model, fast) else fast
-    return WellFormedCheck(make_backend("eager", model=checker, device="cpu", precision="auto"), resolution)
+    return _check_with(model if code_mismatch(model, fast) else fast, resolution)
+
+
+def _check_with(model: Any, resolution: int) -> WellFormedCheck:
+    """The check meshing with ``model`` on the CPU's eager backend."""
+    from splice_neural.decoding import make_backend
+
+    return WellFormedCheck(make_backend("eager", model=model, device="cpu", precision="auto"), resolution)

@@ -275,3 +275,16 @@ def test_the_refine_row_called_default_holds_what_the_refine_op_holds_by_default
     assert RefineOp.from_params({}).keep == KEEP_PLAUSIBLE
     # keep=plausible holds the plausible parts whole and the centres of the rest
     assert DEFAULT_REFINE_HOLD == ("center",) and DEFAULT_REFINE_PLAUSIBLE
+
+
+def test_a_memoised_check_asks_once_per_distinct_shape() -> None:
+    from splice_apps.evaluation.decoded_shapes import MemoisedCheck
+    from splice_core.samples import sample_shape
+
+    asked = []
+    check = MemoisedCheck(lambda shape: asked.append(shape) or len(asked) == 1)
+    chair = sample_shape("chair")
+    assert check(chair) and check(chair.with_metadata(name="same parts"))  # the first answer, kept
+    moved = chair.replace_parts({0: chair.parts[0].with_pose(chair.parts[1].g)})
+    assert not check(moved)
+    assert len(asked) == 2
