@@ -220,6 +220,11 @@ class DiffusionTrainConfig:
     on how precisely the model denoises there."""
     low_t_max: int = attrs.field(default=200, validator=v.ge(1))
     """Largest noise level of the ``low_t_share`` draws."""
+    real_share: float | None = attrs.field(default=None, validator=v.optional([v.ge(0.0), v.le(1.0)]))
+    """Within each category that has both real and procedural training shapes, the share
+    of draws that are real; each category keeps its share of the whole set. None draws
+    every shape alike, so a category's generations follow whichever source outnumbers the
+    other there (180 procedural against 16 real airplanes in the bundled data)."""
     log_every: int = attrs.field(default=25, validator=v.ge(1))
     """Steps between JSONL log lines."""
     checkpoint_every: int = attrs.field(default=500, validator=v.ge(1))

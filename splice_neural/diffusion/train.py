@@ -23,6 +23,7 @@ from tqdm import tqdm
 
 from splice_core.errors import InvalidValueError
 from splice_core.shape import PartShape
+from splice_neural.data.sources import is_procedural
 from splice_neural.diffusion.checkpoint import load_diffusion, read_diffusion_config, save_diffusion
 from splice_neural.diffusion.conditioning import CATEGORY_KEY, generator_for
 from splice_neural.diffusion.config import DiffusionConfig, DiffusionTrainConfig
@@ -96,6 +97,36 @@ def training_tokens(
 def shape_categories(shapes: Sequence[PartShape]) -> tuple[str, ...]:
     """Sorted distinct ``category`` metadata values of ``shapes`` (what a conditioned model learns)."""
     return tuple(sorted({str(s.metadata[CATEGORY_KEY]) for s in shapes if s.metadata.get(CATEGORY_KEY)}))
+
+
+def is_real(shape: PartShape) -> bool:
+    """Whether an encoded training shape came from a real mesh (its ``source`` metadata
+    names no procedural generator; a shape without a source counts as real)."""
+    return not is_procedural(str(shape.metadata.get("source", "")))
+
+
+def sampling_weights(shapes: Sequence[PartShape], real_share: float | None) -> torch.Tensor | None:
+    """(N,) float64 draw probabilities of the training shapes, or None for uniform draws.
+
+    Each category keeps its share of the set; inside a category holding both real and
+    procedural shapes, the real ones together get ``real_share`` of its draws and the
+    procedural ones the rest, each evenly. A category with one source only keeps uniform
+    draws.
+    """
+    if real_share is None:
+        return None
+    real = np.array([is_real(s) for s in shapes])
+    groups = np.array([str(s.metadata.get(CATEGORY_KEY)) for s in shapes])
+    weights = np.full(len(shapes), 1.0 / len(shapes))
+    for group in np.unique(groups):
+        members = groups == group
+        n_real, n_procedural = int((members & real).sum()), int((members & ~real).sum())
+        if n_real == 0 or n_procedural == 0:
+            continue
+        mass = members.sum() / len(shapes)
+        weights[members & real] = mass * real_share / n_real
+        weights[members & ~real] = mass * (1.0 - real_share) / n_procedural
+    return torch.from_numpy(weights / weights.sum())
 
 
 def draw_timesteps(
@@ -305,6 +336,7 @@ def train_diffusion(
     model.train()
 
     tokens, valid, categories = training_tokens(model, data)
+    weights = sampling_weights(data, train_config.real_share)
     ranges = code_ranges(data)
     any_category = config.category_index(None)
     log_path = out / LOG_FILE
@@ -338,7 +370,10 @@ def train_diffusion(
             lr = train_config.learning_rate_at(step)
             for group in optimizer.param_groups:
                 group["lr"] = lr
-            index = torch.randint(len(tokens), (min(train_config.batch_size, len(tokens)),), generator=generator)
+            if weights is None:
+                index = torch.randint(len(tokens), (min(train_config.batch_size, len(tokens)),), generator=generator)
+            else:
+                index = torch.multinomial(weights, train_config.batch_size, replacement=True, generator=generator)
             category = None
             if config.categories:
                 dropped = torch.rand(len(index), generator=generator) < train_config.category_dropout

@@ -1,5 +1,6 @@
 import json
 
+import attrs
 import numpy as np
 import torch
 from safetensors.torch import load_file
@@ -115,3 +116,41 @@ def test_init_is_refused_for_another_architecture_and_ignored_by_a_resume(tmp_pa
         chairs, tiny_config(), run, train_config=FAST, max_steps=5, progress=False, init_from=source
     )
     assert again.resumed and again.step == 5
+
+
+def _sourced(chairs, sources_and_categories):
+    return [
+        chair.with_metadata(source=source, category=category)
+        for chair, (source, category) in zip(chairs, sources_and_categories, strict=False)
+    ]
+
+
+def test_real_share_weights_each_category_by_its_sources(chairs):
+    from splice_neural.diffusion.train import sampling_weights
+
+    labelled = _sourced(
+        chairs,
+        [
+            ("real.npz", "chair"),
+            ("procedural:chair:0", "chair"),
+            ("procedural:chair:1", "chair"),
+            ("procedural:chair:2", "chair"),
+            ("procedural:lamp:0", "lamp"),
+            ("procedural:lamp:1", "lamp"),
+        ],
+    )
+    assert sampling_weights(labelled, None) is None
+    weights = sampling_weights(labelled, 0.75).numpy()
+    # chairs keep 4/6 of the draws, 3/4 of them the one real chair; the lamps (one source) stay uniform
+    np.testing.assert_allclose(weights, [0.5, 1 / 18, 1 / 18, 1 / 18, 1 / 6, 1 / 6])
+
+
+def test_real_share_trains_and_is_logged(tmp_path, chairs):
+    labelled = _sourced(chairs, [("real.npz", "chair")] + [(f"procedural:chair:{k}", "chair") for k in range(7)])
+    config = attrs.evolve(FAST, real_share=0.9)
+    result = train_diffusion(
+        labelled, tiny_config(), tmp_path, seed=0, train_config=config, max_steps=5, progress=False
+    )
+    assert result.step == 5
+    start = json.loads((tmp_path / "train_log.jsonl").read_text().splitlines()[0])
+    assert start["train"]["real_share"] == 0.9
