@@ -43,6 +43,12 @@ def _scale_range(instance: Any, attribute: attrs.Attribute, value: tuple[float, 
         raise InvalidValueError(f"{attribute.name} must satisfy 0 < low <= high, got {value}")
 
 
+def _real_share(instance: Any, attribute: attrs.Attribute, value: Any) -> None:
+    shares = value.values() if isinstance(value, dict) else [] if value is None else [value]
+    if not all(isinstance(share, int | float) and 0.0 <= share <= 1.0 for share in shares):
+        raise ValueError(f"{attribute.name} must be a share in [0, 1] or a category -> share mapping, got {value!r}")
+
+
 def _pair(value: Any) -> tuple[float, float]:
     low, high = value
     return float(low), float(high)
@@ -220,11 +226,13 @@ class DiffusionTrainConfig:
     on how precisely the model denoises there."""
     low_t_max: int = attrs.field(default=200, validator=v.ge(1))
     """Largest noise level of the ``low_t_share`` draws."""
-    real_share: float | None = attrs.field(default=None, validator=v.optional([v.ge(0.0), v.le(1.0)]))
+    real_share: float | dict[str, float] | None = attrs.field(default=None, validator=_real_share)
     """Within each category that has both real and procedural training shapes, the share
-    of draws that are real; each category keeps its share of the whole set. None draws
-    every shape alike, so a category's generations follow whichever source outnumbers the
-    other there (180 procedural against 16 real airplanes in the bundled data)."""
+    of draws that are real; each category keeps its share of the whole set. A mapping
+    names the categories it applies to (``{"airplane": 1.0}``: airplanes drawn from the
+    real ones only, every other category as without it). None draws every shape alike,
+    so a category's generations follow whichever source outnumbers the other there (180
+    procedural against 16 real airplanes in the bundled data)."""
     log_every: int = attrs.field(default=25, validator=v.ge(1))
     """Steps between JSONL log lines."""
     checkpoint_every: int = attrs.field(default=500, validator=v.ge(1))

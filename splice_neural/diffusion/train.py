@@ -13,7 +13,7 @@ import json
 import math
 import os
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import attrs
@@ -105,11 +105,14 @@ def is_real(shape: PartShape) -> bool:
     return not is_procedural(str(shape.metadata.get("source", "")))
 
 
-def sampling_weights(shapes: Sequence[PartShape], real_share: float | None) -> torch.Tensor | None:
+def sampling_weights(
+    shapes: Sequence[PartShape], real_share: float | Mapping[str, float] | None
+) -> torch.Tensor | None:
     """(N,) float64 draw probabilities of the training shapes, or None for uniform draws.
 
     Each category keeps its share of the set; inside a category holding both real and
-    procedural shapes, the real ones together get ``real_share`` of its draws and the
+    procedural shapes, the real ones together get ``real_share`` of its draws (a mapping:
+    the share it names for the category; one it does not name is drawn evenly) and the
     procedural ones the rest, each evenly. A category with one source only keeps uniform
     draws.
     """
@@ -119,13 +122,14 @@ def sampling_weights(shapes: Sequence[PartShape], real_share: float | None) -> t
     groups = np.array([str(s.metadata.get(CATEGORY_KEY)) for s in shapes])
     weights = np.full(len(shapes), 1.0 / len(shapes))
     for group in np.unique(groups):
+        share = real_share.get(group) if isinstance(real_share, Mapping) else real_share
         members = groups == group
         n_real, n_procedural = int((members & real).sum()), int((members & ~real).sum())
-        if n_real == 0 or n_procedural == 0:
+        if share is None or n_real == 0 or n_procedural == 0:
             continue
         mass = members.sum() / len(shapes)
-        weights[members & real] = mass * real_share / n_real
-        weights[members & ~real] = mass * (1.0 - real_share) / n_procedural
+        weights[members & real] = mass * share / n_real
+        weights[members & ~real] = mass * (1.0 - share) / n_procedural
     return torch.from_numpy(weights / weights.sum())
 
 

@@ -2,6 +2,7 @@ import json
 
 import attrs
 import numpy as np
+import pytest
 import torch
 from safetensors.torch import load_file
 
@@ -143,6 +144,15 @@ def test_real_share_weights_each_category_by_its_sources(chairs):
     weights = sampling_weights(labelled, 0.75).numpy()
     # chairs keep 4/6 of the draws, 3/4 of them the one real chair; the lamps (one source) stay uniform
     np.testing.assert_allclose(weights, [0.5, 1 / 18, 1 / 18, 1 / 18, 1 / 6, 1 / 6])
+    named = sampling_weights(labelled, {"chair": 1.0}).numpy()
+    np.testing.assert_allclose(named, [4 / 6, 0, 0, 0, 1 / 6, 1 / 6])
+    np.testing.assert_allclose(sampling_weights(labelled, {"lamp": 0.2}).numpy(), np.full(6, 1 / 6))
+
+
+def test_a_real_share_outside_0_1_is_refused():
+    for bad in (1.5, -0.1, {"chair": 2.0}, {"chair": "all"}):
+        with pytest.raises(ValueError, match="real_share"):
+            DiffusionTrainConfig(real_share=bad)
 
 
 def test_real_share_trains_and_is_logged(tmp_path, chairs):
