@@ -176,7 +176,7 @@ def real_quality(
     config = DiffusionEvalConfig(n_generate=n_generate, resolution=resolution, seed=seed)
     decoder = ShapeDecoder(backend, resolution)
     test = load_real_shapes(data, "test", backend.model)
-    train = load_real_shapes(data, "train")
+    train = load_real_shapes(data, "train", backend.model)
     fitting = [s.shape for s in test if 0 < s.shape.n_valid <= model.config.max_parts]
     return {
         "references": f"{len(test)} real test shapes (ground-truth surface samples, {config.n_points} points)",

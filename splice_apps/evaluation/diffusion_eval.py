@@ -176,13 +176,17 @@ def generation_metrics(
         decoder: decodes every shape (its resolution is the meshing resolution).
         test: real test shapes (the references; encoded ones also give the decoder floor).
         train: real train shapes; ``n_generate`` of each group's (a seeded pick) are scored
-            against the test shapes as the reference a perfect generator would reach.
+            against the test shapes as the reference a perfect generator would reach, and,
+            when they are encoded, decoded again as the reference it would reach through
+            ``decoder``.
         config: sizes and seed.
         check: the generation's well-formedness check (``splice generate``'s); None keeps
             every first draw.
     Returns:
         ``groups`` (name -> ``category``, ``structure`` summary, ``generated``,
-        ``train_reference`` and ``autoencoded_reference`` set scores, ``mmd_ratio_to_train``,
+        ``train_reference``, ``autoencoded_train_reference`` (None when ``train`` is not
+        encoded) and ``autoencoded_reference`` set scores, ``mmd_ratio_to_train``,
+        ``mmd_ratio_to_autoencoded_train``,
         per-shape ``rows``) and ``summary`` (structure over all groups).
     """
     groups: dict[str, Any] = {}
@@ -198,6 +202,12 @@ def generation_metrics(
         generated = set_scores(_clouds_of_decoded(decoded, config.n_points, config.seed), references)
         train_reference = set_scores(_clouds_of_records(picked, config.n_points, config.seed + 1), references)
         encoded = [decoder(s.shape) for s in refs if s.shape is not None]
+        picked_encoded = [decoder(s.shape) for s in picked if s.shape is not None]
+        autoencoded_train = (
+            set_scores(_clouds_of_decoded(picked_encoded, config.n_points, config.seed + 1), references)
+            if picked_encoded
+            else None
+        )
         groups[category or "all"] = {
             "category": category,
             "structure": _structure_summary(rows),
@@ -205,6 +215,10 @@ def generation_metrics(
             "train_reference": train_reference,
             "autoencoded_reference": set_scores(_clouds_of_decoded(encoded, config.n_points, config.seed), references),
             "mmd_ratio_to_train": _ratio(generated["mmd_cd_x1000"], train_reference["mmd_cd_x1000"]),
+            "autoencoded_train_reference": autoencoded_train,
+            "mmd_ratio_to_autoencoded_train": None
+            if autoencoded_train is None
+            else _ratio(generated["mmd_cd_x1000"], autoencoded_train["mmd_cd_x1000"]),
             "rows": rows,
         }
         all_rows += rows
@@ -505,7 +519,7 @@ def run_diffusion_evaluation(
     out.mkdir(parents=True, exist_ok=True)
     decoder = ShapeDecoder(backend, config.resolution)
     test = load_real_shapes(data, "test", encoder)
-    train = load_real_shapes(data, "train")
+    train = load_real_shapes(data, "train", encoder)
     check = None
     if config.generation_tries > 1:
         from splice_neural.diffusion.well_formed import well_formed_check_for

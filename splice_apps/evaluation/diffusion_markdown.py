@@ -84,7 +84,9 @@ def _generation(generation: dict[str, Any]) -> list[str]:
     lines += [
         "Set metrics against the group's real test shapes (ground-truth surface samples; CD ×1000 on clouds "
         "normalised each to a unit largest side). The real train split is what a perfect generator would "
-        "score; the autoencoded test shapes are the decoder's floor. 1-NNA: 0.5 is indistinguishable.",
+        "score; the autoencoded train split is what it would score through this decoder (the same shapes, "
+        "encoded and decoded, as generated shapes are); the autoencoded test shapes are the decoder's floor. "
+        "1-NNA: 0.5 is indistinguishable.",
         "",
     ]
     sets = []
@@ -92,6 +94,7 @@ def _generation(generation: dict[str, Any]) -> list[str]:
         for label, key in (
             ("generated", "generated"),
             ("real train split", "train_reference"),
+            ("autoencoded train split", "autoencoded_train_reference"),
             ("autoencoded test shapes", "autoencoded_reference"),
         ):
             s = g.get(key)
@@ -100,6 +103,9 @@ def _generation(generation: dict[str, Any]) -> list[str]:
                     (name, label, s["samples"], s["references"], s["mmd_cd_x1000"], s["cov_cd"], s["one_nna_cd"])
                 )
         sets.append((name, "generated MMD / train MMD", None, None, g["mmd_ratio_to_train"], None, None))
+        if g.get("mmd_ratio_to_autoencoded_train") is not None:
+            ratio = g["mmd_ratio_to_autoencoded_train"]
+            sets.append((name, "generated MMD / autoencoded train MMD", None, None, ratio, None, None))
     return lines + _table(("group", "set", "clouds", "references", "MMD-CD", "COV-CD", "1-NNA-CD"), sets)
 
 

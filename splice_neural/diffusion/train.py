@@ -306,7 +306,8 @@ def train_diffusion(
             raise InvalidValueError(f"train_diffusion: {init_from} has a different config ({mismatch})")
         config = source_config
         initial = _float_state(load_diffusion(init_from))
-        source_facts = {key: metadata[key] for key in ("step", "elapsed_s") if key in metadata}
+        # The source's own lineage travels along, so a fine-tune of a fine-tune says so.
+        source_facts = {key: metadata[key] for key in ("step", "elapsed_s", "init_from") if key in metadata}
     elif resumed:
         saved, _ = read_diffusion_config(out)
         mismatch = _config_mismatch(config, saved)
@@ -348,6 +349,8 @@ def train_diffusion(
     if init_from is not None:
         info["init_from"] = {"checkpoint": str(init_from), **source_facts}
     _append_log(log_path, {"event": "resume" if resumed else "start", "step": step, **info})
+    # What this run started from: this call's init, or the one the resumed run recorded.
+    lineage = info.get("init_from") or (state.info.get("init_from") if state is not None else None)
 
     old_threads = torch.get_num_threads()
     if train_config.threads:
@@ -362,6 +365,8 @@ def train_diffusion(
 
     def checkpoint() -> None:
         metadata = {"step": step, "loss": last_loss, "elapsed_s": elapsed(), "training_codes": ranges}
+        if lineage is not None:
+            metadata["init_from"] = lineage
         save_diffusion(model, out, metadata=metadata, state=ema)
         save_train_state(
             TrainState(step, elapsed(), _float_state(model), ema, optimizer.state_dict(), generator.get_state(), info),

@@ -164,3 +164,18 @@ def test_real_share_trains_and_is_logged(tmp_path, chairs):
     assert result.step == 5
     start = json.loads((tmp_path / "train_log.jsonl").read_text().splitlines()[0])
     assert start["train"]["real_share"] == 0.9
+
+
+def test_the_checkpoint_records_what_it_was_fine_tuned_from_across_resumes(tmp_path, chairs):
+    from splice_neural.diffusion.checkpoint import read_diffusion_config
+
+    kwargs = dict(train_config=FAST, progress=False)
+    first, second = tmp_path / "first", tmp_path / "second"
+    train_diffusion(chairs, tiny_config(), tmp_path / "base", max_steps=2, **kwargs)
+    assert "init_from" not in read_diffusion_config(tmp_path / "base")[1]
+    train_diffusion(chairs, tiny_config(), first, max_steps=3, init_from=tmp_path / "base", **kwargs)
+    train_diffusion(chairs, tiny_config(), second, max_steps=2, init_from=first, **kwargs)
+    train_diffusion(chairs, tiny_config(), second, max_steps=4, **kwargs)  # a resume
+    lineage = read_diffusion_config(second)[1]["init_from"]
+    assert lineage["checkpoint"] == str(first) and lineage["step"] == 3
+    assert lineage["init_from"]["checkpoint"] == str(tmp_path / "base") and lineage["init_from"]["step"] == 2

@@ -57,7 +57,7 @@ def tiny_data(tmp_path_factory):
 @pytest.fixture(scope="module")
 def real(tiny_data):
     encoder = tiny_model(seed=0)
-    return load_real_shapes(tiny_data, "test", encoder), load_real_shapes(tiny_data, "train")
+    return load_real_shapes(tiny_data, "test", encoder), load_real_shapes(tiny_data, "train", encoder)
 
 
 def _ellipsoids(n: int, axes_low: np.ndarray, axes_high: np.ndarray, seed: int) -> list[np.ndarray]:
@@ -162,7 +162,7 @@ def _check_ranges(results: dict) -> None:
         structure = group["structure"]
         assert structure["shapes"] == TINY.n_generate
         assert fraction(structure["well_formed_fraction"]) and fraction(structure["largest_area_fraction_mean"])
-        for key in ("generated", "train_reference", "autoencoded_reference"):
+        for key in ("generated", "train_reference", "autoencoded_train_reference", "autoencoded_reference"):
             scores = group[key]
             assert set(scores) >= {"mmd_cd_x1000", "cov_cd", "one_nna_cd", "samples", "references"}
             assert fraction(scores["cov_cd"]) and fraction(scores["one_nna_cd"])
