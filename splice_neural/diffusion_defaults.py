@@ -51,8 +51,9 @@ PLAUSIBLE_PROBE_T = 50
 PLAUSIBLE_PROBE_DRAWS = 8
 #: A part is plausible at or below this residual (radii and rotation columns of the
 #: clean-token prediction, mean squared error): the 99th percentile over the 708 parts of
-#: the 82 real training shapes the bundled model takes, with the bundled model. With it
-#: 1.1 % of those parts, 7.7 % of the parts of the 21 real test shapes and all parts of
-#: the extreme edit (8 test shapes, ``stretch_edit``) are implausible
-#: (``benchmarks/plausibility.py``, ``docs/benchmarks/plausibility_december22.json``).
+#: the 82 real training shapes the bundled model takes, with the bundled model (0.00272 on
+#: the model fine-tuned on real airplanes, 0.0027 on the one before). With it 1.4 % of
+#: those parts, 11 % of the parts of the 21 real test shapes and all parts of the extreme
+#: edit (8 test shapes, ``stretch_edit``) are implausible (``benchmarks/plausibility.py``,
+#: ``docs/benchmarks/plausibility_december22b.json``; the model before: 1.1 %, 7.7 %, all).
 PLAUSIBLE_RESIDUAL = 0.0027
