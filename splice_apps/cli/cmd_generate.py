@@ -117,8 +117,29 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     train.add_argument("--batch-size", type=int, help="override DiffusionTrainConfig.batch_size")
     train.add_argument("--lr", type=float, help="override DiffusionTrainConfig.learning_rate")
     train.add_argument("--threads", type=int, help="torch threads for training")
+    train.add_argument(
+        "--real-share",
+        type=real_share_argument,
+        metavar="SHARE|CATEGORY=SHARE,...",
+        help="share of each category's draws taken from its real (non-procedural) shapes: one share for "
+        "every category, or per category (airplane=1.0: airplanes from the real ones only); default: "
+        "every shape alike",
+    )
     train.add_argument("--no-progress", action="store_true", help="no progress bar")
     train.set_defaults(func=run_train)
+
+
+def real_share_argument(text: str) -> float | dict[str, float]:
+    """``--real-share``: ``0.7`` or ``airplane=1.0,chair=0.5`` (checked by DiffusionTrainConfig)."""
+    try:
+        if "=" not in text:
+            return float(text)
+        pairs = [item.split("=", 1) for item in text.split(",") if item.strip()]
+        return {name.strip(): float(share) for name, share in pairs}
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(
+            f"--real-share: {text!r} is neither a share nor CATEGORY=SHARE pairs ({error})"
+        ) from error
 
 
 def numbered_path(path: Path, index: int, count: int) -> Path:
@@ -259,7 +280,12 @@ def run_train(args: argparse.Namespace) -> int:
         if getattr(args, name) is not None:
             model_fields[name] = getattr(args, name)
     train_fields = _json_file(args.train_config)
-    for name, field in (("batch_size", "batch_size"), ("lr", "learning_rate"), ("threads", "threads")):
+    for name, field in (
+        ("batch_size", "batch_size"),
+        ("lr", "learning_rate"),
+        ("threads", "threads"),
+        ("real_share", "real_share"),
+    ):
         if getattr(args, name) is not None:
             train_fields[field] = getattr(args, name)
     latent_dim = model_fields.get("latent_dim", 128)

@@ -83,6 +83,25 @@ def test_fine_tune_from_a_checkpoint_keeps_its_config(tmp_path, chairs):
         _run([*common, "--out", str(tmp_path / "x"), "--init", str(source), "--width", "64"])
 
 
+def test_real_share_reaches_the_training_run(tmp_path, chairs):
+    import json
+
+    shapes = [c.with_metadata(category="chair", source="real.npz") for c in chairs[:2]]
+    shapes += [c.with_metadata(category="chair", source=f"procedural:chair:{k}") for k, c in enumerate(chairs[2:])]
+    data = save_shape_set(shapes, tmp_path / "encoded.npz")
+    tiny = ["--width", "32", "--layers", "1", "--heads", "4", "--max-parts", "12", "--threads", "1"]
+    common = ["diffusion-train", "--data", str(data), "--steps", "1", "--no-progress", *tiny]
+    for given, expected in (("0.7", 0.7), ("chair=1.0,lamp=0.25", {"chair": 1.0, "lamp": 0.25})):
+        out = tmp_path / given.replace("=", "_").replace(",", "_")
+        assert _run([*common, "--out", str(out), "--real-share", given]) == 0
+        start = json.loads((out / "train_log.jsonl").read_text().splitlines()[0])
+        assert start["train"]["real_share"] == expected
+    with pytest.raises(InvalidValueError, match="real_share"):
+        _run([*common, "--out", str(tmp_path / "bad"), "--real-share", "1.5"])
+    with pytest.raises(SystemExit):
+        _run([*common, "--out", str(tmp_path / "bad2"), "--real-share", "chair=lots"])
+
+
 def test_clear_errors(tmp_path):
     with pytest.raises(InvalidValueError, match="no diffusion checkpoint"):
         _run(["generate", "--checkpoint", str(tmp_path), "--out", str(tmp_path / "x.shape.npz")])
