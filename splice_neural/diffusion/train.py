@@ -341,16 +341,18 @@ def train_diffusion(
     model.train()
 
     tokens, valid, categories = training_tokens(model, data)
-    weights = sampling_weights(data, train_config.real_share)
+    draw_weights = sampling_weights(data, train_config.real_share)
     ranges = code_ranges(data)
     any_category = config.category_index(None)
     log_path = out / LOG_FILE
     info = {"train": train_config.to_dict(), "shapes_used": len(data), "shapes_skipped": skipped, "seed": seed}
+    # What this run started from (this call's init, or what the resumed run recorded) stays
+    # in ``info``, which the training state saves, so every later resume still knows it.
     if init_from is not None:
         info["init_from"] = {"checkpoint": str(init_from), **source_facts}
+    elif state is not None and "init_from" in state.info:
+        info["init_from"] = state.info["init_from"]
     _append_log(log_path, {"event": "resume" if resumed else "start", "step": step, **info})
-    # What this run started from: this call's init, or the one the resumed run recorded.
-    lineage = info.get("init_from") or (state.info.get("init_from") if state is not None else None)
 
     old_threads = torch.get_num_threads()
     if train_config.threads:
@@ -365,8 +367,8 @@ def train_diffusion(
 
     def checkpoint() -> None:
         metadata = {"step": step, "loss": last_loss, "elapsed_s": elapsed(), "training_codes": ranges}
-        if lineage is not None:
-            metadata["init_from"] = lineage
+        if "init_from" in info:
+            metadata["init_from"] = info["init_from"]
         save_diffusion(model, out, metadata=metadata, state=ema)
         save_train_state(
             TrainState(step, elapsed(), _float_state(model), ema, optimizer.state_dict(), generator.get_state(), info),
@@ -379,10 +381,10 @@ def train_diffusion(
             lr = train_config.learning_rate_at(step)
             for group in optimizer.param_groups:
                 group["lr"] = lr
-            if weights is None:
+            if draw_weights is None:
                 index = torch.randint(len(tokens), (min(train_config.batch_size, len(tokens)),), generator=generator)
             else:
-                index = torch.multinomial(weights, train_config.batch_size, replacement=True, generator=generator)
+                index = torch.multinomial(draw_weights, train_config.batch_size, replacement=True, generator=generator)
             category = None
             if config.categories:
                 dropped = torch.rand(len(index), generator=generator) < train_config.category_dropout

@@ -176,6 +176,7 @@ def test_the_checkpoint_records_what_it_was_fine_tuned_from_across_resumes(tmp_p
     train_diffusion(chairs, tiny_config(), first, max_steps=3, init_from=tmp_path / "base", **kwargs)
     train_diffusion(chairs, tiny_config(), second, max_steps=2, init_from=first, **kwargs)
     train_diffusion(chairs, tiny_config(), second, max_steps=4, **kwargs)  # a resume
+    train_diffusion(chairs, tiny_config(), second, max_steps=5, **kwargs)  # and a resume of a resume
     lineage = read_diffusion_config(second)[1]["init_from"]
     assert lineage["checkpoint"] == str(first) and lineage["step"] == 3
     assert lineage["init_from"]["checkpoint"] == str(tmp_path / "base") and lineage["init_from"]["step"] == 2
