@@ -72,7 +72,7 @@ from splice_apps.evaluation.diffusion_setup import (
     refine_at,
 )
 from splice_apps.evaluation.diffusion_targets import LARGEST_COMPONENT_SHARE, MIN_VALID_PARTS, REFINE_IOU
-from splice_apps.evaluation.set_metrics import mmd_cov_cd, pairwise_chamfer_x1000, set_scores
+from splice_apps.evaluation.set_metrics import expected_mmd_of_draws, mmd_cov_cd, pairwise_chamfer_x1000, set_scores
 from splice_core.backend import DECODING_BOX
 from splice_core.geometry import ENDPOINT_RADIUS
 from splice_core.shape import PartShape
@@ -92,6 +92,7 @@ __all__ = [
     "generation_metrics",
     "load_real_shapes",
     "markdown_section",
+    "memoriser_reference",
     "mesh_fragments",
     "mmd_cov_cd",
     "pairwise_chamfer_x1000",
@@ -141,12 +142,22 @@ def _ratio(value: float, reference: float) -> float:
 def structure_row(shape: PartShape, decoded: Decoded) -> dict[str, Any]:
     """Valid parts and mesh fragments of one generated shape, and whether it is well
     formed (>= ``MIN_VALID_PARTS`` parts, >= ``LARGEST_COMPONENT_SHARE`` of the area in
-    the largest component; an empty mesh never is)."""
+    the largest component; an empty mesh never is). ``piercings``: pairs of a part
+    piercing a flat one (:mod:`splice_neural.diffusion.piercing`), which well formed does
+    not see (the well-formedness check of generation refuses them)."""
+    from splice_neural.diffusion.piercing import piercing_pairs
+
     fragments = mesh_fragments(decoded.mesh)
     largest = fragments["largest_area_fraction"]
     well_formed = shape.n_valid >= MIN_VALID_PARTS and math.isfinite(largest) and largest >= LARGEST_COMPONENT_SHARE
     draws = int(shape.metadata.get("draws", 1))
-    return {"valid_parts": shape.n_valid, **fragments, "well_formed": bool(well_formed), "draws": draws}
+    return {
+        "valid_parts": shape.n_valid,
+        **fragments,
+        "well_formed": bool(well_formed),
+        "piercings": len(piercing_pairs(shape)),
+        "draws": draws,
+    }
 
 
 def _structure_summary(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
@@ -157,8 +168,45 @@ def _structure_summary(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "valid_parts_mean": _mean(r["valid_parts"] for r in rows),
         "components_mean": _mean(r["components"] for r in rows),
         "largest_area_fraction_mean": _mean(r["largest_area_fraction"] for r in rows),
+        "pierced_fraction": _mean(float(r.get("piercings", 0) > 0) for r in rows),
         "draws_mean": _mean(r.get("draws", 1) for r in rows),
     }
+
+
+def memoriser_reference(
+    pool: Sequence[RealShape], decoder: ShapeDecoder, references: Sequence[np.ndarray], config: DiffusionEvalConfig
+) -> dict[str, Any]:
+    """What a generator that only repeats training shapes would score: the expected MMD-CD
+    of ``config.n_generate`` shapes drawn at random (with replacement) from the whole train
+    ``pool`` of the group, as ground truth and, where the pool is encoded, through
+    ``decoder`` (:func:`~splice_apps.evaluation.set_metrics.expected_mmd_of_draws`).
+
+    The train-split reference beside it scores ``n_generate`` *distinct* train shapes, so
+    it sits below what even a perfect copy of the training distribution reaches on average
+    with as many draws.
+
+    Returns:
+        ``pool`` (shapes), ``draws``, ``ground_truth_mmd_cd_x1000`` and
+        ``autoencoded_mmd_cd_x1000`` (None when no pool shape is encoded, or the pool is empty).
+    """
+    out: dict[str, Any] = {
+        "pool": len(pool),
+        "draws": config.n_generate,
+        "ground_truth_mmd_cd_x1000": None,
+        "autoencoded_mmd_cd_x1000": None,
+    }
+    if not pool or not references:
+        return out
+    truth = _clouds_of_records(pool, config.n_points, config.seed + 2)
+    truth_distances = pairwise_chamfer_x1000(truth, references)
+    out["ground_truth_mmd_cd_x1000"] = expected_mmd_of_draws(truth_distances, config.n_generate)
+    encoded = [decoder(s.shape) for s in pool if s.shape is not None]
+    decoded = _clouds_of_decoded(encoded, config.n_points, config.seed + 2)
+    if decoded:
+        out["autoencoded_mmd_cd_x1000"] = expected_mmd_of_draws(
+            pairwise_chamfer_x1000(decoded, references), config.n_generate
+        )
+    return out
 
 
 def generation_metrics(
@@ -186,8 +234,10 @@ def generation_metrics(
         ``groups`` (name -> ``category``, ``structure`` summary, ``generated``,
         ``train_reference``, ``autoencoded_train_reference`` (None when ``train`` is not
         encoded) and ``autoencoded_reference`` set scores, ``mmd_ratio_to_train``,
-        ``mmd_ratio_to_autoencoded_train``,
-        per-shape ``rows``) and ``summary`` (structure over all groups).
+        ``mmd_ratio_to_autoencoded_train``, ``memoriser_reference`` (see
+        :func:`memoriser_reference`) and ``mmd_ratio_memoriser_to_train`` (its
+        autoencoded MMD over the train-split MMD: where a generator that copies training
+        shapes lands on the issue's ratio), per-shape ``rows``) and ``summary`` (structure over all groups).
     """
     groups: dict[str, Any] = {}
     all_rows: list[dict[str, Any]] = []
@@ -208,6 +258,8 @@ def generation_metrics(
             if picked_encoded
             else None
         )
+        memoriser = memoriser_reference(pool, decoder, references, config)
+        copied = memoriser["autoencoded_mmd_cd_x1000"]
         groups[category or "all"] = {
             "category": category,
             "structure": _structure_summary(rows),
@@ -219,6 +271,8 @@ def generation_metrics(
             "mmd_ratio_to_autoencoded_train": None
             if autoencoded_train is None
             else _ratio(generated["mmd_cd_x1000"], autoencoded_train["mmd_cd_x1000"]),
+            "memoriser_reference": memoriser,
+            "mmd_ratio_memoriser_to_train": None if copied is None else _ratio(copied, train_reference["mmd_cd_x1000"]),
             "rows": rows,
         }
         all_rows += rows

@@ -50,7 +50,9 @@ def _generation(generation: dict[str, Any]) -> list[str]:
         "### Generation",
         "",
         f"Well formed: >= {MIN_VALID_PARTS} valid parts and >= {LARGEST_COMPONENT_SHARE:.0%} of the mesh area in "
-        "its largest connected component.",
+        "its largest connected component. A part through a flat one: the share of shapes with a bar "
+        "standing up through a seat or top (splice_neural.diffusion.piercing; well formed does not see it, "
+        "the generation's check refuses it).",
         "",
     ]
     structure = [
@@ -63,6 +65,7 @@ def _generation(generation: dict[str, Any]) -> list[str]:
             g["structure"]["components_mean"],
             g["structure"]["largest_area_fraction_mean"],
             g["generated"].get("empty"),
+            g["structure"].get("pierced_fraction"),
             g["structure"].get("draws_mean", 1.0),
         )
         for name, g in generation["groups"].items()
@@ -77,6 +80,7 @@ def _generation(generation: dict[str, Any]) -> list[str]:
             "components",
             "largest component area",
             "empty meshes",
+            "a part through a flat one",
             "draws per shape",
         ),
         structure,
@@ -86,6 +90,9 @@ def _generation(generation: dict[str, Any]) -> list[str]:
         "normalised each to a unit largest side). The real train split is what a perfect generator would "
         "score; the autoencoded train split is what it would score through this decoder (the same shapes, "
         "encoded and decoded, as generated shapes are); the autoencoded test shapes are the decoder's floor. "
+        "The expected rows are what a generator that only repeats training shapes would score on average: "
+        "as many draws as generated shapes, at random with replacement from the whole train split of the group "
+        "(the train-split row scores distinct shapes, so it sits below that). "
         "1-NNA: 0.5 is indistinguishable.",
         "",
     ]
@@ -106,6 +113,17 @@ def _generation(generation: dict[str, Any]) -> list[str]:
         if g.get("mmd_ratio_to_autoencoded_train") is not None:
             ratio = g["mmd_ratio_to_autoencoded_train"]
             sets.append((name, "generated MMD / autoencoded train MMD", None, None, ratio, None, None))
+        memoriser = g.get("memoriser_reference")
+        if memoriser is not None and memoriser["ground_truth_mmd_cd_x1000"] is not None:
+            draws, pool = memoriser["draws"], memoriser["pool"]
+            label = f"expected, {draws} draws from the {pool} train shapes"
+            sets.append((name, label, draws, None, memoriser["ground_truth_mmd_cd_x1000"], None, None))
+            if memoriser["autoencoded_mmd_cd_x1000"] is not None:
+                sets.append(
+                    (name, f"{label}, autoencoded", draws, None, memoriser["autoencoded_mmd_cd_x1000"], None, None)
+                )
+                ratio = g["mmd_ratio_memoriser_to_train"]
+                sets.append((name, "autoencoded draws' expected MMD / train MMD", None, None, ratio, None, None))
     return lines + _table(("group", "set", "clouds", "references", "MMD-CD", "COV-CD", "1-NNA-CD"), sets)
 
 

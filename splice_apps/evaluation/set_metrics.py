@@ -61,6 +61,30 @@ def mmd_cov_from_distances(cross: np.ndarray) -> dict[str, float]:
     }
 
 
+def expected_mmd_of_draws(cross: np.ndarray, draws: int) -> float:
+    """Expected MMD-CD of ``draws`` clouds drawn uniformly, with replacement, from a pool.
+
+    What a generator that only repeats its training shapes would score on average: the
+    pool is the training split and ``cross`` its distances to the references. Exact, not
+    sampled: for one reference with the pool's distances sorted ``d_1 <= ... <= d_n``, the
+    nearest of ``draws`` independent draws is ``d_k`` with probability
+    ``((n - k + 1) / n)^draws - ((n - k) / n)^draws``; MMD is the mean over references.
+
+    Args:
+        cross: (pool, references) distances, both non-empty.
+        draws: clouds drawn, >= 1.
+    Returns:
+        the expected MMD-CD (same units as ``cross``).
+    """
+    if draws < 1:
+        raise ValueError(f"draws must be >= 1, got {draws}")
+    pool = cross.shape[0]
+    ranked = np.sort(np.asarray(cross, np.float64), axis=0)  # (pool, references)
+    left = (pool - np.arange(pool + 1)) / pool  # share of the pool at or beyond rank k
+    nearest_is_k = left[:-1] ** draws - left[1:] ** draws  # (pool,), sums to 1
+    return float((nearest_is_k[:, None] * ranked).sum(axis=0).mean())
+
+
 def one_nna_from_distances(within_samples: np.ndarray, cross: np.ndarray, within_references: np.ndarray) -> float:
     """1-NNA from the three distance blocks of the union (samples first, then references).
 

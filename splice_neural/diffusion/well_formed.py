@@ -1,7 +1,9 @@
-"""Whether a generated shape is well formed: enough parts, and a decoded mesh in one piece.
+"""Whether a generated shape is well formed: enough parts, none piercing a flat one, and
+a decoded mesh in one piece.
 
 The diffusion model sometimes draws a set whose parts do not meet (a leg floating under
-a seat, a stray slab) or that has too few parts. :func:`~splice_neural.diffusion.
+a seat, a stray slab), that has too few parts, or with a bar standing up through the
+seat (:mod:`.piercing`). :func:`~splice_neural.diffusion.
 generate_shapes` takes a check and draws the shapes it refuses again
 (``splice generate --tries``); :class:`WellFormedCheck` is the one the command line uses.
 """
@@ -26,26 +28,33 @@ CHECK_CHECKPOINT = "fast"
 
 @attrs.frozen
 class WellFormedCheck:
-    """``check(shape) -> bool``: at least ``min_parts`` valid parts and at least
-    ``largest_share`` of the mesh area (``backend`` at ``resolution``³) in one component.
+    """``check(shape) -> bool``: at least ``min_parts`` valid parts, no part piercing a
+    flat one (with ``no_piercing``; :func:`~splice_neural.diffusion.piercing.piercing_pairs`,
+    on the Gaussians, before any decoding) and at least ``largest_share`` of the mesh area
+    (``backend`` at ``resolution``³) in one component.
 
     Attributes:
         backend: a decoder backend of the codes the diffusion model draws.
         resolution: meshing grid, cells per axis.
         min_parts: fewest valid parts.
         largest_share: least share of the area in the largest connected component.
+        no_piercing: refuse a shape with a part piercing a flat one.
     """
 
     backend: Any
     resolution: int = attrs.field(default=WELL_FORMED_CHECK_RESOLUTION, validator=attrs.validators.ge(8))
     min_parts: int = attrs.field(default=WELL_FORMED_MIN_PARTS, validator=attrs.validators.ge(1))
     largest_share: float = attrs.field(default=WELL_FORMED_LARGEST_SHARE)
+    no_piercing: bool = True
 
     def __call__(self, shape: PartShape) -> bool:
         from splice_neural.decoding import decode_mesh
+        from splice_neural.diffusion.piercing import piercing_pairs
         from splice_neural.meshing.fragments import mesh_fragments
 
         if shape.n_valid < self.min_parts:
+            return False
+        if self.no_piercing and piercing_pairs(shape):
             return False
         mesh = decode_mesh(shape, self.backend, resolution=self.resolution).mesh
         share = mesh_fragments(mesh)["largest_area_fraction"]

@@ -21,7 +21,7 @@ from splice_apps.evaluation.diffusion_eval import (
     vertical_half_extent,
 )
 from splice_apps.evaluation.diffusion_setup import DiffusionEvalConfig, completion_keep
-from splice_apps.evaluation.set_metrics import mmd_cov_cd, one_nna, set_scores
+from splice_apps.evaluation.set_metrics import expected_mmd_of_draws, mmd_cov_cd, one_nna, set_scores
 from splice_backends.proxy import GaussianBoxBackend
 from splice_core.gaussian import Gaussian
 from splice_core.part import Part
@@ -99,6 +99,21 @@ def test_mmd_of_identical_sets_is_zero_and_every_reference_is_covered() -> None:
     assert np.isnan(empty["mmd_cd_x1000"]) and empty["samples"] == 0
 
 
+def test_expected_mmd_of_draws_matches_every_draw_enumerated() -> None:
+    import itertools
+
+    cross = np.random.default_rng(3).uniform(0.5, 3.0, size=(4, 3))  # pool of 4, 3 references
+    for draws in (1, 2, 3):
+        picks = list(itertools.product(range(4), repeat=draws))  # every ordered draw, equally likely
+        brute = np.mean([cross[list(pick)].min(axis=0).mean() for pick in picks])
+        assert expected_mmd_of_draws(cross, draws) == pytest.approx(brute, rel=1e-12)
+    assert expected_mmd_of_draws(cross, 1) == pytest.approx(cross.mean())  # one draw: the pool's mean
+    # Many draws: almost surely the nearest pool shape is drawn, so the MMD of the whole pool.
+    assert expected_mmd_of_draws(cross, 400) == pytest.approx(cross.min(axis=0).mean(), rel=1e-9)
+    with pytest.raises(ValueError, match="draws"):
+        expected_mmd_of_draws(cross, 0)
+
+
 # --- completion geometry and mesh fragments ------------------------------------------------
 
 
@@ -162,12 +177,21 @@ def _check_ranges(results: dict) -> None:
         structure = group["structure"]
         assert structure["shapes"] == TINY.n_generate
         assert fraction(structure["well_formed_fraction"]) and fraction(structure["largest_area_fraction_mean"])
+        assert fraction(structure["pierced_fraction"])
         for key in ("generated", "train_reference", "autoencoded_train_reference", "autoencoded_reference"):
             scores = group[key]
             assert set(scores) >= {"mmd_cd_x1000", "cov_cd", "one_nna_cd", "samples", "references"}
             assert fraction(scores["cov_cd"]) and fraction(scores["one_nna_cd"])
+        memoriser = group["memoriser_reference"]
+        assert memoriser["draws"] == TINY.n_generate and memoriser["pool"] >= 1
+        if group["generated"]["references"]:
+            assert memoriser["ground_truth_mmd_cd_x1000"] > 0 and memoriser["autoencoded_mmd_cd_x1000"] > 0
+            assert group["mmd_ratio_memoriser_to_train"] == pytest.approx(
+                memoriser["autoencoded_mmd_cd_x1000"] / group["train_reference"]["mmd_cd_x1000"]
+            )
         for row in group["rows"]:
             assert row["valid_parts"] >= 1 and fraction(row["largest_area_fraction"])
+            assert row["piercings"] >= 0
     refine = results["refine"]
     assert refine["shapes"] >= 1 and set(refine["summary"]) == {
         "t100",
@@ -207,6 +231,8 @@ def test_unconditional_evaluation_is_in_range_and_deterministic(real) -> None:
         "| refine (the default: plausible parts held, centres of the rest) t=100",
         "| refine keep=positions",
         "| free refine",
+        "expected, ",
+        "a part through a flat one",
     ):
         assert target in text
 
