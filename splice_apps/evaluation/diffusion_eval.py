@@ -77,6 +77,7 @@ from splice_core.backend import DECODING_BOX
 from splice_core.geometry import ENDPOINT_RADIUS
 from splice_core.shape import PartShape
 from splice_neural.diffusion import DiffusionModel, refine_shape
+from splice_neural.diffusion.coincident import MAX_COINCIDENT_PAIRS
 from splice_neural.metrics.iou import iou
 from splice_neural.metrics.sampling import sample_surface
 from splice_ops.scale import scale_gaussian_world
@@ -144,7 +145,10 @@ def structure_row(shape: PartShape, decoded: Decoded) -> dict[str, Any]:
     formed (>= ``MIN_VALID_PARTS`` parts, >= ``LARGEST_COMPONENT_SHARE`` of the area in
     the largest component; an empty mesh never is). ``piercings``: pairs of a part
     piercing a flat one (:mod:`splice_neural.diffusion.piercing`), which well formed does
-    not see (the well-formedness check of generation refuses them)."""
+    not see (the well-formedness check of generation refuses them); ``coincident_pairs``:
+    pairs of near-identical parts on top of each other (:mod:`splice_neural.diffusion.
+    coincident`; the check refuses more than one)."""
+    from splice_neural.diffusion.coincident import coincident_pairs
     from splice_neural.diffusion.piercing import piercing_pairs
 
     fragments = mesh_fragments(decoded.mesh)
@@ -156,6 +160,7 @@ def structure_row(shape: PartShape, decoded: Decoded) -> dict[str, Any]:
         **fragments,
         "well_formed": bool(well_formed),
         "piercings": len(piercing_pairs(shape)),
+        "coincident_pairs": len(coincident_pairs(shape)),
         "draws": draws,
     }
 
@@ -169,6 +174,7 @@ def _structure_summary(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "components_mean": _mean(r["components"] for r in rows),
         "largest_area_fraction_mean": _mean(r["largest_area_fraction"] for r in rows),
         "pierced_fraction": _mean(float(r.get("piercings", 0) > 0) for r in rows),
+        "crowded_fraction": _mean(float(r.get("coincident_pairs", 0) > MAX_COINCIDENT_PAIRS) for r in rows),
         "draws_mean": _mean(r.get("draws", 1) for r in rows),
     }
 

@@ -52,7 +52,8 @@ def _generation(generation: dict[str, Any]) -> list[str]:
         f"Well formed: >= {MIN_VALID_PARTS} valid parts and >= {LARGEST_COMPONENT_SHARE:.0%} of the mesh area in "
         "its largest connected component. A part through a flat one: the share of shapes with a bar "
         "standing up through a seat or top (splice_neural.diffusion.piercing; well formed does not see it, "
-        "the generation's check refuses it).",
+        "the generation's check refuses it). Parts drawn twice: the share of shapes with more than one pair of "
+        "near-identical parts on top of each other (splice_neural.diffusion.coincident; the check refuses them too).",
         "",
     ]
     structure = [
@@ -66,6 +67,7 @@ def _generation(generation: dict[str, Any]) -> list[str]:
             g["structure"]["largest_area_fraction_mean"],
             g["generated"].get("empty"),
             g["structure"].get("pierced_fraction"),
+            g["structure"].get("crowded_fraction"),
             g["structure"].get("draws_mean", 1.0),
         )
         for name, g in generation["groups"].items()
@@ -81,6 +83,7 @@ def _generation(generation: dict[str, Any]) -> list[str]:
             "largest component area",
             "empty meshes",
             "a part through a flat one",
+            "parts drawn twice",
             "draws per shape",
         ),
         structure,

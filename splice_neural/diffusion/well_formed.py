@@ -1,9 +1,10 @@
 """Whether a generated shape is well formed: enough parts, none piercing a flat one, and
-a decoded mesh in one piece.
+a decoded mesh in one piece, without parts drawn twice.
 
 The diffusion model sometimes draws a set whose parts do not meet (a leg floating under
 a seat, a stray slab), that has too few parts, or with a bar standing up through the
-seat (:mod:`.piercing`). :func:`~splice_neural.diffusion.
+seat (:mod:`.piercing`), or a cluster of near-identical parts on top of each other
+(:mod:`.coincident`). :func:`~splice_neural.diffusion.
 generate_shapes` takes a check and draws the shapes it refuses again
 (``splice generate --tries``); :class:`WellFormedCheck` is the one the command line uses.
 """
@@ -16,6 +17,7 @@ from typing import Any
 import attrs
 
 from splice_core.shape import PartShape
+from splice_neural.diffusion.coincident import MAX_COINCIDENT_PAIRS
 from splice_neural.diffusion_defaults import (
     WELL_FORMED_CHECK_RESOLUTION,
     WELL_FORMED_LARGEST_SHARE,
@@ -30,7 +32,9 @@ CHECK_CHECKPOINT = "fast"
 class WellFormedCheck:
     """``check(shape) -> bool``: at least ``min_parts`` valid parts, no part piercing a
     flat one (with ``no_piercing``; :func:`~splice_neural.diffusion.piercing.piercing_pairs`,
-    on the Gaussians, before any decoding) and at least ``largest_share`` of the mesh area
+    on the Gaussians, before any decoding), at most ``max_coincident_pairs`` pairs of
+    coinciding parts (:func:`~splice_neural.diffusion.coincident.coincident_pairs`; None:
+    any number) and at least ``largest_share`` of the mesh area
     (``backend`` at ``resolution``³) in one component.
 
     Attributes:
@@ -39,6 +43,7 @@ class WellFormedCheck:
         min_parts: fewest valid parts.
         largest_share: least share of the area in the largest connected component.
         no_piercing: refuse a shape with a part piercing a flat one.
+        max_coincident_pairs: refuse a shape with more pairs of coinciding parts.
     """
 
     backend: Any
@@ -46,15 +51,19 @@ class WellFormedCheck:
     min_parts: int = attrs.field(default=WELL_FORMED_MIN_PARTS, validator=attrs.validators.ge(1))
     largest_share: float = attrs.field(default=WELL_FORMED_LARGEST_SHARE)
     no_piercing: bool = True
+    max_coincident_pairs: int | None = MAX_COINCIDENT_PAIRS
 
     def __call__(self, shape: PartShape) -> bool:
         from splice_neural.decoding import decode_mesh
+        from splice_neural.diffusion.coincident import coincident_pairs
         from splice_neural.diffusion.piercing import piercing_pairs
         from splice_neural.meshing.fragments import mesh_fragments
 
         if shape.n_valid < self.min_parts:
             return False
         if self.no_piercing and piercing_pairs(shape):
+            return False
+        if self.max_coincident_pairs is not None and len(coincident_pairs(shape)) > self.max_coincident_pairs:
             return False
         mesh = decode_mesh(shape, self.backend, resolution=self.resolution).mesh
         share = mesh_fragments(mesh)["largest_area_fraction"]

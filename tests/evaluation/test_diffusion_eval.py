@@ -177,7 +177,7 @@ def _check_ranges(results: dict) -> None:
         structure = group["structure"]
         assert structure["shapes"] == TINY.n_generate
         assert fraction(structure["well_formed_fraction"]) and fraction(structure["largest_area_fraction_mean"])
-        assert fraction(structure["pierced_fraction"])
+        assert fraction(structure["pierced_fraction"]) and fraction(structure["crowded_fraction"])
         for key in ("generated", "train_reference", "autoencoded_train_reference", "autoencoded_reference"):
             scores = group[key]
             assert set(scores) >= {"mmd_cd_x1000", "cov_cd", "one_nna_cd", "samples", "references"}
@@ -191,7 +191,7 @@ def _check_ranges(results: dict) -> None:
             )
         for row in group["rows"]:
             assert row["valid_parts"] >= 1 and fraction(row["largest_area_fraction"])
-            assert row["piercings"] >= 0
+            assert row["piercings"] >= 0 and row["coincident_pairs"] >= 0
     refine = results["refine"]
     assert refine["shapes"] >= 1 and set(refine["summary"]) == {
         "t100",
@@ -233,6 +233,7 @@ def test_unconditional_evaluation_is_in_range_and_deterministic(real) -> None:
         "| free refine",
         "expected, ",
         "a part through a flat one",
+        "parts drawn twice",
     ):
         assert target in text
 
