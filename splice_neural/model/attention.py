@@ -19,6 +19,11 @@ MASKED_SCORE = -1.0e9
 INITIAL_BIAS_RAW = -1.4
 #: torch's CPU softmax over a last axis shorter than this is not vectorised.
 CPU_SOFTMAX_LANES = 16
+#: Score of the windowed attention's "nothing here" key at initialisation: e^-4 of a part
+#: at its centre, so a decoder trained without it starts close to where it was.
+INITIAL_NULL_SCORE = -4.0
+#: u = d²/R² is clamped below 1 inside the window's log (exactly 1 is masked anyway).
+WINDOW_CLAMP = 1.0 - 1.0e-6
 #: Shifted scores are clamped here before exp: exp(-80) is still a normal float32, and
 #: denormal results (far parts, scores down to -2000) make exp 3-10× slower.
 SOFTMAX_FLOOR = -80.0
@@ -60,7 +65,13 @@ class MultiHeadAttention(nn.Module):
     """
 
     def __init__(
-        self, query_dim: int, kv_dim: int, heads: int, distance_bias: bool = False, local_dim: int = 0
+        self,
+        query_dim: int,
+        kv_dim: int,
+        heads: int,
+        distance_bias: bool = False,
+        local_dim: int = 0,
+        window: float = 0.0,
     ) -> None:
         super().__init__()
         if query_dim % heads:
@@ -82,6 +93,17 @@ class MultiHeadAttention(nn.Module):
             self.local_proj = nn.Parameter(torch.randn(heads, local_dim, self.head_dim) * 0.02)
         else:
             self.register_buffer("local_proj", torch.zeros(heads, 1, self.head_dim), persistent=False)
+        # The window (see ModelConfig.attention_window): 1/R² and the "nothing here" key's
+        # score and value per head; buffers (not in the state dict) when it is off.
+        self.use_window = window > 0.0 and distance_bias
+        self.inverse_window_sq = 1.0 / (window * window) if self.use_window else 0.0
+        self.window_clamp = WINDOW_CLAMP
+        if self.use_window:
+            self.null_score = nn.Parameter(torch.full((heads,), INITIAL_NULL_SCORE))
+            self.null_value = nn.Parameter(torch.zeros(query_dim))
+        else:
+            self.register_buffer("null_score", torch.zeros(heads), persistent=False)
+            self.register_buffer("null_value", torch.zeros(query_dim), persistent=False)
         raw = torch.full((heads,), INITIAL_BIAS_RAW)
         if distance_bias:
             self.bias_weight_raw = nn.Parameter(raw)
@@ -149,16 +171,31 @@ class MultiHeadAttention(nn.Module):
         if distance is not None:
             weight = F.softplus(self.bias_weight_raw).reshape(1, 1, self.heads, 1)
             scores = torch.addcmul(scores, distance.unsqueeze(2), weight, value=-1.0)
+            if self.use_window:
+                # log (1 - u)², u = d²/R²; masked (weight exactly 0) from u = 1 on. The
+                # clamp keeps log1p finite there, so no NaN reaches the gradient.
+                u = (distance * self.inverse_window_sq).unsqueeze(2)
+                window = 2.0 * torch.log1p(-u.clamp_max(self.window_clamp))
+                scores = (scores + window).masked_fill(u >= 1.0, self.masked_score)
         # Decoding passes only valid parts, so the mask is skipped when it masks nothing
         # (a pass over the scores); a trace keeps it, to stay general.
         if torch.jit.is_tracing() or not bool(valid.all()):
             scores = scores.masked_fill(~key_valid, self.masked_score)
-        weights = softmax_last(scores)  # (B, N, H, P), or (B, N, H, K) over the selected parts
+        null_weight = torch.zeros(0, device=queries.device)
+        if self.use_window:
+            null = self.null_score.to(scores.dtype).reshape(1, 1, self.heads, 1).expand(batch, length, self.heads, 1)
+            weights_and_null = softmax_last(torch.cat([scores, null], dim=-1))
+            weights, null_weight = weights_and_null[..., :-1], weights_and_null[..., -1:]
+        else:
+            weights = softmax_last(scores)  # (B, N, H, P), or (B, N, H, K) over the selected parts
         all_weights = weights
         if selected is not None:
             all_weights = torch.zeros(batch, length, self.heads, parts, dtype=weights.dtype, device=weights.device)
             all_weights = all_weights.scatter(3, index, weights)
         out = torch.matmul(all_weights.reshape(batch, length, self.heads * parts).to(v.dtype), v)  # (B, N, Dq)
+        if self.use_window:
+            nothing = null_weight * self.null_value.reshape(1, 1, self.heads, self.head_dim)  # (B, N, H, d)
+            out = out + nothing.reshape(batch, length, self.heads * self.head_dim).to(out.dtype)
         if self.use_local and local is not None:
             # Slice by slice: the same sum as one (B, N, P, F) tensor, without building it
             # (on a CPU that concatenation cost more than the products).
@@ -197,11 +234,12 @@ class CrossAttentionBlock(nn.Module):
         ffn_multiplier: int,
         distance_bias: bool = False,
         local_dim: int = 0,
+        window: float = 0.0,
     ) -> None:
         super().__init__()
         self.norm_q = nn.LayerNorm(dim)
         self.norm_kv = nn.LayerNorm(kv_dim)
-        self.attention = MultiHeadAttention(dim, kv_dim, heads, distance_bias, local_dim)
+        self.attention = MultiHeadAttention(dim, kv_dim, heads, distance_bias, local_dim, window)
         self.ffn = FeedForward(dim, ffn_multiplier)
 
     def forward(

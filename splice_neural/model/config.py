@@ -107,6 +107,13 @@ class ModelConfig:
     (``diag(1/r) Rᵀ (x - c)``), so the decoder sees "where am I inside this part"."""
     local_frequencies: int = attrs.field(default=5, validator=v.ge(0))
     """Fourier octaves of the part-frame coordinates (periods 8, 4, ... standard deviations)."""
+    attention_window: float = attrs.field(default=0.0, validator=v.ge(0))
+    """Experimental (needs ``attention_gaussian_bias``): 0 = off. Else ``R`` in standard
+    deviations: part i's attention weight is multiplied by ``(1 - d_i²/R²)²`` and is
+    exactly 0 where ``d_i >= R``, and each head also attends to a learned "nothing here"
+    key (its score and value per head), which takes all the weight where no part is
+    within ``R``. A part then changes the field nowhere beyond ``R`` σ of its Gaussian, so
+    an edit's stale region is the edited parts' ``R`` σ ellipsoids (before and after)."""
     attention_readout: str = attrs.field(default="mean", validator=v.in_(("mean", "last")))
     """Which attention weights ``decode`` returns (and the guiding loss supervises):
     ``"mean"`` averages over heads and all layers, ``"last"`` over heads of the last
@@ -117,6 +124,8 @@ class ModelConfig:
             raise InvalidValueError(f"heads ({self.heads}) must divide width ({self.width})")
         if self.attention_local_features and not self.attention_gaussian_bias:
             raise InvalidValueError("attention_local_features needs attention_gaussian_bias")
+        if self.attention_window > 0 and not self.attention_gaussian_bias:
+            raise InvalidValueError("attention_window needs attention_gaussian_bias")
 
     @property
     def part_embedding_dim(self) -> int:

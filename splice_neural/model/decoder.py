@@ -77,6 +77,7 @@ class OccupancyDecoder(nn.Module):
                     config.ffn_multiplier,
                     self.distance_bias,
                     local_dim if index == 0 else 0,
+                    config.attention_window,
                 )
                 for index in range(config.cross_attention_layers)
             ]

@@ -71,6 +71,7 @@ DECODER_FIELDS = frozenset(
         "attention_local_features",
         "local_frequencies",
         "attention_readout",
+        "attention_window",
     }
 )
 #: The output folder is laid out like the trainer's, with its own state file.
@@ -99,6 +100,11 @@ class DistillConfig:
     """Changes to the teacher's edit augmentation (:class:`~splice_neural.train.config.AugmentConfig`
     fields). The teacher labels whatever the batch holds, so the student can be shown
     edits the teacher never trained on, e.g. part rotations beyond its ±30°."""
+    init: str | None = None
+    """A checkpoint (folder or bundled name) whose decoder weights the student starts
+    from instead of random ones, e.g. the bundled ``fast`` to fine-tune it with a changed
+    decoder field that adds parameters (``attention_window``); those keep their initial
+    values, every other decoder weight must match in name and shape."""
     steps_per_batch: int = attrs.field(default=2, validator=v.ge(1))
     """Student steps on each teacher batch: the teacher's decode costs about four
     student steps, so reusing its targets once buys more updates per minute."""
@@ -148,13 +154,17 @@ def attention_divergence(teacher: torch.Tensor, student: torch.Tensor, valid: to
     """Mean ``KL(α_t ‖ α_s)`` over points.
 
     Args:
-        teacher, student: (B, N, P) attention rows (sum to 1 over valid parts).
+        teacher, student: (B, N, P) attention rows (sum to 1 over valid parts; a windowed
+            student's sum to at most 1, the rest going to its "nothing here" key, and are
+            compared renormalised over the parts).
         valid: (B, P) bool.
     """
     eps = 1e-6
     mask = valid.unsqueeze(1).float()
     t = teacher.float() * mask
-    kl = (t * (torch.log(t + eps) - torch.log(student.float() * mask + eps))).sum(-1)
+    s = student.float() * mask
+    s = s / s.sum(-1, keepdim=True).clamp_min(eps)
+    kl = (t * (torch.log(t + eps) - torch.log(s + eps))).sum(-1)
     return kl.mean()
 
 
@@ -181,6 +191,30 @@ def teacher_targets(teacher: SpliceModel, batch: TrainingBatch) -> TeacherTarget
     h = teacher.embed(encoding.mean, edited, batch.valid)
     logits, attention = teacher.decode(h, batch.valid, batch.points)
     return TeacherTargets(batch=batch, h=h, logits=logits, attention=attention)
+
+
+def load_decoder_init(student: SpliceModel, checkpoint: str) -> list[str]:
+    """Copy the decoder weights of ``checkpoint`` into ``student``; returns the names of
+    the student's decoder weights it does not hold (left as initialised).
+
+    Raises:
+        InvalidValueError: ``checkpoint`` holds a decoder weight the student lacks, or one
+            of another shape.
+    """
+    from splice_neural.bundled import resolve_checkpoint
+
+    weights = load_file(str(resolve_checkpoint(checkpoint) / WEIGHTS_FILE), device="cpu")
+    decoder = {name.removeprefix("decoder."): t for name, t in weights.items() if name.startswith("decoder.")}
+    own = student.decoder.state_dict()
+    extra = sorted(set(decoder) - set(own))
+    wrong = sorted(name for name in set(decoder) & set(own) if decoder[name].shape != own[name].shape)
+    if extra or wrong:
+        raise InvalidValueError(
+            f"init: {checkpoint} does not fit the student's decoder "
+            f"(weights it lacks: {', '.join(extra) or 'none'}; of another shape: {', '.join(wrong) or 'none'})"
+        )
+    missing = student.decoder.load_state_dict(decoder, strict=False).missing_keys
+    return sorted(missing)
 
 
 def distillation_losses(
@@ -260,6 +294,7 @@ class Distiller:
         self.sampler = sampler or default_sampler(teacher_train.subvoxel_targets)
         self.threads = config.num_threads or torch.get_num_threads()
         self.student = make_student(teacher, config.student, config.seed)
+        self.init_missing = load_decoder_init(self.student, config.init) if config.init else []
         self.parameters = [p for p in self.student.decoder.parameters() if p.requires_grad]
         self.optimizer = torch.optim.Adam(self.parameters, lr=config.lr, foreach=True)
         self.ema = {k: t.detach().clone() for k, t in self.student.state_dict().items()}

@@ -158,3 +158,27 @@ def test_resumed_augment_changes_merge_with_the_stored_ones(tmp_path):
     )
     config = build_config(args)
     assert config.augment == {"part_rotate_prob": 0.4, "rotate_max_angle": 1.2}
+
+
+def test_a_student_starts_from_another_students_decoder(teacher, tiny_train, records, tmp_path):
+    _distiller(teacher, tiny_train, records, tmp_path / "first").run(max_steps=2)
+    first = load_file(str(tmp_path / "first" / "checkpoint" / "weights.safetensors"))
+    windowed = STUDENT | {"attention_window": 3.0}
+    again = _distiller(
+        teacher, tiny_train, records, tmp_path / "again", student=windowed, init=str(tmp_path / "first" / "checkpoint")
+    )
+    # Every decoder weight but the window's new "nothing here" key comes from the first student.
+    assert again.init_missing and all("null_" in name for name in again.init_missing)
+    for name, value in again.student.state_dict().items():
+        if name.startswith("decoder.") and "null_" not in name:
+            assert torch.equal(value, first[name]), name
+            assert torch.equal(again.ema[name], value)  # the average starts there too
+    with pytest.raises(InvalidValueError, match="init: .* of another shape: .*"):
+        _distiller(
+            teacher,
+            tiny_train,
+            records,
+            tmp_path / "bad",
+            student=STUDENT | {"width": 16},
+            init=str(tmp_path / "first" / "checkpoint"),
+        )

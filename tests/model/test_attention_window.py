@@ -1,0 +1,114 @@
+"""The windowed decoder (``attention_window``): a part changes the field nowhere beyond R σ."""
+
+import attrs
+import numpy as np
+import pytest
+import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from splice_backends.eager import EagerBackend
+from splice_backends.torchscript import TorchScriptBackend
+from splice_core import InvalidValueError
+from splice_core.backend import PARITY_ATOL
+from splice_core.gaussian import Gaussian
+from splice_core.shape import PartShape
+from tests.strategies import DIM_Z, small_chair
+from tests.tiny_models import tiny_model, tiny_model_config
+
+WINDOW = 2.5
+
+
+@pytest.fixture(scope="module")
+def model():
+    network = tiny_model(seed=4, latent_dim=DIM_Z, attention_local_features=True, attention_window=WINDOW)
+    with torch.no_grad():  # logits of several units, so that what the parts contribute shows
+        network.decoder.occupancy_mlp[-1].weight.mul_(30.0)
+        for block in network.decoder.blocks:  # a "nothing here" value unlike the parts'
+            block.attention.null_value.normal_(0.0, 1.0)
+    return network
+
+
+def _points(n=3000, seed=0):
+    return np.random.default_rng(seed).uniform(-0.6, 0.6, (n, 3)).astype(np.float32)
+
+
+def _decode(model, shape, points):
+    backend = EagerBackend(model, device="cpu")
+    return backend.occupancy(backend.embed(shape), points, with_attention=True)
+
+
+def _outside(gaussian: Gaussian, points: np.ndarray, sigmas: float) -> np.ndarray:
+    local = (points - gaussian.center) @ gaussian.rotation / gaussian.radii
+    return (local**2).sum(-1) >= sigmas**2
+
+
+def test_the_window_needs_the_distance_bias_and_is_off_by_default():
+    assert tiny_model_config().attention_window == 0.0
+    with pytest.raises(InvalidValueError, match="attention_window needs attention_gaussian_bias"):
+        tiny_model_config(attention_window=3.0, attention_gaussian_bias=False)
+    # Off, the decoder holds no "nothing here" weights: checkpoints saved before load as they were.
+    assert not any("null_" in name for name in tiny_model().state_dict())
+    assert any("null_" in name for name in tiny_model(attention_window=3.0).state_dict())
+
+
+@settings(max_examples=12, deadline=None)
+@given(
+    st.tuples(*(st.floats(-0.25, 0.25) for _ in range(3))),
+    st.floats(0.6, 1.6),
+    st.floats(-1.5, 1.5),
+)
+def test_an_edit_changes_nothing_beyond_the_window_of_the_edited_part(model, offset, scale, angle):
+    """Move, scale and turn the back: every point beyond R σ of it, before and after,
+    decodes to the same logit (the weights there are exactly 0)."""
+    before = small_chair()
+    back = before.parts[1].g
+    turn = np.array([[np.cos(angle), 0, np.sin(angle)], [0, 1, 0], [-np.sin(angle), 0, np.cos(angle)]])
+    moved = Gaussian(center=back.center + np.asarray(offset), radii=back.radii * scale, rotation=turn @ back.rotation)
+    after = PartShape(parts=[before.parts[0], attrs.evolve(before.parts[1], g=moved), *before.parts[2:]])
+    points = _points()
+    old, old_attention = _decode(model, before, points)
+    new, _ = _decode(model, after, points)
+    away = _outside(back, points, WINDOW) & _outside(moved, points, WINDOW)
+    assert away.sum() > 100
+    assert np.abs(new[away] - old[away]).max() <= 1e-5
+    assert np.all(old_attention[_outside(back, points, WINDOW), 1] <= 1e-30)
+    assert np.abs(new[~away] - old[~away]).max() > 1e-3  # near the back the edit shows
+
+
+def test_far_from_every_part_the_field_does_not_depend_on_the_parts(model):
+    """Beyond every part's window only the point's own encoding is left (φ(x) enters the
+    queries and the final MLP), whatever the parts are."""
+    shape = small_chair()
+    other = PartShape(parts=[attrs.evolve(p, z=-p.z) for p in shape.parts[:3]])
+    far = np.array([[5.0, 5.0, 5.0], [-6.0, 3.0, 4.0], [0.0, -9.0, 0.0]], np.float32)
+    logits, attention = _decode(model, shape, far)
+    again, _ = _decode(model, other, far)
+    assert np.abs(logits - again).max() <= 1e-6
+    assert np.all(attention <= 1e-30)  # all the weight on the "nothing here" key
+
+
+def test_torchscript_decodes_the_window_as_eager(model):
+    shape, points = small_chair(), _points(800, seed=1)
+    eager = EagerBackend(model, device="cpu")
+    scripted = TorchScriptBackend(model, device="cpu")
+    a, _ = eager.occupancy(eager.embed(shape), points)
+    b, _ = scripted.occupancy(scripted.embed(shape), points)
+    assert np.abs(a - b).max() <= PARITY_ATOL
+
+
+def test_a_windowed_decoder_trains_without_nan(model):
+    from splice_neural.model.network import SpliceModel
+
+    torch.manual_seed(0)
+    net = SpliceModel(model.config).train()
+    z = torch.randn(2, 3, DIM_Z)
+    g = torch.zeros(2, 3, 15)
+    g[..., 3:6] = 0.05
+    g[..., 6:15] = torch.eye(3).reshape(9)
+    points = torch.rand(2, 200, 3) - 0.5  # most of them beyond every part's window
+    valid = torch.ones(2, 3, dtype=torch.bool)
+    logits, _ = net.decode(net.embed(z, g, valid), valid, points)
+    logits.square().mean().backward()
+    grads = [p.grad for p in net.decoder.parameters() if p.grad is not None]
+    assert grads and all(torch.isfinite(grad).all() for grad in grads)
