@@ -58,6 +58,11 @@ from the part's core through ever heavier samples. That is measured, not proven:
 is that the result matches a full re-decode (``benchmarks/meshing.py``;
 ``tests/meshing/test_incremental_checkpoint.py`` on the shipped checkpoint).
 
+A decoder with ``attention_window`` R (:class:`~splice_neural.model.config.ModelConfig`)
+gives a part exactly no weight beyond R σ of its Gaussian, so the region above lies inside
+the edited parts' R σ ellipsoids, before and after, and the fill stops there; on
+partnet_3223 that cut the samples an update re-queries by 36-58 % (``training/fast_window/``).
+
 Without the Gaussian bias (the paper's plain decoder) the backend reports
 ``attention_is_local`` False and :func:`~splice_neural.decoding.decode_mesh` decodes in
 full. :func:`edit_stale_region` (a fixed analytic region) remains for fields known to
