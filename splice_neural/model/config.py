@@ -110,7 +110,8 @@ class ModelConfig:
     attention_window: float = attrs.field(default=0.0, validator=v.ge(0))
     """Experimental (needs ``attention_gaussian_bias``): 0 = off. Else ``R`` in standard
     deviations: part i's attention weight is multiplied by ``(1 - d_i²/R²)²`` and is
-    exactly 0 where ``d_i >= R``, and each head also attends to a learned "nothing here"
+    masked where ``d_i >= R`` (0 on a GPU, at most e⁻⁸⁰ of the largest weight with the
+    CPU's written-out softmax), and each head also attends to a learned "nothing here"
     key (its score and value per head), which takes all the weight where no part is
     within ``R``. A part then changes the field nowhere beyond ``R`` σ of its Gaussian, so
     an edit's stale region is the edited parts' ``R`` σ ellipsoids (before and after)."""
