@@ -65,6 +65,7 @@ def test_onnx_matches_eager(pairs, local, shape, deleted, n_points, seed):
         {"part_self_attention_layers": 1},  # the ablation that mixes parts before decoding
         {"attention_gaussian_bias": False},  # the paper's plain decoder
         {"pose_input": "raw"},
+        {"attention_window": 2.5, "attention_local_features": True},  # parts weigh nothing beyond 2.5 σ
     ],
 )
 def test_onnx_matches_eager_on_the_ablations(config):
