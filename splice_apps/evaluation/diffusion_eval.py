@@ -77,7 +77,8 @@ from splice_core.backend import DECODING_BOX
 from splice_core.geometry import ENDPOINT_RADIUS
 from splice_core.shape import PartShape
 from splice_neural.diffusion import DiffusionModel, refine_shape
-from splice_neural.diffusion.coincident import MAX_COINCIDENT_PAIRS
+from splice_neural.diffusion.coincident import MAX_COINCIDENT_PAIRS, coincident_pairs
+from splice_neural.diffusion.piercing import piercing_pairs
 from splice_neural.metrics.iou import iou
 from splice_neural.metrics.sampling import sample_surface
 from splice_ops.scale import scale_gaussian_world
@@ -148,9 +149,6 @@ def structure_row(shape: PartShape, decoded: Decoded) -> dict[str, Any]:
     not see (the well-formedness check of generation refuses them); ``coincident_pairs``:
     pairs of near-identical parts on top of each other (:mod:`splice_neural.diffusion.
     coincident`; the check refuses more than one)."""
-    from splice_neural.diffusion.coincident import coincident_pairs
-    from splice_neural.diffusion.piercing import piercing_pairs
-
     fragments = mesh_fragments(decoded.mesh)
     largest = fragments["largest_area_fraction"]
     well_formed = shape.n_valid >= MIN_VALID_PARTS and math.isfinite(largest) and largest >= LARGEST_COMPONENT_SHARE

@@ -17,7 +17,8 @@ from typing import Any
 import attrs
 
 from splice_core.shape import PartShape
-from splice_neural.diffusion.coincident import MAX_COINCIDENT_PAIRS
+from splice_neural.diffusion.coincident import MAX_COINCIDENT_PAIRS, coincident_pairs
+from splice_neural.diffusion.piercing import piercing_pairs
 from splice_neural.diffusion_defaults import (
     WELL_FORMED_CHECK_RESOLUTION,
     WELL_FORMED_LARGEST_SHARE,
@@ -55,8 +56,6 @@ class WellFormedCheck:
 
     def __call__(self, shape: PartShape) -> bool:
         from splice_neural.decoding import decode_mesh
-        from splice_neural.diffusion.coincident import coincident_pairs
-        from splice_neural.diffusion.piercing import piercing_pairs
         from splice_neural.meshing.fragments import mesh_fragments
 
         if shape.n_valid < self.min_parts:

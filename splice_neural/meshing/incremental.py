@@ -59,7 +59,7 @@ is that the result matches a full re-decode (``benchmarks/meshing.py``;
 ``tests/meshing/test_incremental_checkpoint.py`` on the shipped checkpoint).
 
 A decoder with ``attention_window`` R (:class:`~splice_neural.model.config.ModelConfig`)
-gives a part exactly no weight beyond R σ of its Gaussian, so the region above lies inside
+gives a part no weight beyond R σ of its Gaussian (masked, at most e⁻⁸⁰ of the largest), so the region above lies inside
 the edited parts' R σ ellipsoids, before and after, and the fill stops there; on
 partnet_3223 that cut the samples an update re-queries by 36-58 % (``training/fast_window/``).
 

@@ -172,7 +172,7 @@ class MultiHeadAttention(nn.Module):
             weight = F.softplus(self.bias_weight_raw).reshape(1, 1, self.heads, 1)
             scores = torch.addcmul(scores, distance.unsqueeze(2), weight, value=-1.0)
             if self.use_window:
-                # log (1 - u)², u = d²/R²; masked (weight exactly 0) from u = 1 on. The
+                # log (1 - u)², u = d²/R²; masked (no weight) from u = 1 on. The
                 # clamp keeps log1p finite there, so no NaN reaches the gradient.
                 u = (distance * self.inverse_window_sq).unsqueeze(2)
                 window = 2.0 * torch.log1p(-u.clamp_max(self.window_clamp))
@@ -181,7 +181,7 @@ class MultiHeadAttention(nn.Module):
         # (a pass over the scores); a trace keeps it, to stay general.
         if torch.jit.is_tracing() or not bool(valid.all()):
             scores = scores.masked_fill(~key_valid, self.masked_score)
-        null_weight = torch.zeros(0, device=queries.device)
+        null_weight: torch.Tensor | None = None  # (B, N, H, 1) with the window
         if self.use_window:
             null = self.null_score.to(scores.dtype).reshape(1, 1, self.heads, 1).expand(batch, length, self.heads, 1)
             weights_and_null = softmax_last(torch.cat([scores, null], dim=-1))
@@ -193,7 +193,7 @@ class MultiHeadAttention(nn.Module):
             all_weights = torch.zeros(batch, length, self.heads, parts, dtype=weights.dtype, device=weights.device)
             all_weights = all_weights.scatter(3, index, weights)
         out = torch.matmul(all_weights.reshape(batch, length, self.heads * parts).to(v.dtype), v)  # (B, N, Dq)
-        if self.use_window:
+        if null_weight is not None:
             nothing = null_weight * self.null_value.reshape(1, 1, self.heads, self.head_dim)  # (B, N, H, d)
             out = out + nothing.reshape(batch, length, self.heads * self.head_dim).to(out.dtype)
         if self.use_local and local is not None:
