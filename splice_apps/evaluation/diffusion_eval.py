@@ -97,6 +97,7 @@ __all__ = [
     "memoriser_reference",
     "mesh_fragments",
     "mmd_cov_cd",
+    "pooled_scores",
     "pairwise_chamfer_x1000",
     "refine_metrics",
     "run_diffusion_evaluation",
@@ -241,10 +242,12 @@ def generation_metrics(
         ``mmd_ratio_to_autoencoded_train``, ``memoriser_reference`` (see
         :func:`memoriser_reference`) and ``mmd_ratio_memoriser_to_train`` (its
         autoencoded MMD over the train-split MMD: where a generator that copies training
-        shapes lands on the issue's ratio), per-shape ``rows``) and ``summary`` (structure over all groups).
+        shapes lands on the issue's ratio), per-shape ``rows``), ``pooled`` (:func:`pooled_scores`
+        over all groups; None with one group) and ``summary`` (structure over all groups).
     """
     groups: dict[str, Any] = {}
     all_rows: list[dict[str, Any]] = []
+    clouds: dict[str, list[np.ndarray]] = {"generated": [], "train": [], "autoencoded_train": [], "references": []}
     for category in generation_groups(model, (s.category for s in test)):
         refs = [s for s in test if category is None or s.category == category]
         pool = [s for s in train if category is None or s.category == category]
@@ -253,15 +256,21 @@ def generation_metrics(
         decoded = [decoder(shape) for shape in shapes]
         rows = [structure_row(shape, d) for shape, d in zip(shapes, decoded, strict=True)]
         references = _clouds_of_records(refs, config.n_points, config.seed)
-        generated = set_scores(_clouds_of_decoded(decoded, config.n_points, config.seed), references)
-        train_reference = set_scores(_clouds_of_records(picked, config.n_points, config.seed + 1), references)
+        generated_clouds = _clouds_of_decoded(decoded, config.n_points, config.seed)
+        train_clouds = _clouds_of_records(picked, config.n_points, config.seed + 1)
+        generated = set_scores(generated_clouds, references)
+        train_reference = set_scores(train_clouds, references)
         encoded = [decoder(s.shape) for s in refs if s.shape is not None]
         picked_encoded = [decoder(s.shape) for s in picked if s.shape is not None]
-        autoencoded_train = (
-            set_scores(_clouds_of_decoded(picked_encoded, config.n_points, config.seed + 1), references)
-            if picked_encoded
-            else None
-        )
+        autoencoded_clouds = _clouds_of_decoded(picked_encoded, config.n_points, config.seed + 1)
+        autoencoded_train = set_scores(autoencoded_clouds, references) if picked_encoded else None
+        for key, group_clouds in (
+            ("generated", generated_clouds),
+            ("train", train_clouds),
+            ("autoencoded_train", autoencoded_clouds),
+            ("references", references),
+        ):
+            clouds[key] += group_clouds
         memoriser = memoriser_reference(pool, decoder, references, config)
         copied = memoriser["autoencoded_mmd_cd_x1000"]
         groups[category or "all"] = {
@@ -280,7 +289,42 @@ def generation_metrics(
             "rows": rows,
         }
         all_rows += rows
-    return {"groups": groups, "summary": _structure_summary(all_rows)}
+    pooled = pooled_scores(clouds, encoded_train=bool(clouds["autoencoded_train"])) if len(groups) > 1 else None
+    return {"groups": groups, "pooled": pooled, "summary": _structure_summary(all_rows)}
+
+
+def pooled_scores(clouds: dict[str, list[np.ndarray]], encoded_train: bool = True) -> dict[str, Any]:
+    """The set metrics of every group's clouds together against every group's references.
+
+    This is how generation was first measured, with one unconditional model (one set of
+    generated shapes against all real test shapes, as many train shapes beside it); a
+    per-category model is scored the same way by pooling its groups. A generated shape
+    may then be nearest to a reference of another category, and the categories weigh by
+    their references (chairs most).
+
+    Args:
+        clouds: ``generated``, ``train`` (the groups' train-split picks), ``autoencoded_train``
+            (those, encoded and decoded) and ``references`` (the groups' test shapes),
+            each a list of (N_i, 3) clouds.
+        encoded_train: whether ``autoencoded_train`` holds the encoded picks (else its
+            scores are None).
+    Returns:
+        ``generated``, ``train_reference``, ``autoencoded_train_reference`` set scores,
+        ``mmd_ratio_to_train`` and ``mmd_ratio_to_autoencoded_train``.
+    """
+    references = clouds["references"]
+    generated = set_scores(clouds["generated"], references)
+    train = set_scores(clouds["train"], references)
+    autoencoded = set_scores(clouds["autoencoded_train"], references) if encoded_train else None
+    return {
+        "generated": generated,
+        "train_reference": train,
+        "autoencoded_train_reference": autoencoded,
+        "mmd_ratio_to_train": _ratio(generated["mmd_cd_x1000"], train["mmd_cd_x1000"]),
+        "mmd_ratio_to_autoencoded_train": None
+        if autoencoded is None
+        else _ratio(generated["mmd_cd_x1000"], autoencoded["mmd_cd_x1000"]),
+    }
 
 
 # --- 2. refine of unedited shapes --------------------------------------------------------

@@ -96,22 +96,14 @@ def _generation(generation: dict[str, Any]) -> list[str]:
         "The expected rows are what a generator that only repeats training shapes would score on average: "
         "as many draws as generated shapes, at random with replacement from the whole train split of the group "
         "(the train-split row scores distinct shapes, so it sits below that). "
+        "All categories pooled: every group's generated shapes and train picks together against every group's "
+        "test shapes, as generation was first measured with one unconditional model. "
         "1-NNA: 0.5 is indistinguishable.",
         "",
     ]
     sets = []
     for name, g in generation["groups"].items():
-        for label, key in (
-            ("generated", "generated"),
-            ("real train split", "train_reference"),
-            ("autoencoded train split", "autoencoded_train_reference"),
-            ("autoencoded test shapes", "autoencoded_reference"),
-        ):
-            s = g.get(key)
-            if s is not None:
-                sets.append(
-                    (name, label, s["samples"], s["references"], s["mmd_cd_x1000"], s["cov_cd"], s["one_nna_cd"])
-                )
+        sets += _set_rows(name, g)
         sets.append((name, "generated MMD / train MMD", None, None, g["mmd_ratio_to_train"], None, None))
         if g.get("mmd_ratio_to_autoencoded_train") is not None:
             ratio = g["mmd_ratio_to_autoencoded_train"]
@@ -127,7 +119,31 @@ def _generation(generation: dict[str, Any]) -> list[str]:
                 )
                 ratio = g["mmd_ratio_memoriser_to_train"]
                 sets.append((name, "autoencoded draws' expected MMD / train MMD", None, None, ratio, None, None))
+    pooled = generation.get("pooled")
+    if pooled is not None:
+        name = "all categories pooled"
+        sets += _set_rows(name, pooled)
+        sets.append((name, "generated MMD / train MMD", None, None, pooled["mmd_ratio_to_train"], None, None))
     return lines + _table(("group", "set", "clouds", "references", "MMD-CD", "COV-CD", "1-NNA-CD"), sets)
+
+
+#: The set rows of a generation group: (label, key of its scores).
+SET_ROWS = (
+    ("generated", "generated"),
+    ("real train split", "train_reference"),
+    ("autoencoded train split", "autoencoded_train_reference"),
+    ("autoencoded test shapes", "autoencoded_reference"),
+)
+
+
+def _set_rows(name: str, group: dict[str, Any]) -> list[tuple]:
+    """Table rows of the set scores ``group`` holds, in :data:`SET_ROWS` order."""
+    rows = []
+    for label, key in SET_ROWS:
+        s = group.get(key)
+        if s is not None:
+            rows.append((name, label, s["samples"], s["references"], s["mmd_cd_x1000"], s["cov_cd"], s["one_nna_cd"]))
+    return rows
 
 
 def _draws(results: dict[str, Any]) -> str:

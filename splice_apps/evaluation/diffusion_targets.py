@@ -46,6 +46,19 @@ def _falls(before: Any, after: Any) -> bool | None:
     return bool(after < before) if _finite(before) and _finite(after) else None
 
 
+def _set_rows(name: str, ratio: Any, cov: Any) -> list[dict[str, Any]]:
+    """The MMD-ratio and coverage rows of one generation group (or of the pooled groups)."""
+    return [
+        _row(
+            f"generation ({name}): MMD-CD / train-split MMD-CD",
+            ratio,
+            f"<= {MMD_TO_TRAIN_RATIO}",
+            _at_most(ratio, MMD_TO_TRAIN_RATIO),
+        ),
+        _row(f"generation ({name}): COV-CD", cov, f">= {COVERAGE}", _at_least(cov, COVERAGE)),
+    ]
+
+
 def target_rows(results: dict[str, Any]) -> list[dict[str, Any]]:
     """One row per target: ``measure``, ``value`` (a number, or ``[before, after]`` for
     the extreme edit), ``target`` (text) and ``met`` (bool, or None when not measured).
@@ -80,18 +93,11 @@ def target_rows(results: dict[str, Any]) -> list[dict[str, Any]]:
                 _at_least(share, WELL_FORMED_SHARE),
             )
         )
-        for name, group in generation["groups"].items():
-            ratio = group["mmd_ratio_to_train"]
-            rows.append(
-                _row(
-                    f"generation ({name}): MMD-CD / train-split MMD-CD",
-                    ratio,
-                    f"<= {MMD_TO_TRAIN_RATIO}",
-                    _at_most(ratio, MMD_TO_TRAIN_RATIO),
-                )
-            )
-            cov = group["generated"]["cov_cd"]
-            rows.append(_row(f"generation ({name}): COV-CD", cov, f">= {COVERAGE}", _at_least(cov, COVERAGE)))
+        scored = [(name, group) for name, group in generation["groups"].items()]
+        if generation.get("pooled") is not None:
+            scored.append(("all categories pooled", generation["pooled"]))
+        for name, group in scored:
+            rows += _set_rows(name, group["mmd_ratio_to_train"], group["generated"]["cov_cd"])
     extreme = results.get("extreme_edit", {}).get("mean")
     if extreme is not None:
         edited, refined = extreme["edited"], extreme["refined"]

@@ -16,6 +16,7 @@ from splice_apps.evaluation.diffusion_eval import (
     json_ready,
     load_real_shapes,
     markdown_section,
+    pooled_scores,
     run_diffusion_evaluation,
     seat_bottom,
     vertical_half_extent,
@@ -126,6 +127,29 @@ def _part(center, radii, label=None, rotation=None) -> Part:
     return Part(z=np.zeros(LATENT, np.float32), g=g, label=label)
 
 
+def test_pooled_scores_are_the_set_scores_of_all_groups_together() -> None:
+    rng = np.random.default_rng(4)
+    chairs = _ellipsoids(3, np.array([0.8, 0.2, 0.2]), np.array([1.0, 0.4, 0.4]), seed=1)
+    tables = _ellipsoids(3, np.array([1.0, 0.8, 0.1]), np.array([1.0, 1.0, 0.3]), seed=2)
+    clouds = {
+        "generated": chairs[:2] + tables[:2],
+        "train": chairs[1:] + tables[1:],
+        "autoencoded_train": chairs[1:] + tables[1:],
+        "references": [chairs[0] + rng.normal(0, 0.01, chairs[0].shape), tables[2]],
+    }
+    pooled = pooled_scores(clouds)
+    expected = set_scores(clouds["generated"], clouds["references"])
+    assert pooled["generated"] == expected
+    assert pooled["generated"]["samples"] == 4 and pooled["generated"]["references"] == 2
+    train = pooled["train_reference"]["mmd_cd_x1000"]
+    assert pooled["mmd_ratio_to_train"] == pytest.approx(expected["mmd_cd_x1000"] / train)
+    assert pooled["mmd_ratio_to_autoencoded_train"] == pytest.approx(pooled["mmd_ratio_to_train"])
+    # a reference's nearest sample may come from another group: the table reference is
+    # the train picks' own cloud, so its distance there is 0
+    assert pooled_scores({**clouds, "references": [tables[2]]})["train_reference"]["mmd_cd_x1000"] == 0.0
+    assert pooled_scores(clouds, encoded_train=False)["autoencoded_train_reference"] is None
+
+
 def test_completion_counts_parts_below_the_seat_and_inside_the_box() -> None:
     seat = _part([0.0, 0.0, 0.0], [0.2, 0.02, 0.2], "seat_single_surface")
     back = _part([0.0, 0.25, -0.2], [0.2, 0.2, 0.02], "back_support")
@@ -216,6 +240,7 @@ def test_unconditional_evaluation_is_in_range_and_deterministic(real) -> None:
     model = random_tiny_model(max_parts=16)
     first = evaluate_diffusion(model, ShapeDecoder(GaussianBoxBackend(), TINY.resolution), test, train, TINY)
     assert set(first["generation"]["groups"]) == {"all"}
+    assert first["generation"]["pooled"] is None  # one group: nothing to pool
     assert first["generation"]["groups"]["all"]["generated"]["references"] == 2
     _check_ranges(first)
     again = evaluate_diffusion(model, ShapeDecoder(GaussianBoxBackend(), TINY.resolution), test, train, TINY)
@@ -255,6 +280,12 @@ def test_a_conditioned_model_is_scored_per_category(tiny_data, real, tmp_path) -
     assert results["generation"]["groups"]["chair"]["generated"]["references"] == 1
     assert results["model"]["categories"] == ["chair", "table", "lamp"]
     _check_ranges(results)
+    pooled = results["generation"]["pooled"]
+    assert pooled["generated"]["samples"] == sum(
+        g["generated"]["samples"] for g in results["generation"]["groups"].values()
+    )
+    assert pooled["generated"]["references"] == 2 and pooled["train_reference"]["samples"] >= 2
+    assert "| generation (all categories pooled): MMD-CD / train-split MMD-CD |" in paths["markdown"].read_text()
     assert "![generated, completed and refined shapes](diffusion.png)" in paths["markdown"].read_text()
     from PIL import Image
 
