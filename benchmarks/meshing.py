@@ -12,10 +12,7 @@ Measured in one run, so every comparison shares the machine's state:
   torch's CPU autocast; ONNX Runtime runs fp32 only, so its bf16 entry says why it is
   missing), each backend at ``torch.get_num_threads()`` threads; on a CPU without bf16
   matrix units the bf16 variants and the bf16 GEMM are not run (emulated bf16 is about
-  10× slower than fp32) and ``variants_not_run`` says so; for a decoder with an
-  attention window these decode every point with every part, and
-  ``points_per_second_parts_in_reach`` gives the same backends as they decode by
-  default, each point with only the parts in reach (:mod:`splice_backends.window_groups`);
+  10× slower than fp32) and ``variants_not_run`` says so;
 * the same machine's fp32 and bf16 matrix-multiply rate (4096² GEMM), and each decoder
   variant's achieved FLOP rate as a fraction of the peak of its precision (FLOPs
   counted with torch's FlopCounterMode on the eager decoder);
@@ -61,7 +58,6 @@ import torch
 from editor_latency import part_volumes, release_to_mesh, smallest_and_largest
 
 from splice_backends.hardware import cpu_description, cpu_has_bf16_units
-from splice_backends.torch_backend import decoder_window
 from splice_core.errors import InvalidValueError, MissingDependencyError
 from splice_neural.decoding import decode_mesh, load_model, make_backend
 from splice_neural.meshing.coarse_to_fine import coarse_to_fine_logits
@@ -133,10 +129,10 @@ def points_per_second(backend, shape, n: int = 65536, repeats: int = 2) -> float
     return n / best
 
 
-def build_variant(name: str, model, precision: str, **options) -> tuple[object | None, str | None]:
+def build_variant(name: str, model, precision: str) -> tuple[object | None, str | None]:
     """The backend ``name`` at ``precision``, or (None, why not) when it cannot run that way here."""
     try:
-        return make_backend(name, model=model, device="cpu", precision=precision, **options), None
+        return make_backend(name, model=model, device="cpu", precision=precision), None
     except (InvalidValueError, MissingDependencyError) as error:
         return None, str(error)
 
@@ -148,29 +144,22 @@ NO_BF16_UNITS = (
 )
 
 
-def throughput(model, shape, n: int, flops: float, peaks: dict) -> tuple[dict, dict, dict, dict]:
-    """Points/s, fraction of the precision's matmul peak, and skipped variants, per
-    ``backend_precision``; and, for a decoder with an attention window, the points/s of
-    the same backends decoding each point with only the parts in reach (the default;
-    empty otherwise). The first two decode every point with every part, so that the
-    FLOPs per point (counted that way) give the fraction of peak."""
-    rates, fractions, skipped, in_reach = {}, {}, {}, {}
-    windowed = decoder_window(model) > 0
+def throughput(model, shape, n: int, flops: float, peaks: dict) -> tuple[dict, dict, dict]:
+    """Points/s, fraction of the precision's matmul peak, and skipped variants, per ``backend_precision``."""
+    rates, fractions, skipped = {}, {}, {}
     for name in BACKENDS:
         for precision in PRECISIONS:
             key = f"{name}_{precision}"
             if precision not in peaks and name != "onnx":  # onnx says why itself
                 skipped[key] = NO_BF16_UNITS
                 continue
-            backend, why = build_variant(name, model, precision, **({"window_tiles": 0} if windowed else {}))
+            backend, why = build_variant(name, model, precision)
             if backend is None:
                 skipped[key] = why
                 continue
             rates[key] = round(points_per_second(backend, shape, n))
             fractions[key] = round(rates[key] * flops / 1e9 / peaks[precision], 3)
-            if windowed:
-                in_reach[key] = round(points_per_second(build_variant(name, model, precision)[0], shape, n))
-    return rates, fractions, skipped, in_reach
+    return rates, fractions, skipped
 
 
 def decoder_profile(backend, shape, n: int = 16384, top: int = 8) -> list[dict]:
@@ -392,14 +381,12 @@ def main() -> None:
         flops = decoder_flops_per_point(make_backend("eager", model=model, device="cpu"), shapes[0])
         report["decoder_flops_per_point"] = round(flops)
         peaks = report["matmul_gflops"]
-        rates, fractions, skipped, in_reach = throughput(model, shapes[0], sizes["throughput_points"], flops, peaks)
+        rates, fractions, skipped = throughput(model, shapes[0], sizes["throughput_points"], flops, peaks)
         report["points_per_second"] = rates
-        if in_reach:
-            report["points_per_second_parts_in_reach"] = in_reach
         report["fraction_of_peak"] = fractions
         report["variants_not_run"] = skipped
         report["auto_precision_here"] = make_backend("eager", model=model, device="cpu", precision="auto").precision
-        fastest = max(in_reach or rates, key=(in_reach or rates).get)
+        fastest = max(rates, key=rates.get)
     name, precision = fastest.rsplit("_", 1)
     backend = make_backend(name, model=model, device="cpu", precision=precision)
 
