@@ -56,8 +56,6 @@ class OnnxRuntimeBackend(TorchBackend):
         precision: ``fp32`` or ``auto`` (= fp32 here).
         threads: ORT intra-op threads; default ``torch.get_num_threads()``, so the
             backend uses the cores torch would.
-        window_tiles: as for :class:`~splice_backends.torch_backend.TorchBackend` (the
-            graph takes any number of parts, so a call may keep only the parts in reach).
     """
 
     name = "onnx"
@@ -70,7 +68,6 @@ class OnnxRuntimeBackend(TorchBackend):
         precision: str = "fp32",
         threads: int | None = None,
         autocast_bf16: bool = False,
-        window_tiles: int | str = "auto",
     ) -> None:
         if device not in (None, "auto") and torch.device(device).type != "cpu":
             raise InvalidValueError(
@@ -87,13 +84,7 @@ class OnnxRuntimeBackend(TorchBackend):
         # graph has to take any number of parts (the eager backends restrict to the
         # nearest DEFAULT_ATTENTION_PARTS, which changes results only within its bound).
         super().__init__(
-            model,
-            device="cpu",
-            batch_size=batch_size,
-            precision="fp32",
-            call_bucket=None,
-            attention_parts=0,
-            window_tiles=window_tiles,
+            model, device="cpu", batch_size=batch_size, precision="fp32", call_bucket=None, attention_parts=0
         )
         self.threads = int(threads) if threads is not None else torch.get_num_threads()
         embed_graph, decode_graph = export_embed_decode(self.model)

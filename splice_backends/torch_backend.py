@@ -10,7 +10,6 @@ import torch
 
 from splice_backends.device import choose_device
 from splice_backends.hardware import resolve_precision
-from splice_backends.window_groups import MIN_GROUP_POINTS, WINDOW_TILES, reach_boxes, window_groups
 from splice_core.backend import FieldFn, ShapeEmbedding, empty_field_values
 from splice_core.errors import InvalidValueError
 from splice_core.part import Part
@@ -59,25 +58,6 @@ def resolve_attention_parts(value: int | str, model: Any) -> int:
     return value
 
 
-def decoder_window(model: Any) -> float:
-    """The model's attention window R (0.0 without one, or without the distance bias it needs)."""
-    config = model.config
-    if not getattr(config, "attention_gaussian_bias", False):
-        return 0.0
-    return float(getattr(config, "attention_window", 0.0) or 0.0)
-
-
-def resolve_window_tiles(value: int | str, window: float) -> int:
-    """The ``window_tiles`` a backend uses (see :class:`TorchBackend`)."""
-    if value == "auto":
-        return WINDOW_TILES if window > 0 else 0
-    if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-        raise InvalidValueError(f"window_tiles must be 'auto' or an integer >= 0, got {value!r}")
-    if value and window <= 0:
-        raise InvalidValueError("window_tiles needs a decoder with an attention window (ModelConfig.attention_window)")
-    return value
-
-
 def default_batch(device: torch.device) -> int:
     """:data:`CPU_BATCH` on a CPU, else :data:`GPU_BATCH`."""
     return CPU_BATCH if device.type == "cpu" else GPU_BATCH
@@ -108,11 +88,6 @@ class TorchBackend:
             Mahalanobis distance, where the model has the distance bias; 0: all parts).
             Default ``"auto"``: :data:`~splice_neural.model.decoder.DEFAULT_ATTENTION_PARTS`
             with the bias, else 0. :attr:`attention_parts` holds the one in use.
-        window_tiles: for a decoder with an attention window, split each call into
-            groups of points decoded with only the parts that can reach them
-            (:mod:`splice_backends.window_groups`; the same result to float precision),
-            over this many tiles per axis; 0 never splits. ``"auto"``:
-            :data:`~splice_backends.window_groups.WINDOW_TILES` with a window, else 0.
     """
 
     name = "torch"
@@ -126,7 +101,6 @@ class TorchBackend:
         autocast_bf16: bool = False,
         call_bucket: int | str | None = "auto",
         attention_parts: int | str = "auto",
-        window_tiles: int | str = "auto",
     ) -> None:
         self.device = choose_device(device)
         self.model = model.to(self.device).eval()
@@ -143,9 +117,6 @@ class TorchBackend:
         # only near the parts it touched (the self-attention ablation mixes all parts).
         self.attention_is_local = bool(getattr(config, "attention_gaussian_bias", False)) and self.per_part
         self.attention_parts = resolve_attention_parts(attention_parts, model)
-        self.window = decoder_window(model)
-        self.window_tiles = resolve_window_tiles(window_tiles, self.window)
-        self.window_min_points = MIN_GROUP_POINTS
         self._cache: OrderedDict[tuple[int, ...], tuple[tuple[Part, ...], torch.Tensor]] = OrderedDict()
         self.embedded_parts = 0  # parts actually run through the mixer (for tests/benchmarks)
 
@@ -180,8 +151,7 @@ class TorchBackend:
                 cached = self._run_embed(parts)[0]
                 self._store(key, cached)
             h = cached[None]
-        reach = reach_boxes(parts, self.window) if self.window_tiles else None
-        return ShapeEmbedding(h=h, part_indices=indices, n_parts=len(shape), reach=reach)
+        return ShapeEmbedding(h=h, part_indices=indices, n_parts=len(shape))
 
     def occupancy(
         self, embedding: ShapeEmbedding, points: np.ndarray, with_attention: bool = False
@@ -194,15 +164,21 @@ class TorchBackend:
         n = len(points)
         if embedding.is_empty:  # nothing to decode: everything is outside
             return empty_field_values(n, embedding.n_parts, with_attention)
+        valid = torch.ones(1, embedding.h.shape[1], dtype=torch.bool, device=self.device)
         logits = np.empty(n, np.float32)
         attention = np.zeros((n, embedding.n_parts), np.float32) if with_attention else None
         with torch.inference_mode(), self._autocast():
-            if embedding.reach is None or not self.window_tiles:
-                self._decode_rows(embedding.h, embedding.part_indices, points, slice(0, n), logits, attention)
-            else:
-                for rows, parts in window_groups(points, embedding.reach, self.window_tiles, self.window_min_points):
-                    h = embedding.h if len(parts) == embedding.h.shape[1] else embedding.h[:, torch.from_numpy(parts)]
-                    self._decode_rows(h, embedding.part_indices[parts], points, rows, logits, attention)
+            for start in range(0, n, self.batch_size):
+                rows = points[start : start + self.batch_size]
+                count = len(rows)
+                padded = padded_size(count, self.call_bucket)
+                if padded > count:  # decoded and dropped: points are independent
+                    rows = np.concatenate([rows, np.zeros((padded - count, 3), np.float32)])
+                chunk = torch.from_numpy(rows).to(self.device)[None]
+                out, att = self._decode_tensors(embedding.h, valid, chunk)
+                logits[start : start + count] = out[0, :count].float().cpu().numpy()
+                if attention is not None:
+                    attention[start : start + count, embedding.part_indices] = att[0, :count].float().cpu().numpy()
         return logits, attention
 
     def field(self, shape: PartShape, with_attention: bool = True) -> FieldFn:
@@ -211,34 +187,6 @@ class TorchBackend:
         return lambda points: self.occupancy(embedding, points, with_attention=with_attention)
 
     # --- internals ------------------------------------------------------------------
-
-    def _decode_rows(
-        self,
-        h: torch.Tensor,
-        columns: np.ndarray,
-        points: np.ndarray,
-        rows: slice | np.ndarray,
-        logits: np.ndarray,
-        attention: np.ndarray | None,
-    ) -> None:
-        """Decode ``points[rows]`` against the (1, K, H) part embeddings ``h`` (attention
-        columns ``columns``) in calls of at most ``batch_size`` points, into ``logits`` and
-        ``attention`` at ``rows``."""
-        valid = torch.ones(1, h.shape[1], dtype=torch.bool, device=self.device)
-        selected = points[rows]
-        index = np.arange(len(points))[rows]
-        for start in range(0, len(selected), self.batch_size):
-            chunk_rows = selected[start : start + self.batch_size]
-            count = len(chunk_rows)
-            padded = padded_size(count, self.call_bucket)
-            if padded > count:  # decoded and dropped: points are independent
-                chunk_rows = np.concatenate([chunk_rows, np.zeros((padded - count, 3), np.float32)])
-            chunk = torch.from_numpy(chunk_rows).to(self.device)[None]
-            out, att = self._decode_tensors(h, valid, chunk)
-            at = index[start : start + count]
-            logits[at] = out[0, :count].float().cpu().numpy()
-            if attention is not None:
-                attention[at[:, None], columns[None, :]] = att[0, :count].float().cpu().numpy()
 
     def _run_embed(self, parts: list[Part]) -> torch.Tensor:
         z = torch.from_numpy(np.stack([p.z for p in parts]))[None].to(self.device)

@@ -27,7 +27,6 @@ class TorchScriptBackend(TorchBackend):
         autocast_bf16: bool = False,
         call_bucket: int | str | None = "auto",
         attention_parts: int | str = "auto",
-        window_tiles: int | str = "auto",
     ) -> None:
         super().__init__(
             model,
@@ -37,7 +36,6 @@ class TorchScriptBackend(TorchBackend):
             autocast_bf16=autocast_bf16,
             call_bucket=call_bucket,
             attention_parts=attention_parts,
-            window_tiles=window_tiles,
         )
         with warnings.catch_warnings():  # torch 2.13 marks jit.script deprecated; it is what we ship
             warnings.simplefilter("ignore", DeprecationWarning)

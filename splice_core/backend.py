@@ -73,16 +73,11 @@ class ShapeEmbedding:
             type and device (a torch tensor for the torch backends).
         part_indices: (K,) int64: column k of the attention belongs to part ``part_indices[k]``.
         n_parts: number of parts in the shape (valid or not).
-        reach: None, or (K, 2, 3) float64 boxes (low and high corner) beyond which the
-            decoder gives valid part k no attention weight (a decoder with an attention
-            window), so that a backend may decode points without the parts that cannot
-            reach them.
     """
 
     h: Any
     part_indices: np.ndarray
     n_parts: int
-    reach: np.ndarray | None = None
 
     @property
     def is_empty(self) -> bool:
