@@ -111,7 +111,8 @@ def decode_mesh(
             default): the fixed ``bounds`` (default the decoding box), so grids of
             different shapes line up sample for sample (what grid IoU needs).
         skip_empty: do not ask the decoder about space no part reaches (beyond 5 σ of
-            every part, :mod:`splice_neural.meshing.empty_space`): those samples are
+            every part, :mod:`splice_neural.meshing.empty_space`, or a decoder's nearer
+            attention window, :func:`empty_sigmas`): those samples are
             ``EMPTY_LOGIT``. False: the network's own field everywhere, floaters far from
             the parts included.
         meshing_options: passed to :func:`~splice_neural.meshing.mesh_field`
@@ -134,6 +135,7 @@ def decode_mesh(
         options.pop("coarse_resolution", None),
         follow_shape,
         skip_empty,
+        empty_sigmas(backend),
     )
     local = bool(getattr(backend, "attention_is_local", False))
     # Keep the part weights so that the next edit can be an update.
@@ -178,6 +180,21 @@ def decode_mesh(
             bar.close()
 
 
+def empty_sigmas(backend: DecoderBackend) -> float:
+    """How far from every part (in σ) :func:`decode_mesh` stops asking ``backend``'s
+    decoder: :data:`~splice_neural.meshing.empty_space.EMPTY_SIGMAS`, or a decoder's
+    attention window R where that is nearer. Beyond R σ of every part no part has any
+    attention weight, so the field there is the same for every shape (the point's own
+    encoding through the "nothing here" keys) and what it draws is a floater."""
+    from splice_neural.meshing.empty_space import EMPTY_SIGMAS
+
+    config = getattr(getattr(backend, "model", None), "config", None)
+    window = float(getattr(config, "attention_window", 0.0) or 0.0)
+    if not getattr(config, "attention_gaussian_bias", False) or window <= 0:
+        return EMPTY_SIGMAS
+    return min(EMPTY_SIGMAS, window)
+
+
 def _grid_options(
     shape: PartShape,
     resolution: int,
@@ -186,6 +203,7 @@ def _grid_options(
     coarse_resolution: int | None,
     follow_shape: bool,
     skip_empty: bool,
+    sigmas: float,
 ) -> dict[str, Any]:
     """``resolution``, ``bounds``, ``coarse_resolution`` and ``skip`` for :func:`mesh_field`:
     the grid that follows the shape, else ``bounds`` (default: the decoding box); ``skip``
@@ -215,7 +233,7 @@ def _grid_options(
             }
             skip = unreachable(plan.spec, plan.escaping)
     if skip_empty:
-        empty = empty_space(GridSpec(bounds=options["bounds"], resolution=options["resolution"]), shape)
+        empty = empty_space(GridSpec(bounds=options["bounds"], resolution=options["resolution"]), shape, sigmas=sigmas)
         skip = empty if skip is None else skip | empty
     if skip is not None:
         options["skip"] = skip

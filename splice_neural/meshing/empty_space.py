@@ -48,6 +48,15 @@ before v2 can grow larger islands there: scaling the sample chair's seat ×1.2 d
 slab between its legs, 0.36 % of the 64³ grid, 5-7 σ from every part.
 ``benchmarks/empty_space.py`` reruns the measurement.
 
+A decoder with an attention window R (``ModelConfig.attention_window``) gives no part any
+weight beyond R σ of it, so beyond R σ of every part its field is the same for every
+shape (the point's own encoding through the "nothing here" keys): nothing there belongs
+to the shape, and :func:`splice_neural.decoding.decode_mesh` skips from R σ (plus the
+margin) instead (:func:`~splice_neural.decoding.empty_sigmas`). For the bundled ``fast``
+decoder (R = 3) that cut a 64³ mesh's queries by 21-24 % and a 128³ one's by 14-17 % on
+the sample chair, partnet_2320 and partnet_3223, with the same inside samples but 2 of
+the 2.1 M of partnet_2320's 128³ grid.
+
 Beyond the decoding box :mod:`.shape_grid` is stricter (only escaping parts' reach
 boxes, 2.5 σ + 0.02, whose corners lie at 4.3 σ, inside this ellipsoid), so combining
 both keeps its rule there.

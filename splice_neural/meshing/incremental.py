@@ -60,8 +60,11 @@ is that the result matches a full re-decode (``benchmarks/meshing.py``;
 
 A decoder with ``attention_window`` R (:class:`~splice_neural.model.config.ModelConfig`)
 gives a part no weight beyond R σ of its Gaussian (masked, at most e⁻⁸⁰ of the largest), so the region above lies inside
-the edited parts' R σ ellipsoids, before and after, and the fill stops there; on
-partnet_3223 that cut the samples an update re-queries by 36-58 % (``training/fast_window/``).
+the edited parts' R σ ellipsoids, before and after, and the fill stops there. The
+bundled ``fast`` decoder has R = 3 (``training/fast_window/``): against the fast decoder
+shipped before it, without the window, every edit of the benchmark's 24 re-queries 35-75 %
+fewer samples, and moving partnet_3223's back re-queries 41 % of a full decode instead of
+all of it.
 
 Without the Gaussian bias (the paper's plain decoder) the backend reports
 ``attention_is_local`` False and :func:`~splice_neural.decoding.decode_mesh` decodes in

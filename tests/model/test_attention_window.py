@@ -112,3 +112,25 @@ def test_a_windowed_decoder_trains_without_nan(model):
     logits.square().mean().backward()
     grads = [p.grad for p in net.decoder.parameters() if p.grad is not None]
     assert grads and all(torch.isfinite(grad).all() for grad in grads)
+
+
+def test_the_mesher_stops_asking_the_decoder_at_the_window(model):
+    """Beyond R σ of every part the windowed field is the same for every shape, so
+    decode_mesh skips it (``empty_sigmas``); a decoder without a window keeps 5 σ."""
+    from splice_neural.decoding import decode_mesh, empty_sigmas
+    from splice_core.backend import EMPTY_LOGIT
+    from splice_neural.meshing.empty_space import EMPTY_MARGIN, EMPTY_SIGMAS, reachable
+
+    backend = EagerBackend(model, device="cpu")
+    assert empty_sigmas(backend) == WINDOW
+    assert empty_sigmas(EagerBackend(tiny_model(seed=0, latent_dim=DIM_Z), device="cpu")) == EMPTY_SIGMAS
+    wide = EagerBackend(tiny_model(seed=0, latent_dim=DIM_Z, attention_window=9.0), device="cpu")
+    assert empty_sigmas(wide) == EMPTY_SIGMAS
+    shape = small_chair()
+    result = decode_mesh(shape, backend, resolution=32)
+    spec = result.grid.spec
+    within = reachable(spec, shape, sigmas=WINDOW, margin=EMPTY_MARGIN)
+    between = ~within & reachable(spec, shape, sigmas=EMPTY_SIGMAS, margin=EMPTY_MARGIN)
+    assert between.sum() > 100  # samples a 5 σ rule would have asked the decoder about
+    assert np.all(result.grid.volume[~within] == EMPTY_LOGIT)  # not asked: set, not decoded
+    assert result.grid_queries <= within.sum()
