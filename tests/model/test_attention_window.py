@@ -117,8 +117,8 @@ def test_a_windowed_decoder_trains_without_nan(model):
 def test_the_mesher_stops_asking_the_decoder_at_the_window(model):
     """Beyond R σ of every part the windowed field is the same for every shape, so
     decode_mesh skips it (``empty_sigmas``); a decoder without a window keeps 5 σ."""
-    from splice_neural.decoding import decode_mesh, empty_sigmas
     from splice_core.backend import EMPTY_LOGIT
+    from splice_neural.decoding import decode_mesh, empty_sigmas
     from splice_neural.meshing.empty_space import EMPTY_MARGIN, EMPTY_SIGMAS, reachable
 
     backend = EagerBackend(model, device="cpu")
