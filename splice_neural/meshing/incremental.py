@@ -63,8 +63,8 @@ gives a part no weight beyond R σ of its Gaussian (masked, at most e⁻⁸⁰ o
 the edited parts' R σ ellipsoids, before and after, and the fill stops there. The
 bundled ``fast`` decoder has R = 3 (``training/fast_window/``): against the fast decoder
 shipped before it, without the window, every edit of the benchmark's 24 re-queries 35-75 %
-fewer samples, and moving partnet_3223's back re-queries 41 % of a full decode instead of
-all of it.
+fewer samples, and moving partnet_3223's back re-queries 18.3k samples (48 % of a full
+decode, which skips space from 3 σ for such a decoder) instead of all 53.8k.
 
 Without the Gaussian bias (the paper's plain decoder) the backend reports
 ``attention_is_local`` False and :func:`~splice_neural.decoding.decode_mesh` decodes in
