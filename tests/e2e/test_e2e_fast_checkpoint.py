@@ -11,8 +11,9 @@ from splice_neural.bundled import FAST_CHECKPOINT_DIR
 from splice_neural.decoding import load_model, make_backend
 from splice_neural.metrics.iou import iou
 
-#: The shipped pair on the sample chair at 48³: IoU 0.992 before the edits, 0.975 after
-#: (docs/training/README.md, "The fast decoder"); the bound leaves room for float noise.
+#: The shipped pair on the sample chair at 48³: IoU 0.984 before the edits, 0.964 after
+#: (0.992 / 0.975 with the fast decoder before its attention window; docs/training/README.md,
+#: "The fast decoder"); the bound leaves room for float noise.
 MIN_AGREEMENT_IOU = 0.95
 
 
