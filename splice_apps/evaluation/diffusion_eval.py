@@ -289,7 +289,8 @@ def generation_metrics(
             "rows": rows,
         }
         all_rows += rows
-    pooled = pooled_scores(clouds, encoded_train=bool(clouds["autoencoded_train"])) if len(groups) > 1 else None
+    every_encoded = all(g["autoencoded_train_reference"] is not None for g in groups.values())
+    pooled = pooled_scores(clouds, encoded_train=every_encoded) if len(groups) > 1 else None
     return {"groups": groups, "pooled": pooled, "summary": _structure_summary(all_rows)}
 
 
@@ -306,8 +307,8 @@ def pooled_scores(clouds: dict[str, list[np.ndarray]], encoded_train: bool = Tru
         clouds: ``generated``, ``train`` (the groups' train-split picks), ``autoencoded_train``
             (those, encoded and decoded) and ``references`` (the groups' test shapes),
             each a list of (N_i, 3) clouds.
-        encoded_train: whether ``autoencoded_train`` holds the encoded picks (else its
-            scores are None).
+        encoded_train: whether ``autoencoded_train`` holds every group's encoded picks
+            (else its scores are None).
     Returns:
         ``generated``, ``train_reference``, ``autoencoded_train_reference`` set scores,
         ``mmd_ratio_to_train`` and ``mmd_ratio_to_autoencoded_train``.
