@@ -19,15 +19,13 @@ from __future__ import annotations
 import argparse
 import json
 import time
-from pathlib import Path
 
 import numpy as np
 import torch
-from meshing import edit_picks
+from meshing import edit_picks, edit_targets
 
 from splice_core.editor import Editor
 from splice_neural.decoding import decode_mesh, load_model, make_backend
-from splice_neural.encoding import encode_file
 from splice_neural.samples import encode_sample
 
 #: The move every edit makes (world units), as in ``benchmarks/meshing.py``.
@@ -84,10 +82,8 @@ def main() -> None:
     repeats, resolution = (2, 32) if args.quick else (args.repeats, args.resolution)
     encoder = load_model("default")
     shapes = [("sample-chair", encode_sample(encoder))]
-    for stem in () if args.quick else EDIT_SHAPES:
-        path = Path(args.data) / "chair" / "test" / f"{stem}.npz"
-        if path.is_file():
-            shapes.append((stem, encode_file(encoder, path)))
+    if not args.quick:
+        shapes += edit_targets(encoder, args.data, list(EDIT_SHAPES))
     backends = {
         "first": make_backend(args.backend, model=load_model(args.first), device="cpu"),
         "second": make_backend(args.backend, model=load_model(args.second), device="cpu"),

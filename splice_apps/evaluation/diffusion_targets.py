@@ -93,7 +93,7 @@ def target_rows(results: dict[str, Any]) -> list[dict[str, Any]]:
                 _at_least(share, WELL_FORMED_SHARE),
             )
         )
-        scored = [(name, group) for name, group in generation["groups"].items()]
+        scored = list(generation["groups"].items())
         if generation.get("pooled") is not None:
             scored.append(("all categories pooled", generation["pooled"]))
         for name, group in scored:
