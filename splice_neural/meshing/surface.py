@@ -31,7 +31,9 @@ def extract_surface(grid: GridLogits, level: float = 0.0) -> trimesh.Trimesh:
     volume = grid.volume
     if volume.size == 0 or float(volume.max()) < level:
         return trimesh.Trimesh(vertices=np.zeros((0, 3)), faces=np.zeros((0, 3), dtype=np.int64), process=False)
-    padded = np.pad(volume, 1, mode="constant", constant_values=np.float32(level - _PAD_DEPTH))
+    start, stop = inside_box(volume, level)
+    cropped = volume[tuple(slice(a, b) for a, b in zip(start, stop, strict=True))]
+    padded = np.pad(cropped, 1, mode="constant", constant_values=np.float32(level - _PAD_DEPTH))
     spacing = grid.spec.spacing
     verts, faces, _normals, _values = measure.marching_cubes(
         padded,
@@ -40,5 +42,23 @@ def extract_surface(grid: GridLogits, level: float = 0.0) -> trimesh.Trimesh:
         gradient_direction="ascent",
         allow_degenerate=False,
     )
-    vertices = verts.astype(np.float64) - spacing + grid.spec.bounds[0]
+    vertices = verts.astype(np.float64) + (start - 1) * spacing + grid.spec.bounds[0]
     return trimesh.Trimesh(vertices=vertices, faces=faces.astype(np.int64), process=False)
+
+
+def inside_box(volume: np.ndarray, level: float) -> tuple[np.ndarray, np.ndarray]:
+    """Index box ``[start, stop)`` per axis, (3,) int64 each, of the samples at or above
+    ``level``, grown by one sample (clipped to the volume).
+
+    Marching cubes finds no triangle in a cell whose corners are all below the level, so
+    the surface of the box equals the whole volume's: every edge it crosses has an
+    inside end, and the grown box keeps that edge's other end. Meshing only the box
+    saves the scan of the empty space around a shape (at 64³ about half the grid).
+    """
+    start, stop = [], []
+    for axis in range(3):
+        others = tuple(a for a in range(3) if a != axis)
+        hit = np.flatnonzero((volume >= level).any(axis=others))
+        start.append(max(int(hit[0]) - 1, 0))
+        stop.append(min(int(hit[-1]) + 2, volume.shape[axis]))
+    return np.array(start, np.int64), np.array(stop, np.int64)

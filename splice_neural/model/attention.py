@@ -48,6 +48,31 @@ def softmax_last(scores: torch.Tensor, lanes: int = CPU_SOFTMAX_LANES, floor: fl
     return shifted.div_(shifted.sum(dim=-1, keepdim=True))
 
 
+def softmax_with_null(
+    scores: torch.Tensor, null: torch.Tensor, lanes: int = CPU_SOFTMAX_LANES, floor: float = SOFTMAX_FLOOR
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Softmax over the parts and one more key, ``softmax([scores, null])`` split in two.
+
+    Args:
+        scores: (B, N, H, P); null: (B, N, H, 1), the windowed attention's "nothing here".
+    Returns:
+        weights (B, N, H, P) and the null key's weight (B, N, H, 1).
+
+    Written out (same shift, clamp and normalisation as :func:`softmax_last`) where that
+    one is: concatenating the null key and slicing it off again cost two copies of the
+    scores, and the sliced weights were not contiguous, so every product with them
+    copied them once more.
+    """
+    if scores.is_cuda or scores.requires_grad or torch.jit.is_tracing() or scores.shape[-1] + 1 >= lanes:
+        both = torch.softmax(torch.cat([scores, null], dim=-1), dim=-1)
+        return both[..., :-1], both[..., -1:]
+    top = torch.maximum(scores.amax(dim=-1, keepdim=True), null)
+    weights = (scores - top).clamp_min_(floor).exp_()
+    null_weight = (null - top).clamp_min_(floor).exp_()
+    total = weights.sum(dim=-1, keepdim=True).add_(null_weight)
+    return weights.div_(total), null_weight.div_(total)
+
+
 class MultiHeadAttention(nn.Module):
     """Queries (B, N, Dq) attend to keys/values (B, P, Dkv) with a (B, P) validity mask.
 
@@ -126,6 +151,14 @@ class MultiHeadAttention(nn.Module):
         eye = self.head_eye.to(rows.dtype).reshape(heads, 1, heads, 1)
         return (rows.unsqueeze(2) * eye).reshape(heads * features, heads * dim)
 
+    def window_bias(self, distance: torch.Tensor) -> torch.Tensor:
+        """The window's score term, (B, N, P) from squared distances (B, N, P): ``log (1 -
+        u)²`` with ``u = d²/R²``, and :data:`MASKED_SCORE` from ``u = 1`` on (no weight).
+        The clamp keeps log1p finite there, so no NaN reaches the gradient."""
+        u = distance * self.inverse_window_sq
+        window = 2.0 * torch.log1p(-u.clamp_max(self.window_clamp))
+        return window.masked_fill(u >= 1.0, self.masked_score)
+
     def forward(
         self,
         queries: torch.Tensor,
@@ -134,6 +167,7 @@ class MultiHeadAttention(nn.Module):
         distance: torch.Tensor | None = None,
         local: list[torch.Tensor] | None = None,
         selected: torch.Tensor | None = None,
+        window_bias: torch.Tensor | None = None,
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """
         Args:
@@ -148,6 +182,8 @@ class MultiHeadAttention(nn.Module):
             selected: optional (B, N, K) int64: each point attends only to these K
                 parts (see :class:`~splice_neural.model.decoder.OccupancyDecoder`);
                 every other part gets weight 0.
+            window_bias: optional :meth:`window_bias` of ``distance``, when the caller
+                has it already (it is the same in every layer).
         Returns:
             output (B, N, Dq), weights (B, N, P) float32 (mean over heads).
         """
@@ -167,16 +203,15 @@ class MultiHeadAttention(nn.Module):
             # per-(point, part) work after it (bias, softmax, the local features' mixing).
             index = selected.unsqueeze(2).expand(batch, length, self.heads, selected.shape[-1])
             scores = scores.gather(3, index)  # (B, N, H, K)
-            key_valid = valid[:, None, :].expand(batch, length, parts).gather(2, selected).unsqueeze(2)
+            if torch.jit.is_tracing() or not bool(valid.all()):
+                key_valid = valid[:, None, :].expand(batch, length, parts).gather(2, selected).unsqueeze(2)
         if distance is not None:
             weight = F.softplus(self.bias_weight_raw).reshape(1, 1, self.heads, 1)
             scores = torch.addcmul(scores, distance.unsqueeze(2), weight, value=-1.0)
             if self.use_window:
-                # log (1 - u)², u = d²/R²; masked (no weight) from u = 1 on. The
-                # clamp keeps log1p finite there, so no NaN reaches the gradient.
-                u = (distance * self.inverse_window_sq).unsqueeze(2)
-                window = 2.0 * torch.log1p(-u.clamp_max(self.window_clamp))
-                scores = (scores + window).masked_fill(u >= 1.0, self.masked_score)
+                if window_bias is None:
+                    window_bias = self.window_bias(distance)
+                scores = scores + window_bias.unsqueeze(2)
         # Decoding passes only valid parts, so the mask is skipped when it masks nothing
         # (a pass over the scores); a trace keeps it, to stay general.
         if torch.jit.is_tracing() or not bool(valid.all()):
@@ -184,8 +219,7 @@ class MultiHeadAttention(nn.Module):
         null_weight: torch.Tensor | None = None  # (B, N, H, 1) with the window
         if self.use_window:
             null = self.null_score.to(scores.dtype).reshape(1, 1, self.heads, 1).expand(batch, length, self.heads, 1)
-            weights_and_null = softmax_last(torch.cat([scores, null], dim=-1))
-            weights, null_weight = weights_and_null[..., :-1], weights_and_null[..., -1:]
+            weights, null_weight = softmax_with_null(scores, null)
         else:
             weights = softmax_last(scores)  # (B, N, H, P), or (B, N, H, K) over the selected parts
         all_weights = weights
@@ -250,11 +284,15 @@ class CrossAttentionBlock(nn.Module):
         distance: torch.Tensor | None = None,
         local: list[torch.Tensor] | None = None,
         selected: torch.Tensor | None = None,
+        window_bias: torch.Tensor | None = None,
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """x (B, N, D), parts (B, P, Dkv), valid (B, P), distance (B, N, P) or None,
         local: slices (B, N, P, F_i) or None, selected (B, N, K) or None (then distance
-        and local hold the K selected parts) -> x (B, N, D), weights (B, N, P)."""
-        attended, weights = self.attention(self.norm_q(x), self.norm_kv(parts), valid, distance, local, selected)
+        and local hold the K selected parts), window_bias like distance or None -> x (B,
+        N, D), weights (B, N, P)."""
+        attended, weights = self.attention(
+            self.norm_q(x), self.norm_kv(parts), valid, distance, local, selected, window_bias
+        )
         x = x + attended
         x = x + self.ffn(x)
         return x, weights

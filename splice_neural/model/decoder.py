@@ -27,6 +27,12 @@ LOCAL_CLAMP = 8.0
 #: signs, the largest logit change within 3 logits of the surface being 0.34 and 0.14;
 #: on partnet_3223 (11) and 37107 (13) none (``benchmarks/attention_parts.py``). Per
 #: point the work after the scores then stops growing with the part count.
+#:
+#: With ``attention_window`` R a part beyond R σ gets no weight, so a call whose points
+#: have at most k parts within R σ each is decoded exactly by its k nearest: the decoder
+#: then restricts to min(K, k) parts. That is what makes the window pay on a CPU: over
+#: every query of a 128³ decode by the bundled ``fast`` (R = 3) a point has 1.3 parts in
+#: reach on average and at most 4 (partnet_2320, 19 parts; partnet_3223, 11).
 DEFAULT_ATTENTION_PARTS = 8
 #: A shape is restricted only from this many times ``attention_parts`` parts on: below,
 #: choosing the nearest (top-k, gathers, scattering the weights back) costs about what it
@@ -57,6 +63,8 @@ class OccupancyDecoder(nn.Module):
             siren_omega=config.siren_omega,
         )
         self.distance_bias = config.attention_gaussian_bias
+        self.window = config.attention_window > 0.0 and config.attention_gaussian_bias
+        self.window_sq = config.attention_window**2
         self.max_distance = MAX_DISTANCE
         self.embed_dim = config.embed_dim
         self.gaussian = PackedGaussian(config.endpoint_radius)
@@ -104,8 +112,15 @@ class OccupancyDecoder(nn.Module):
         center, radii, rotation = self.gaussian.unpack(g_packed.float())
         # Row k of `to_local` is axis k over its radius: local_k = a_k·(x - c) / r_k.
         to_local = rotation.transpose(-1, -2) / radii.clamp_min(1e-4).unsqueeze(-1)  # (B, P, 3, 3)
-        offset = points.float().unsqueeze(2) - center.unsqueeze(1)  # (B, N, P, 3)
-        return torch.stack([(offset * to_local[:, :, k].unsqueeze(1)).sum(-1) for k in range(3)], dim=-1)
+        # As one GEMM, x·(a_k/r_k) - c·(a_k/r_k): a (B, N, P, 3) broadcast and three
+        # reductions cost 5× more. The points are centred on the parts' mean first,
+        # which keeps the cancellation error near a part at ~1e-6 σ.
+        batch, parts = center.shape[0], center.shape[1]
+        middle = center.mean(dim=1, keepdim=True)  # (B, 1, 3)
+        rows = to_local.reshape(batch, parts * 3, 3)  # (B, 3P, 3)
+        shift = (rows * (center - middle).repeat_interleave(3, dim=1)).sum(-1)  # (B, 3P)
+        frame = torch.baddbmm(-shift.unsqueeze(1), points.float() - middle, rows.transpose(1, 2))  # (B, N, 3P)
+        return frame.reshape(batch, points.shape[1], parts, 3)
 
     def mahalanobis(self, g_packed: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
         """Squared Mahalanobis distance of every point to every part's Gaussian.
@@ -130,10 +145,15 @@ class OccupancyDecoder(nn.Module):
             h, g_packed = split_gaussian(h, self.embed_dim)
             frame = self.part_frame(g_packed, points)
             distance = frame.pow(2).sum(-1).clamp_max(self.max_distance)
+            rank = distance  # masked parts last, so they never take a valid part's place
+            if attention_parts > 0 and not bool(valid.all()):
+                rank = distance.masked_fill(~valid[:, None, :], float("inf"))
+            if attention_parts > 0 and self.window and not torch.jit.is_tracing():
+                # Parts beyond the window get no weight, so the nearest K = the most any
+                # point of the call has inside it are exact (see DEFAULT_ATTENTION_PARTS).
+                inside = int((rank < self.window_sq).sum(dim=-1).max())
+                attention_parts = max(1, min(attention_parts, inside))
             if attention_parts > 0 and distance.shape[-1] >= self.restrict_factor * attention_parts:
-                rank = distance  # masked parts last, so they never take a valid part's place
-                if not bool(valid.all()):
-                    rank = distance.masked_fill(~valid[:, None, :], float("inf"))
                 selected = rank.topk(attention_parts, dim=-1, largest=False, sorted=False).indices  # (B, N, K)
                 distance = distance.gather(2, selected)
                 frame = frame.gather(2, selected.unsqueeze(-1).expand(-1, -1, -1, 3))
@@ -144,8 +164,12 @@ class OccupancyDecoder(nn.Module):
         x = phi
         total = torch.zeros(points.shape[0], points.shape[1], h.shape[1], device=points.device)
         weights = total
+        # The window's term depends on the distance only: computed once for every layer.
+        window_bias: torch.Tensor | None = None
+        if distance is not None and self.window:
+            window_bias = self.blocks[0].attention.window_bias(distance)
         for index, block in enumerate(self.blocks):
-            x, weights = block(x, h, valid, distance, local if index == 0 else None, selected)
+            x, weights = block(x, h, valid, distance, local if index == 0 else None, selected, window_bias)
             if self.mean_readout:
                 total = total + weights
         attention = total / float(len(self.blocks)) if self.mean_readout else weights

@@ -13,7 +13,7 @@ from splice_core import InvalidValueError
 from splice_core.backend import PARITY_ATOL
 from splice_core.gaussian import Gaussian
 from splice_core.shape import PartShape
-from tests.strategies import DIM_Z, small_chair
+from tests.strategies import DIM_Z, box_part, small_chair
 from tests.tiny_models import tiny_model, tiny_model_config
 
 WINDOW = 2.5
@@ -134,3 +134,34 @@ def test_the_mesher_stops_asking_the_decoder_at_the_window(model):
     assert between.sum() > 100  # samples a 5 σ rule would have asked the decoder about
     assert np.all(result.grid.volume[~within] == EMPTY_LOGIT)  # not asked: set, not decoded
     assert result.grid_queries <= within.sum()
+
+
+def _many_parts() -> PartShape:
+    """The small chair and 6 rods on a ring around it: 10 parts, few of them in reach of
+    any one point (and fewer than 16, so the softmax is the written-out one, which gives
+    masked parts e⁻⁸⁰ rather than 0)."""
+    chair = small_chair()
+    angles = np.linspace(0.0, 2 * np.pi, 6, endpoint=False)
+    rods = [
+        box_part((0.45 * np.cos(a), 0.1 * np.sin(3 * a), 0.45 * np.sin(a)), (0.04, 0.3, 0.04), "rod", 10 + k)
+        for k, a in enumerate(angles)
+    ]
+    return PartShape(parts=[*chair.parts, *rods])
+
+
+def test_a_windowed_decoder_restricts_to_the_parts_in_reach_exactly(model):
+    """With a window, ``attention_parts`` K becomes the most parts any point of the call
+    has within R σ (at most K): a restriction that changes nothing, since the parts it
+    drops get no weight. It shows as exact zeros where all parts gave e⁻⁸⁰-small weights."""
+    shape, points = _many_parts(), _points(2000, seed=3)
+    full = EagerBackend(model, device="cpu", attention_parts=0)
+    near = EagerBackend(model, device="cpu", attention_parts=8)
+    full_logits, full_attention = full.occupancy(full.embed(shape), points, with_attention=True)
+    near_logits, near_attention = near.occupancy(near.embed(shape), points, with_attention=True)
+    assert np.abs(near_logits - full_logits).max() <= 1e-5
+    assert np.abs(near_attention - full_attention).max() <= 1e-6
+    dropped = (near_attention == 0.0) & (full_attention > 0.0)
+    assert dropped.sum() > points.shape[0]  # the restriction ran: it dropped parts
+    scripted = TorchScriptBackend(model, device="cpu", attention_parts=8)
+    script_logits, _ = scripted.occupancy(scripted.embed(shape), points)
+    assert np.abs(script_logits - near_logits).max() <= PARITY_ATOL

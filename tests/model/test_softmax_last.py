@@ -7,7 +7,7 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from splice_neural.model.attention import MASKED_SCORE, softmax_last
+from splice_neural.model.attention import CPU_SOFTMAX_LANES, MASKED_SCORE, softmax_last, softmax_with_null
 
 
 @settings(max_examples=40, deadline=None)
@@ -39,3 +39,18 @@ def test_gradient_matches_torch_softmax() -> None:
     scores.grad = None
     (torch.softmax(scores, dim=-1) * upstream).sum().backward()
     torch.testing.assert_close(ours, scores.grad)
+
+
+@settings(max_examples=30, deadline=None)
+@given(parts=st.integers(1, 20), spread=st.sampled_from([1.0, 30.0, 2000.0]), seed=st.integers(0, 10_000))
+def test_the_softmax_with_a_null_key_matches_torch_softmax_of_both(parts: int, spread: float, seed: int) -> None:
+    generator = torch.Generator().manual_seed(seed)
+    scores = torch.randn(2, 33, 4, parts, generator=generator) * spread
+    scores[0, :5, :, 0] = MASKED_SCORE
+    null = torch.randn(2, 33, 4, 1, generator=generator) * spread
+    expected = torch.softmax(torch.cat([scores, null], dim=-1), dim=-1)
+    weights, null_weight = softmax_with_null(scores.clone(), null.clone())
+    torch.testing.assert_close(weights, expected[..., :-1], atol=1e-6, rtol=1e-5)
+    torch.testing.assert_close(null_weight, expected[..., -1:], atol=1e-6, rtol=1e-5)
+    if parts + 1 < CPU_SOFTMAX_LANES:  # the written-out one; torch's returns a slice of both
+        assert weights.is_contiguous()
