@@ -143,10 +143,9 @@ class MultiHeadAttention(nn.Module):
         blocks = per_head.unsqueeze(3) * eye  # (B, H, P, H, d)
         return blocks.reshape(batch, self.heads * parts, self.heads * self.head_dim)
 
-    def _local_projection(self, start: int, stop: int) -> torch.Tensor:
-        """Rows ``start:stop`` of ``local_proj`` (H, F, d) as one block-diagonal
-        (H·(stop - start), H·d) matrix."""
-        rows = self.local_proj[:, start:stop]
+    def _local_projection(self) -> torch.Tensor:
+        """``local_proj`` (H, F, d) as one block-diagonal (H·F, H·d) matrix."""
+        rows = self.local_proj
         heads, features, dim = rows.shape
         eye = self.head_eye.to(rows.dtype).reshape(heads, 1, heads, 1)
         return (rows.unsqueeze(2) * eye).reshape(heads * features, heads * dim)
@@ -165,7 +164,7 @@ class MultiHeadAttention(nn.Module):
         keys: torch.Tensor,
         valid: torch.Tensor,
         distance: torch.Tensor | None = None,
-        local: list[torch.Tensor] | None = None,
+        local: torch.Tensor | None = None,
         selected: torch.Tensor | None = None,
         window_bias: torch.Tensor | None = None,
     ) -> tuple[torch.Tensor, torch.Tensor]:
@@ -176,9 +175,8 @@ class MultiHeadAttention(nn.Module):
             valid: (B, P) bool; False keys get no weight.
             distance: optional (B, N, P) float32 squared distances (B, N, K with
                 ``selected``); adds ``-w_h·d`` to head h's scores.
-            local: optional per point-and-part features, as consecutive slices
-                (B, N, P, F_i) of F = ΣF_i features (B, N, K, F_i with ``selected``);
-                each head adds ``(Σ_p w_hp · local_p) @ local_proj[h]`` to its output.
+            local: optional per point-and-part features (B, N, P, F) (B, N, K, F with
+                ``selected``); each head adds ``(Σ_p w_hp · local_p) @ local_proj[h]`` to its output.
             selected: optional (B, N, K) int64: each point attends only to these K
                 parts (see :class:`~splice_neural.model.decoder.OccupancyDecoder`);
                 every other part gets weight 0.
@@ -231,15 +229,12 @@ class MultiHeadAttention(nn.Module):
             nothing = null_weight * self.null_value.reshape(1, 1, self.heads, self.head_dim)  # (B, N, H, d)
             out = out + nothing.reshape(batch, length, self.heads * self.head_dim).to(out.dtype)
         if self.use_local and local is not None:
-            # Slice by slice: the same sum as one (B, N, P, F) tensor, without building it
-            # (on a CPU that concatenation cost more than the products).
-            start = 0
-            for piece in local:
-                stop = start + piece.shape[-1]
-                mixed = torch.matmul(weights.to(piece.dtype), piece)  # (B, N, H, F_i): Σ_p w_hp · local_p
-                extra = torch.matmul(mixed.reshape(batch, length, -1), self._local_projection(start, stop))
-                out = out + extra.to(out.dtype)
-                start = stop
+            # One tensor, not its three Fourier pieces apart: with the few parts a windowed
+            # decoder restricts to, one batched product of all F features costs about
+            # what one piece's did (and the concatenation less than the two saved).
+            mixed = torch.matmul(weights.to(local.dtype), local)  # (B, N, H, F): Σ_p w_hp · local_p
+            extra = torch.matmul(mixed.reshape(batch, length, -1), self._local_projection())
+            out = out + extra.to(out.dtype)
         return self.to_out(out), all_weights.mean(dim=2)
 
 
@@ -282,12 +277,12 @@ class CrossAttentionBlock(nn.Module):
         parts: torch.Tensor,
         valid: torch.Tensor,
         distance: torch.Tensor | None = None,
-        local: list[torch.Tensor] | None = None,
+        local: torch.Tensor | None = None,
         selected: torch.Tensor | None = None,
         window_bias: torch.Tensor | None = None,
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """x (B, N, D), parts (B, P, Dkv), valid (B, P), distance (B, N, P) or None,
-        local: slices (B, N, P, F_i) or None, selected (B, N, K) or None (then distance
+        local: (B, N, P, F) or None, selected (B, N, K) or None (then distance
         and local hold the K selected parts), window_bias like distance or None -> x (B,
         N, D), weights (B, N, P)."""
         attended, weights = self.attention(

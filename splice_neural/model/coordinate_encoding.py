@@ -43,9 +43,7 @@ class FourierFeatures(nn.Module):
 
     def pieces(self, x: torch.Tensor) -> list[torch.Tensor]:
         """``[x, sin, cos]``: (..., in_dim), (..., in_dim * F), (..., in_dim * F), the
-        three slices of :meth:`forward`'s output in order, not concatenated (for a
-        consumer that can use them apart: concatenating along a short last axis is a
-        slow copy on a CPU)."""
+        three slices of :meth:`forward`'s output in order, not concatenated."""
         x = x.float()
         angles = (x.unsqueeze(-1) * self.frequencies).flatten(-2)  # (..., in_dim * F)
         return [x, torch.sin(angles), torch.cos(angles)]

@@ -139,7 +139,7 @@ class OccupancyDecoder(nn.Module):
         point attends only to its K nearest parts by Mahalanobis distance, in shapes of
         at least :data:`RESTRICT_FACTOR` × K parts (see :data:`DEFAULT_ATTENTION_PARTS`)."""
         distance: torch.Tensor | None = None
-        local: list[torch.Tensor] | None = None
+        local: torch.Tensor | None = None
         selected: torch.Tensor | None = None
         if self.distance_bias:
             h, g_packed = split_gaussian(h, self.embed_dim)
@@ -159,7 +159,7 @@ class OccupancyDecoder(nn.Module):
                 frame = frame.gather(2, selected.unsqueeze(-1).expand(-1, -1, -1, 3))
             if self.use_local:
                 # u = ℓ/4: octave k has a period of 8/2^k standard deviations.
-                local = self.local_features.pieces(frame.clamp(-self.local_clamp, self.local_clamp) * 0.25)
+                local = self.local_features(frame.clamp(-self.local_clamp, self.local_clamp) * 0.25)
         phi = self.point_encoding(points)
         x = phi
         total = torch.zeros(points.shape[0], points.shape[1], h.shape[1], device=points.device)
