@@ -150,7 +150,12 @@ def decode_mesh(
         and (grid.labels is not None or color_at != "grid")
         and np.array_equal(as_bounds(grid_options["bounds"]), grid.spec.bounds)
     ):
-        reuse.update(previous=grid, edit=edit_columns(previous_shape, shape))
+        reuse.update(
+            previous=grid,
+            edit=edit_columns(previous_shape, shape),
+            # With a window the update needs no flood fill (resample_after_edit).
+            attention_window=attention_window(backend),
+        )
     field = backend.field(shape, with_attention=True)
     bar = None
     if progress:
@@ -180,6 +185,15 @@ def decode_mesh(
             bar.close()
 
 
+def attention_window(backend: DecoderBackend) -> float:
+    """``backend``'s decoder attention window R in σ (``ModelConfig.attention_window``),
+    0 where it has none (or no distance bias, without which the window is off)."""
+    config = getattr(getattr(backend, "model", None), "config", None)
+    if not getattr(config, "attention_gaussian_bias", False):
+        return 0.0
+    return max(0.0, float(getattr(config, "attention_window", 0.0) or 0.0))
+
+
 def empty_sigmas(backend: DecoderBackend) -> float:
     """How far from every part (in σ) :func:`decode_mesh` stops asking ``backend``'s
     decoder: :data:`~splice_neural.meshing.empty_space.EMPTY_SIGMAS`, or a decoder's
@@ -188,11 +202,8 @@ def empty_sigmas(backend: DecoderBackend) -> float:
     encoding through the "nothing here" keys) and what it draws is a floater."""
     from splice_neural.meshing.empty_space import EMPTY_SIGMAS
 
-    config = getattr(getattr(backend, "model", None), "config", None)
-    window = float(getattr(config, "attention_window", 0.0) or 0.0)
-    if not getattr(config, "attention_gaussian_bias", False) or window <= 0:
-        return EMPTY_SIGMAS
-    return min(EMPTY_SIGMAS, window)
+    window = attention_window(backend)
+    return EMPTY_SIGMAS if window <= 0 else min(EMPTY_SIGMAS, window)
 
 
 def _grid_options(

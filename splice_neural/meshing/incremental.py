@@ -226,6 +226,7 @@ def resample_after_edit(
     lattice_step: int,
     weight_bound: float = DEFAULT_WEIGHT_BOUND,
     full_share: float = FULL_DECODE_SHARE,
+    window: float = 0.0,
 ) -> GridLogits:
     """Sample the edited shape's field, reusing ``previous`` where the edit cannot reach.
 
@@ -243,6 +244,11 @@ def resample_after_edit(
             level; 1 for a dense grid.
         weight_bound: ``w`` of the module notes.
         full_share: decode in full when :func:`predicted_share` exceeds this.
+        window: the decoder's attention window R in σ, 0 for none. With ``0 < R <=
+            CORE_SIGMAS`` the seeds are the whole region already (an added part has no
+            weight beyond R σ, and the removed parts' weights are known at every
+            reusable sample), so there is no fill: the seeds are marked stale and the
+            sampler runs once, asking for them where it needs them.
     Returns:
         The sampler's last :class:`GridLogits` (what a full decode would return, up to the
         bound of the module notes).
@@ -254,8 +260,13 @@ def resample_after_edit(
     seeds = reusable & ((old_weight > weight_bound) | ~previous.weights.known(spec.size))
     if predicted_share(previous, seeds) > full_share:
         return _decode_in_full(wrapper, sample)
+    closed = 0.0 < window <= CORE_SIGMAS
+    core = window if closed else CORE_SIGMAS
     for part in columns.added_parts:
-        seeds |= reusable & ellipsoid_mask(spec, part.g, scale=CORE_SIGMAS, margin=CORE_MARGIN).reshape(-1)
+        seeds |= reusable & ellipsoid_mask(spec, part.g, scale=core, margin=CORE_MARGIN).reshape(-1)
+    if closed:
+        wrapper.invalidate(np.flatnonzero(seeds))
+        return sample(wrapper)
     fill = _Fill(wrapper, lattice_step, weight_bound)
     fill.mark_stale(np.flatnonzero(seeds))
     for _ in range(MAX_ROUNDS):

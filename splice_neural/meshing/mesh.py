@@ -78,6 +78,7 @@ def sample_grid(
     edit: EditColumns | None = None,
     weight_bound: float = DEFAULT_WEIGHT_BOUND,
     full_share: float = FULL_DECODE_SHARE,
+    attention_window: float = 0.0,
 ) -> GridLogits:
     """Sample ``field_fn`` on the ``resolution`` grid with the chosen method.
 
@@ -102,6 +103,9 @@ def sample_grid(
         weight_bound: the edited parts' weight below which a sample is reused (with ``edit``).
         full_share: an ``edit`` update predicted to re-query more than this share of the
             previous decode's queries decodes in full (it would not be cheaper).
+        attention_window: the decoder's attention window R in σ (0: none); with
+            ``edit``, an R within the fill's core makes the update one sampler run (see
+            :func:`~splice_neural.meshing.incremental.resample_after_edit`).
     """
     if method not in ("coarse_to_fine", "dense"):
         raise InvalidValueError(f"method must be 'coarse_to_fine' or 'dense', got {method!r}")
@@ -144,7 +148,14 @@ def sample_grid(
     else:
         step = 1 if dense else int(resolution) // int(coarse_resolution)
         grid = resample_after_edit(
-            wrapper, run, previous, edit, lattice_step=step, weight_bound=weight_bound, full_share=full_share
+            wrapper,
+            run,
+            previous,
+            edit,
+            lattice_step=step,
+            weight_bound=weight_bound,
+            full_share=full_share,
+            window=attention_window,
         )
     return attrs.evolve(
         grid,
@@ -226,6 +237,7 @@ def mesh_field(
     edit: EditColumns | None = None,
     weight_bound: float = DEFAULT_WEIGHT_BOUND,
     full_share: float = FULL_DECODE_SHARE,
+    attention_window: float = 0.0,
 ) -> MeshResult:
     """Mesh the ``level`` iso-surface of a field and colour its faces by part.
 
@@ -249,8 +261,9 @@ def mesh_field(
         previous, stale: reuse an earlier grid outside ``stale``, see :func:`sample_grid`
             and :mod:`~splice_neural.meshing.incremental`.
         skip: samples set to ``EMPTY_LOGIT`` without a query, see :func:`sample_grid`.
-        record_weights, edit, weight_bound, full_share: keep the part weights for a later update, and
-            update after an edit from them; see :func:`sample_grid`.
+        record_weights, edit, weight_bound, full_share, attention_window: keep the part
+            weights for a later update, and update after an edit from them; see
+            :func:`sample_grid`.
     Returns:
         :class:`MeshResult`.
     """
@@ -272,6 +285,7 @@ def mesh_field(
         edit=edit,
         weight_bound=weight_bound,
         full_share=full_share,
+        attention_window=attention_window,
     )
     t_grid = time.perf_counter()
     mesh = extract_surface(grid, level=level)

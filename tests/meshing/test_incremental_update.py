@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -91,3 +92,32 @@ def test_random_edits_of_random_shapes_match_a_full_re_decode(one_torch_thread, 
     backend = EagerBackend(tiny_model(seed=5, latent_dim=DIM_Z), device="cpu")
     index = choice % len(shape)
     check_update(backend, shape, edited(shape, op, index), resolution=32)
+
+
+@pytest.fixture(scope="module")
+def windowed_backend() -> EagerBackend:
+    """A tiny decoder with a 2.5 σ attention window and logits of several units."""
+    model = tiny_model(seed=4, latent_dim=8, attention_local_features=True, attention_window=2.5)
+    with torch.no_grad():
+        model.decoder.occupancy_mlp[-1].weight.mul_(30.0)
+    return EagerBackend(model, device="cpu")
+
+
+@pytest.mark.parametrize("make_shape", [geometric_chair, partnet_3223], ids=["sample-chair", "partnet_3223"])
+@pytest.mark.parametrize("op", list(EDITS))
+@pytest.mark.parametrize("which", ["smallest", "largest"])
+def test_a_windowed_decoder_updates_in_one_sampler_run(
+    windowed_backend, one_torch_thread, monkeypatch, make_shape, op: str, which: str
+) -> None:
+    """With a window the seeds are the whole region (no fill): the sampler runs once and
+    the update still matches a full re-decode."""
+    import splice_neural.meshing.mesh as mesh_module
+
+    runs = []
+    sampler = mesh_module.coarse_to_fine_logits
+    monkeypatch.setattr(mesh_module, "coarse_to_fine_logits", lambda *a, **k: runs.append(1) or sampler(*a, **k))
+    shape = make_shape(dim_z=8)
+    index = smallest_and_largest(shape)[which]
+    queries, full = check_update(windowed_backend, shape, edited(shape, op, index))
+    assert queries < full
+    assert len(runs) == 3  # the decode before, the full one, and the update's single run
