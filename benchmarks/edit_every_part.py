@@ -33,6 +33,7 @@ import torch
 from meshing import edit_targets
 
 import splice_neural.decoding as decoding
+import splice_neural.meshing.mesh as mesh_module
 from splice_backends.hardware import cpu_description
 from splice_core.editor import Editor
 from splice_neural.decoding import decode_mesh, load_model, make_backend
@@ -49,14 +50,15 @@ SURFACE_BAND = 0.6
 
 
 class WithoutWindow:
-    """Context manager: ``decode_mesh`` updates as for a decoder without a window (the fill)."""
+    """Context manager: the update takes the flood fill, as for a decoder without a
+    window (everything else, such as the space skipped beyond R σ, unchanged)."""
 
     def __enter__(self) -> None:
-        self.saved = decoding.attention_window
-        decoding.attention_window = lambda backend: 0.0
+        self.saved = mesh_module.resample_after_edit
+        mesh_module.resample_after_edit = lambda *args, **kwargs: self.saved(*args, **{**kwargs, "window": 0.0})
 
     def __exit__(self, *exc) -> None:
-        decoding.attention_window = self.saved
+        mesh_module.resample_after_edit = self.saved
 
 
 def update(after, backend, before, shape, resolution: int, fill: bool):
