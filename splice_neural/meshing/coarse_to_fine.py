@@ -186,6 +186,23 @@ def cell_samples(cells: np.ndarray) -> np.ndarray:
     return out
 
 
+def cell_boxes(cells: np.ndarray) -> tuple[tuple[slice, ...], tuple[slice, ...]]:
+    """The box of the set cells grown by one cell (clipped), as slices of the (n, m, l)
+    cell grid and of its subdivided (2n+1, 2m+1, 2l+1) sample grid.
+
+    Args:
+        cells: (n, m, l) bool with at least one True.
+    """
+    coarse, fine = [], []
+    for axis in range(3):
+        others = tuple(a for a in range(3) if a != axis)
+        hit = np.flatnonzero(cells.any(axis=others))
+        low, high = max(int(hit[0]) - 1, 0), min(int(hit[-1]) + 2, cells.shape[axis])
+        coarse.append(slice(low, high))
+        fine.append(slice(2 * low, 2 * high + 1))
+    return tuple(coarse), tuple(fine)
+
+
 def surface_exits(inside: np.ndarray, active: np.ndarray) -> np.ndarray:
     """Inactive coarse cells the surface enters through a face of an active one.
 
@@ -309,16 +326,25 @@ def coarse_to_fine_logits(
         evaluated_fine[0::2, 0::2, 0::2] = evaluated
         refined, new_cells = np.zeros_like(cells), cells
         while new_cells.any():
-            wanted = cell_samples(new_cells)
-            todo = np.flatnonzero(wanted & ~evaluated_fine)
+            # Only the box of the new cells (and one cell around it) can change: their
+            # samples are what is queried, and a cell the surface leaves through is a
+            # face neighbour of a new one (earlier cells' exits are refined already).
+            coarse_box, fine_box = cell_boxes(new_cells)
+            wanted = cell_samples(new_cells[coarse_box])
+            todo_box = wanted & ~evaluated_fine[fine_box]
+            todo = np.ravel_multi_index(
+                tuple(index + box.start for index, box in zip(np.nonzero(todo_box), fine_box, strict=True)),
+                spec.shape,
+            )
             if todo.size:
                 volume.reshape(-1)[todo] = evaluate_on_grid(field_fn, spec, todo, batch_size=batch_size)
             queries += int(todo.size)
-            evaluated_fine |= wanted
+            evaluated_fine[fine_box] |= wanted
             refined |= new_cells
             if not (last and follow_surface):
                 break
-            new_cells = surface_exits(volume > level, refined)
+            new_cells = np.zeros_like(refined)
+            new_cells[coarse_box] = surface_exits(volume[fine_box] > level, refined[coarse_box])
         evaluated = evaluated_fine
 
     return GridLogits(spec=spec, volume=volume, evaluated=evaluated, queries=queries)

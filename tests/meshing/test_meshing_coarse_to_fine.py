@@ -217,3 +217,14 @@ def test_the_default_last_level_asks_fewer_queries_than_the_slope_band_and_match
     default = coarse_to_fine_logits(field, 128)
     np.testing.assert_array_equal(default.volume > 0, sloped.volume > 0)
     assert default.queries < sloped.queries
+
+
+def test_cell_boxes_grow_the_cells_box_by_one_cell_on_both_grids() -> None:
+    from splice_neural.meshing.coarse_to_fine import cell_boxes
+
+    cells = np.zeros((8, 8, 8), dtype=bool)
+    cells[0, 3, 5] = cells[2, 4, 7] = True
+    coarse, fine = cell_boxes(cells)
+    assert [(s.start, s.stop) for s in coarse] == [(0, 4), (2, 6), (4, 8)]
+    assert [(s.start, s.stop) for s in fine] == [(0, 9), (4, 13), (8, 17)]
+    assert cells[coarse].sum() == cells.sum()
