@@ -29,8 +29,11 @@ from splice_backends.hardware import cpu_description
 from splice_neural.model.attention import softmax_last
 
 
-def scaled_and_masked_forward(self, queries, keys, valid, distance=None, local=None):
-    """``MultiHeadAttention.forward`` as it was: scale and mask passes over the scores."""
+def scaled_and_masked_forward(self, queries, keys, valid, distance=None, local=None, selected=None, window_bias=None):
+    """``MultiHeadAttention.forward`` as it was: scale and mask passes over the scores
+    (before nearest-part restrictions and attention windows, so it refuses both)."""
+    if selected is not None or self.use_window:
+        raise NotImplementedError("the forward of December 20 had no nearest-part restriction and no window")
     batch, length, _ = queries.shape
     parts = keys.shape[1]
     q = self.to_q(queries)
@@ -46,7 +49,7 @@ def scaled_and_masked_forward(self, queries, keys, valid, distance=None, local=N
     out = torch.matmul(weights.reshape(batch, length, self.heads * parts).to(v.dtype), v)
     if self.use_local and local is not None:
         mixed = torch.matmul(weights.to(local.dtype), local)
-        extra = torch.matmul(mixed.reshape(batch, length, -1), self._local_projection(0, self.local_proj.shape[1]))
+        extra = torch.matmul(mixed.reshape(batch, length, -1), self._local_projection())
         out = out + extra.to(out.dtype)
     return self.to_out(out), weights.mean(dim=2)
 
