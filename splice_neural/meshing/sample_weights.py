@@ -12,30 +12,22 @@ from __future__ import annotations
 
 import attrs
 import numpy as np
-
-#: Smallest normal float16 (2⁻¹⁴); below it float16 is subnormal, in steps of 2⁻²⁴.
-FLOAT16_NORMAL_MIN = np.float32(2.0**-14)
-FLOAT16_SUBNORMAL_STEP = np.float32(2.0**24)
+import torch
 
 
 def to_float16(weights: np.ndarray) -> np.ndarray:
-    """``weights.astype(np.float16)``, bit for bit, for arrays of weights (float32, >= 0).
+    """``weights.astype(np.float16)``, bit for bit (round to nearest even), for float32 arrays.
 
     NumPy's cast takes a slow path for every value below float16's normal range, and
-    most attention weights are that small (a point attends to few of 20 parts): 26k × 19
-    weights took 39 ms against 3 ms for normal values. Those values are written here
-    directly as float16 subnormals, ``round(w · 2²⁴)`` with ties to even, which is what
-    the cast computes. Anything else (negative values, NaN, another dtype) is cast
-    as usual.
+    most attention weights are that small or 0 (a point attends to few of 20 parts):
+    26k × 19 weights took 8-14 ms with NumPy (8 ms with the subnormals written out by
+    hand, as this did before) against 0.1 ms through torch's vectorised cast (F16C),
+    which rounds the same way. Other dtypes are cast by NumPy.
     """
     weights = np.asarray(weights)
-    if weights.dtype != np.float32 or weights.size == 0 or not bool(weights.min() >= 0):
+    if weights.dtype != np.float32 or weights.size == 0:
         return weights.astype(np.float16)
-    small = weights < FLOAT16_NORMAL_MIN
-    half = np.where(small, np.float32(1.0), weights).astype(np.float16)
-    steps = np.rint(np.minimum(weights, FLOAT16_NORMAL_MIN) * FLOAT16_SUBNORMAL_STEP).astype(np.uint16)
-    np.copyto(half.view(np.uint16), steps, where=small)
-    return half
+    return torch.from_numpy(np.ascontiguousarray(weights)).half().numpy()
 
 
 @attrs.frozen(eq=False)

@@ -129,7 +129,9 @@ def test_the_filtered_neighbours_are_the_listed_ones(seed, count, step, resoluti
         st.one_of(
             st.floats(0.0, 1.0, width=32),
             st.floats(0.0, 2.0**-13, width=32),  # float16's subnormal range and its edge
-            st.sampled_from([0.0, 2.0**-25, 2.0**-24, 1.5 * 2.0**-24, 2.5 * 2.0**-24, 2.0**-14, 65504.0, 1e-40]),
+            st.sampled_from(
+                [0.0, 2.0**-25, 2.0**-24, 1.5 * 2.0**-24, 2.5 * 2.0**-24, 2.0**-14, 65504.0, 65520.0, 1e5, 1e-40]
+            ),
         ),
         min_size=1,
         max_size=64,
@@ -137,10 +139,11 @@ def test_the_filtered_neighbours_are_the_listed_ones(seed, count, step, resoluti
 )
 def test_to_float16_is_the_numpy_cast_bit_for_bit(values):
     weights = np.asarray(values, dtype=np.float32)
-    expected = weights.astype(np.float16).view(np.uint16)
+    with np.errstate(over="ignore"):  # 65520 and up round to inf, as they should
+        expected = weights.astype(np.float16).view(np.uint16)
     assert np.array_equal(to_float16(weights).view(np.uint16), expected)
 
 
-def test_to_float16_falls_back_to_the_cast_for_negative_or_nan_values():
+def test_to_float16_casts_negative_and_nan_values_like_numpy():
     weights = np.array([-1e-6, 0.5, np.nan], dtype=np.float32)
     assert np.array_equal(to_float16(weights), weights.astype(np.float16), equal_nan=True)
