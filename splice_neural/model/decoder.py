@@ -113,8 +113,9 @@ class OccupancyDecoder(nn.Module):
         # Row k of `to_local` is axis k over its radius: local_k = a_k·(x - c) / r_k.
         to_local = rotation.transpose(-1, -2) / radii.clamp_min(1e-4).unsqueeze(-1)  # (B, P, 3, 3)
         # As one GEMM, x·(a_k/r_k) - c·(a_k/r_k): a (B, N, P, 3) broadcast and three
-        # reductions cost 8× more (3.6 against 0.44 ms for 8192 points and 11 parts). The points are centred on the parts' mean first,
-        # which keeps the cancellation error near a part at ~1e-6 σ.
+        # reductions cost 8× more (3.6 against 0.44 ms for 8192 points and 11 parts).
+        # The points are centred on the parts' mean first, which keeps the cancellation
+        # error near a part at ~1e-6 σ.
         batch, parts = center.shape[0], center.shape[1]
         middle = center.mean(dim=1, keepdim=True)  # (B, 1, 3)
         rows = to_local.reshape(batch, parts * 3, 3)  # (B, 3P, 3)

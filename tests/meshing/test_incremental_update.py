@@ -121,3 +121,17 @@ def test_a_windowed_decoder_updates_in_one_sampler_run(
     queries, full = check_update(windowed_backend, shape, edited(shape, op, index))
     assert queries < full
     assert len(runs) == 3  # the decode before, the full one, and the update's single run
+
+
+@settings(max_examples=8, deadline=None)
+@given(
+    shape=shapes(min_parts=2, max_parts=5),
+    choice=st.integers(0, 100),
+    op=st.sampled_from(sorted(EDITS)),
+)
+def test_random_edits_match_a_full_re_decode_with_a_window_too(one_torch_thread, shape, choice: int, op: str) -> None:
+    model = tiny_model(seed=5, latent_dim=DIM_Z, attention_local_features=True, attention_window=3.0)
+    with torch.no_grad():
+        model.decoder.occupancy_mlp[-1].weight.mul_(30.0)
+    index = choice % len(shape)
+    check_update(EagerBackend(model, device="cpu"), shape, edited(shape, op, index), resolution=32)
