@@ -27,7 +27,9 @@ def to_float16(weights: np.ndarray) -> np.ndarray:
     weights = np.asarray(weights)
     if weights.dtype != np.float32 or weights.size == 0:
         return weights.astype(np.float16)
-    return torch.from_numpy(np.ascontiguousarray(weights)).half().numpy()
+    if not weights.flags.c_contiguous or not weights.flags.writeable:  # torch.from_numpy warns on read-only arrays
+        weights = weights.copy()
+    return torch.from_numpy(weights).half().numpy()
 
 
 @attrs.frozen(eq=False)

@@ -147,3 +147,15 @@ def test_to_float16_is_the_numpy_cast_bit_for_bit(values):
 def test_to_float16_casts_negative_and_nan_values_like_numpy():
     weights = np.array([-1e-6, 0.5, np.nan], dtype=np.float32)
     assert np.array_equal(to_float16(weights), weights.astype(np.float16), equal_nan=True)
+
+
+def test_to_float16_takes_read_only_and_strided_arrays_without_a_warning():
+    import warnings
+
+    weights = np.linspace(0.0, 1e-5, 24, dtype=np.float32).reshape(4, 6)
+    strided = weights[:, ::2]
+    weights.flags.writeable = False
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert np.array_equal(to_float16(weights), weights.astype(np.float16))
+        assert np.array_equal(to_float16(strided), strided.astype(np.float16))
