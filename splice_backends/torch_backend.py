@@ -166,7 +166,11 @@ class TorchBackend:
             return empty_field_values(n, embedding.n_parts, with_attention)
         valid = torch.ones(1, embedding.h.shape[1], dtype=torch.bool, device=self.device)
         logits = np.empty(n, np.float32)
-        attention = np.zeros((n, embedding.n_parts), np.float32) if with_attention else None
+        # With every part valid each column is written: no zero fill, and plain slices.
+        every_part = len(embedding.part_indices) == embedding.n_parts
+        attention = None
+        if with_attention:
+            attention = (np.empty if every_part else np.zeros)((n, embedding.n_parts), np.float32)
         with torch.inference_mode(), self._autocast():
             for start in range(0, n, self.batch_size):
                 rows = points[start : start + self.batch_size]
@@ -178,7 +182,11 @@ class TorchBackend:
                 out, att = self._decode_tensors(embedding.h, valid, chunk)
                 logits[start : start + count] = out[0, :count].float().cpu().numpy()
                 if attention is not None:
-                    attention[start : start + count, embedding.part_indices] = att[0, :count].float().cpu().numpy()
+                    weights = att[0, :count].float().cpu().numpy()
+                    if every_part:
+                        attention[start : start + count] = weights
+                    else:
+                        attention[start : start + count, embedding.part_indices] = weights
         return logits, attention
 
     def field(self, shape: PartShape, with_attention: bool = True) -> FieldFn:
