@@ -73,6 +73,7 @@ from splice_neural.meshing.corner_grid import (
     GridSpec,
     dense_logits,
     evaluate_on_grid,
+    grown_box,
 )
 from splice_neural.meshing.field import DEFAULT_BATCH_SIZE, FieldFn
 
@@ -193,14 +194,10 @@ def cell_boxes(cells: np.ndarray) -> tuple[tuple[slice, ...], tuple[slice, ...]]
     Args:
         cells: (n, m, l) bool with at least one True.
     """
-    coarse, fine = [], []
-    for axis in range(3):
-        others = tuple(a for a in range(3) if a != axis)
-        hit = np.flatnonzero(cells.any(axis=others))
-        low, high = max(int(hit[0]) - 1, 0), min(int(hit[-1]) + 2, cells.shape[axis])
-        coarse.append(slice(low, high))
-        fine.append(slice(2 * low, 2 * high + 1))
-    return tuple(coarse), tuple(fine)
+    start, stop = grown_box(cells)
+    coarse = tuple(slice(int(a), int(b)) for a, b in zip(start, stop, strict=True))
+    fine = tuple(slice(2 * int(a), 2 * int(b) + 1) for a, b in zip(start, stop, strict=True))
+    return coarse, fine
 
 
 def surface_exits(inside: np.ndarray, active: np.ndarray) -> np.ndarray:

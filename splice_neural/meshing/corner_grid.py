@@ -136,6 +136,22 @@ class GridLogits:
     weights: SampleWeights | None = None
 
 
+def grown_box(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Index box ``[start, stop)`` per axis, (3,) int64 each, of the True entries of a 3-D
+    bool array, grown by one entry on every side (clipped to the array).
+
+    Args:
+        mask: (n, m, l) bool with at least one True.
+    """
+    start, stop = [], []
+    for axis in range(3):
+        others = tuple(a for a in range(3) if a != axis)
+        hit = np.flatnonzero(mask.any(axis=others))
+        start.append(max(int(hit[0]) - 1, 0))
+        stop.append(min(int(hit[-1]) + 2, mask.shape[axis]))
+    return np.array(start, np.int64), np.array(stop, np.int64)
+
+
 def evaluate_on_grid(
     field_fn: FieldFn,
     spec: GridSpec,

@@ -6,7 +6,7 @@ import numpy as np
 import trimesh
 from skimage import measure
 
-from splice_neural.meshing.corner_grid import GridLogits
+from splice_neural.meshing.corner_grid import GridLogits, grown_box
 
 #: How far below the level the padding shell lies: surfaces that reach the grid's
 #: boundary are closed within ~1/1000 of a cell of it.
@@ -48,17 +48,11 @@ def extract_surface(grid: GridLogits, level: float = 0.0) -> trimesh.Trimesh:
 
 def inside_box(volume: np.ndarray, level: float) -> tuple[np.ndarray, np.ndarray]:
     """Index box ``[start, stop)`` per axis, (3,) int64 each, of the samples at or above
-    ``level``, grown by one sample (clipped to the volume).
+    ``level``, grown by one sample (clipped to the volume; :func:`grown_box`).
 
     Marching cubes finds no triangle in a cell whose corners are all below the level, so
     the surface of the box equals the whole volume's: every edge it crosses has an
     inside end, and the grown box keeps that edge's other end. Meshing only the box
     saves the scan of the empty space around a shape (at 64³ about half the grid).
     """
-    start, stop = [], []
-    for axis in range(3):
-        others = tuple(a for a in range(3) if a != axis)
-        hit = np.flatnonzero((volume >= level).any(axis=others))
-        start.append(max(int(hit[0]) - 1, 0))
-        stop.append(min(int(hit[-1]) + 2, volume.shape[axis]))
-    return np.array(start, np.int64), np.array(stop, np.int64)
+    return grown_box(volume >= level)
