@@ -63,7 +63,8 @@ class OccupancyDecoder(nn.Module):
             siren_omega=config.siren_omega,
         )
         self.distance_bias = config.attention_gaussian_bias
-        self.window = config.attention_window > 0.0 and config.attention_gaussian_bias
+        # R² of the attention window, 0 without one (the config refuses a window without
+        # the distance bias).
         self.window_sq = config.attention_window**2
         self.max_distance = MAX_DISTANCE
         self.embed_dim = config.embed_dim
@@ -149,7 +150,7 @@ class OccupancyDecoder(nn.Module):
             rank = distance  # masked parts last, so they never take a valid part's place
             if attention_parts > 0 and not bool(valid.all()):
                 rank = distance.masked_fill(~valid[:, None, :], float("inf"))
-            if attention_parts > 0 and self.window and not torch.jit.is_tracing():
+            if attention_parts > 0 and self.window_sq > 0.0 and not torch.jit.is_tracing():
                 # Parts beyond the window get no weight, so the nearest K = the most any
                 # point of the call has inside it are exact (see DEFAULT_ATTENTION_PARTS).
                 inside = int((rank < self.window_sq).sum(dim=-1).max())
@@ -167,7 +168,7 @@ class OccupancyDecoder(nn.Module):
         weights = total
         # The window's term depends on the distance only: computed once for every layer.
         window_bias: torch.Tensor | None = None
-        if distance is not None and self.window:
+        if distance is not None and self.window_sq > 0.0:
             window_bias = self.blocks[0].attention.window_bias(distance)
         for index, block in enumerate(self.blocks):
             x, weights = block(x, h, valid, distance, local if index == 0 else None, selected, window_bias)
