@@ -1,8 +1,9 @@
 """The decoder's code at a git revision against the working tree's, same weights, one process (one JSON object).
 
 A change to how the decoder computes (not what it computes) is checked here: the
-attention and decoder modules of ``--base`` (``splice_neural/model/attention.py`` and
-``decoder.py``, read with ``git show``) are imported beside the working tree's, built
+attention, coordinate-encoding and decoder modules of ``--base``
+(``splice_neural/model/attention.py``, ``coordinate_encoding.py`` and ``decoder.py``, read
+with ``git show``) are imported beside the working tree's, built
 with the same configuration and weights, and run alternately:
 
 * agreement: the largest logit and attention difference on real query points, and the
@@ -44,7 +45,8 @@ from splice_neural.model.part_embedding import split_gaussian
 from splice_neural.samples import encode_sample
 
 REPOSITORY = Path(__file__).resolve().parents[1]
-MODULES = ("attention", "decoder")
+#: The modules read at the base revision (the rest of the package is the working tree's).
+MODULES = ("attention", "coordinate_encoding", "decoder")
 EDIT_SHAPES = ("partnet_3223", "partnet_2320")
 MOVE = (0.06, 0.0, 0.04)
 CALL_POINTS = 8192
@@ -63,7 +65,9 @@ def base_decoder_class(revision: str, folder: Path):
             capture_output=True,
             text=True,
         ).stdout
-        (package / f"{name}.py").write_text(source.replace("splice_neural.model.attention", "base_model.attention"))
+        for module in MODULES:
+            source = source.replace(f"splice_neural.model.{module}", f"base_model.{module}")
+        (package / f"{name}.py").write_text(source)
     sys.path.insert(0, str(folder))
     return importlib.import_module("base_model.decoder").OccupancyDecoder
 

@@ -39,14 +39,10 @@ class FourierFeatures(nn.Module):
         return self.in_dim * (1 + 2 * self.num_frequencies)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return torch.cat(self.pieces(x), dim=-1)
-
-    def pieces(self, x: torch.Tensor) -> list[torch.Tensor]:
-        """``[x, sin, cos]``: (..., in_dim), (..., in_dim * F), (..., in_dim * F), the
-        three slices of :meth:`forward`'s output in order, not concatenated."""
+        """``[x, sin, cos]`` along the last axis: (..., in_dim) -> (..., in_dim (1 + 2F))."""
         x = x.float()
         angles = (x.unsqueeze(-1) * self.frequencies).flatten(-2)  # (..., in_dim * F)
-        return [x, torch.sin(angles), torch.cos(angles)]
+        return torch.cat([x, torch.sin(angles), torch.cos(angles)], dim=-1)
 
 
 class CoordinateEncoding(nn.Module):
