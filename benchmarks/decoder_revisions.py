@@ -36,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from meshing import edit_picks, edit_targets
+from meshing import edit_picks, edit_targets, timed_alternately
 
 from splice_backends.hardware import cpu_description
 from splice_core.editor import Editor
@@ -131,21 +131,10 @@ def decoder_speed(backends: dict, shape, repeats: int) -> dict:
     return {name: round(CALL_POINTS / float(np.median(s))) for name, s in seconds.items()}
 
 
-def timed_alternately(backends: dict, run, repeats: int) -> dict:
-    seconds, queries = {name: [] for name in backends}, {}
-    for _ in range(repeats):
-        for name, backend in backends.items():
-            start = time.perf_counter()
-            result = run(name, backend)
-            seconds[name].append(time.perf_counter() - start)
-            queries[name] = int(result.grid_queries)
-    return {name: {"median_s": round(float(np.median(s)), 3), "queries": queries[name]} for name, s in seconds.items()}
-
-
 def meshes(backends: dict, shape, repeats: int) -> dict:
     rows = {}
     for resolution in (64, 128):
-        rows[f"full_{resolution}"] = timed_alternately(
+        rows[f"full_{resolution}"], _ = timed_alternately(
             backends, lambda _n, b, r=resolution: decode_mesh(shape, b, resolution=r), repeats
         )
     before = {name: decode_mesh(shape, backend, resolution=64) for name, backend in backends.items()}
@@ -155,7 +144,7 @@ def meshes(backends: dict, shape, repeats: int) -> dict:
         editor = Editor(shape)
         editor.apply("move", parts=index, offset=MOVE)
         after = editor.shape
-        rows[f"move_{which}_64"] = timed_alternately(
+        rows[f"move_{which}_64"], _ = timed_alternately(
             backends,
             lambda n, b, a=after: decode_mesh(a, b, resolution=64, previous=before[n], previous_shape=shape),
             repeats,

@@ -24,13 +24,14 @@ quiet machine; compare the columns of one run.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 import time
 
 import numpy as np
 import torch
-from meshing import edit_targets
+from meshing import edit_targets, timed_alternately
 
 import splice_neural.decoding as decoding
 import splice_neural.meshing.mesh as mesh_module
@@ -61,26 +62,16 @@ class WithoutWindow:
         mesh_module.resample_after_edit = self.saved
 
 
-def update(after, backend, before, shape, resolution: int, fill: bool):
-    start = time.perf_counter()
-    if fill:
-        with WithoutWindow():
-            result = decode_mesh(after, backend, resolution=resolution, previous=before, previous_shape=shape)
-    else:
-        result = decode_mesh(after, backend, resolution=resolution, previous=before, previous_shape=shape)
-    return time.perf_counter() - start, result
-
-
 def edit_row(backend, shape, before, index: int, op: str, repeats: int, resolution: int) -> dict:
     editor = Editor(shape)
     editor.apply(op, parts=index, **EDITS[op])
     after = editor.shape
-    seconds = {"one_run": [], "fill": []}
-    results = {}
-    for _ in range(repeats):
-        for variant in seconds:
-            elapsed, results[variant] = update(after, backend, before, shape, resolution, variant == "fill")
-            seconds[variant].append(elapsed)
+
+    def update(variant: str, _backend):
+        with WithoutWindow() if variant == "fill" else contextlib.nullcontext():
+            return decode_mesh(after, backend, resolution=resolution, previous=before, previous_shape=shape)
+
+    timings, results = timed_alternately({"one_run": backend, "fill": backend}, update, repeats)
     full = decode_mesh(after, backend, resolution=resolution).grid
     grid = results["one_run"].grid
     a, b = full.volume > 0, grid.volume > 0
@@ -88,8 +79,8 @@ def edit_row(backend, shape, before, index: int, op: str, repeats: int, resoluti
         "part": index,
         "label": str(shape.parts[index].label),
         "op": op,
-        **{f"{variant}_median_s": round(float(np.median(s)), 3) for variant, s in seconds.items()},
-        **{f"{variant}_queries": int(results[variant].grid_queries) for variant in seconds},
+        **{f"{variant}_median_s": timing["median_s"] for variant, timing in timings.items()},
+        **{f"{variant}_queries": timing["queries"] for variant, timing in timings.items()},
         "full_queries": int(full.queries),
         "iou_vs_full": round(float(iou(a, b)), 5),
         "flips_outside_band": int(((a != b) & (np.abs(full.volume) >= SURFACE_BAND)).sum()),

@@ -437,6 +437,23 @@ def main() -> None:
     print(json.dumps(report, indent=2))
 
 
+def timed_alternately(variants: dict, run, repeats: int) -> tuple[dict, dict]:
+    """Run ``run(name, variant)`` for every variant in turn, ``repeats`` rounds, so a
+    machine whose speed drifts slows them alike. Returns ``{name: {"median_s", "queries"}}``
+    (the result's ``grid_queries``) and ``{name: the last round's result}``."""
+    seconds, results = {name: [] for name in variants}, {}
+    for _ in range(repeats):
+        for name, variant in variants.items():
+            start = time.perf_counter()
+            results[name] = run(name, variant)
+            seconds[name].append(time.perf_counter() - start)
+    summary = {
+        name: {"median_s": round(float(np.median(s)), 3), "queries": int(results[name].grid_queries)}
+        for name, s in seconds.items()
+    }
+    return summary, results
+
+
 def edit_targets(model, data: str, names: list[str]) -> list[tuple[str, object]]:
     """The named real test chairs (``chair/test/<name>.npz``) that exist, encoded by ``model``."""
     from splice_neural.encoding import encode_file
