@@ -211,12 +211,13 @@ def test_following_the_surface_closes_what_plain_mise_leaves_open(make_field) ->
     assert followed.queries == np.count_nonzero(followed.evaluated)
 
 
-def test_the_default_last_level_asks_fewer_queries_than_the_slope_band_and_matches_it() -> None:
+def test_following_at_the_last_level_asks_fewer_queries_than_the_slope_band_and_matches_it() -> None:
     field = thin_legs(width=H128)
-    sloped = coarse_to_fine_logits(field, 128, final_slope_band=None, follow_surface=False)
-    default = coarse_to_fine_logits(field, 128)
-    np.testing.assert_array_equal(default.volume > 0, sloped.volume > 0)
-    assert default.queries < sloped.queries
+    whole = {"fine_band": None}  # the comparison is between rules for whole coarse cells
+    sloped = coarse_to_fine_logits(field, 128, final_slope_band=None, follow_surface=False, **whole)
+    followed = coarse_to_fine_logits(field, 128, **whole)
+    np.testing.assert_array_equal(followed.volume > 0, sloped.volume > 0)
+    assert followed.queries < sloped.queries
 
 
 def test_cell_boxes_grow_the_cells_box_by_one_cell_on_both_grids() -> None:

@@ -90,7 +90,12 @@ def test_beyond_the_box_only_the_escaping_parts_reach_is_queried(network):
     assert skip.any() and not skip.all()
     result = decode_mesh(shape, network, resolution=64, follow_shape=True)
     assert result.grid.spec.resolution == plan.resolution
-    np.testing.assert_array_equal(result.grid.volume[skip], EMPTY_LOGIT)
+    # What the sampler asked for there was answered without the decoder; what it
+    # interpolated (cells of the last level the surface does not cross) stays outside.
+    asked = skip & result.grid.evaluated
+    assert asked.any()
+    np.testing.assert_array_equal(result.grid.volume[asked], EMPTY_LOGIT)
+    assert np.all(result.grid.volume[skip] < 0)
     # Far below the table, outside the box, nothing is asked: no floaters from an
     # untrained region.
     points = result.grid.spec.points(np.flatnonzero(~skip))
