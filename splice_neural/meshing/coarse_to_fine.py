@@ -90,8 +90,6 @@ DEFAULT_FINAL_DILATION = 0
 #: Weight of the slope in the band at the last level, where the surface is followed
 #: instead (see module notes).
 DEFAULT_FINAL_SLOPE_BAND = 0.0
-#: How the levels between the first and the last choose their cells (see module notes).
-DEFAULT_MIDDLE = "slope"
 #: The last level refines fine cells whose interpolated corners come within this many
 #: logits of the level (:mod:`.fine_cells`); None refines whole coarse cells.
 DEFAULT_FINE_BAND = 0.2
@@ -265,7 +263,6 @@ def coarse_to_fine_logits(
     slope_band: float = DEFAULT_SLOPE_BAND,
     final_slope_band: float | None = DEFAULT_FINAL_SLOPE_BAND,
     follow_surface: bool = True,
-    middle: str = DEFAULT_MIDDLE,
     fine_band: float | None = DEFAULT_FINE_BAND,
 ) -> GridLogits:
     """Evaluate a field on the ``resolution`` grid, querying only near the surface.
@@ -280,23 +277,17 @@ def coarse_to_fine_logits(
         band: least logit margin around ``level`` at the coarsest level (see module notes).
         band_decay: factor applied to the band at each subdivision (0.5 tracks the
             halving cell size; 1.0 keeps it fixed).
-        dilation: cells by which the marked set grows (26-neighbourhood) at the first
-            subdivision (and at the middle ones with ``middle="slope"``).
+        dilation: cells by which the marked set grows (26-neighbourhood) at every
+            subdivision but the last.
         batch_size: points per field call.
         final_dilation: the same for the last subdivision (the one that makes the
             ``resolution`` grid); 0 by default, see the module notes.
         slope_band: each cell's band is at least this times its steepest corner
-            gradient times ``sqrt(3) / 2``, at the first subdivision (and at the middle
-            ones with ``middle="slope"``); 0 keeps the band fixed (plain banded MISE).
+            gradient times ``sqrt(3) / 2``; 0 keeps the band fixed (plain banded MISE).
         final_slope_band: the same for the last subdivision; None means ``slope_band``.
-        follow_surface: at the last subdivision (and the middle ones with ``middle=
-            "follow"``), keep refining the cells the surface enters through a face of a
-            refined one (:func:`surface_exits`, or on fine cells :mod:`.fine_cells`)
-            until it enters no more.
-        middle: ``"follow"``: a subdivision between the first and the last marks the
-            cells within the halving band alone and follows the surface, as the last
-            does; ``"slope"``: it uses ``slope_band`` and ``dilation`` as the first does
-            (the rule before, see module notes).
+        follow_surface: at the last subdivision, keep refining the cells the surface
+            enters through a face of a refined one (:func:`surface_exits`, or on fine
+            cells :mod:`.fine_cells`) until it enters no more.
         fine_band: at the last subdivision, query only the fine cells of the marked
             coarse cells whose interpolated corners come within this many logits of the
             level, and follow the surface on fine cells
@@ -321,8 +312,6 @@ def coarse_to_fine_logits(
     for name, value in (("dilation", dilation), ("final_dilation", final_dilation)):
         if int(value) != value or value < 0:
             raise InvalidValueError(f"{name} must be a non-negative integer, got {value!r}")
-    if middle not in ("follow", "slope"):
-        raise InvalidValueError(f"middle must be 'follow' or 'slope', got {middle!r}")
     if fine_band is not None and not fine_band >= 0:
         raise InvalidValueError(f"fine_band must be >= 0 or None, got {fine_band!r}")
 
@@ -332,24 +321,18 @@ def coarse_to_fine_logits(
 
     for step in range(steps):
         last = step == steps - 1
-        following_middle = 0 < step < steps - 1 and middle == "follow"
         margin = band * band_decay**step
-        if last:
-            slope_weight, grow = final_slope_band, int(final_dilation)
-        elif following_middle:
-            slope_weight, grow = 0.0, 0
-        else:
-            slope_weight, grow = slope_band, int(dilation)
+        slope_weight = final_slope_band if last else slope_band
         if slope_weight:
             margin = np.maximum(margin, slope_weight * (np.sqrt(3.0) / 2.0) * cell_slope(volume))
         cells = active_cells(volume, level, margin)
+        grow = int(final_dilation if last else dilation)
         if grow and cells.any():
             cells = ndimage.binary_dilation(cells, structure=structure, iterations=grow)
         spec = GridSpec(bounds=spec.bounds, resolution=2 * spec.resolution)
         volume = upsample_trilinear(volume)
         evaluated_fine = np.zeros(spec.shape, dtype=bool)
         evaluated_fine[0::2, 0::2, 0::2] = evaluated
-        follow = follow_surface and (last or following_middle)
         if last and fine_band is not None:
             queries += refine_fine_cells(
                 field_fn,
@@ -359,7 +342,7 @@ def coarse_to_fine_logits(
                 cells,
                 level=level,
                 band=fine_band,
-                follow=follow,
+                follow=follow_surface,
                 batch_size=batch_size,
             )
             evaluated = evaluated_fine
@@ -381,7 +364,7 @@ def coarse_to_fine_logits(
             queries += int(todo.size)
             evaluated_fine[fine_box] |= wanted
             refined |= new_cells
-            if not follow:
+            if not (last and follow_surface):
                 break
             new_cells = np.zeros_like(refined)
             new_cells[coarse_box] = surface_exits(volume[fine_box] > level, refined[coarse_box])

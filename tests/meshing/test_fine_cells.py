@@ -117,7 +117,7 @@ def test_random_spheres_on_fine_cells_match_dense(center, radius) -> None:
     assert all_corners_evaluated(fine.evaluated)[straddling_cells(fine.volume)].all()
 
 
-@pytest.mark.parametrize("bad", [{"fine_band": -0.1}, {"fine_band": float("nan")}, {"middle": "dense"}])
+@pytest.mark.parametrize("bad", [{"fine_band": -0.1}, {"fine_band": float("nan")}])
 def test_bad_settings_are_refused(bad: dict) -> None:
     with pytest.raises(InvalidValueError):
         coarse_to_fine_logits(chair_like(width=H128), 64, **bad)
