@@ -58,6 +58,21 @@ partnet_2320 and partnet_3223 asked 11-12 % fewer queries at 64³ and 12-21 % fe
 128³ than with the slope band at the last level, with the same sign disagreement
 against a dense grid (8 / 0 / 1 samples of 274,625 at 64³; 114 / 1 / 1 of 2.1 M at
 128³, the sample's being floaters). Following added 2-4 rounds of 1-100 cells.
+
+The last level then works on fine cells (:mod:`.fine_cells`, ``fine_band``). A marked
+coarse cell's 27 fine samples are not all needed: marching cubes reads only the
+corners of the fine cells the surface crosses, and elsewhere the interpolated sign is
+right. So of the marked coarse cells' fine cells only those whose interpolated corners
+come within ``fine_band`` (0.2) logits of the level are queried, then every fine cell
+that straddles the level with a corner not yet queried, until none is left; every cell
+the surface crosses then has its eight corners queried, as on a dense grid. On the
+bundled ``fast`` decoder this asks 16-17 % fewer queries at 128³ and 21-27 % fewer at
+64³ (the sample chair, partnet_2320, 3223 and 37107), with sign disagreement against a
+dense grid of 0-3 samples at 64³ and 0-8 of 2.1 M at 128³ (0-8 before)
+(``benchmarks/fine_cells.py``). The middle levels keep the slope band: following the
+surface there instead saved another 16-23 % on the networks but lost the thin analytic
+legs of the tests, and fine cells there saved nothing (the slope band marks a shell
+that the soft fields fill).
 """
 
 from __future__ import annotations

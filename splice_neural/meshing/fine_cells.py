@@ -56,26 +56,42 @@ def fine_cells_of(coarse_cells: np.ndarray, fine_shape: tuple[int, int, int]) ->
     return (lowest[:, None] + corner_offsets(fine_shape)[None, :]).reshape(-1)
 
 
-def cells_touching(samples: np.ndarray, shape: tuple[int, int, int], scratch: np.ndarray) -> np.ndarray:
-    """Fine cells having any of ``samples`` as a corner, each once, sorted.
+class CellIndex:
+    """Set operations on fine cells and samples of one C-ordered sample grid, by flat index.
 
     Args:
-        samples: (S,) int64 flat sample indices.
         shape: the sample grid's shape.
-        scratch: (prod(shape),) bool, all False; left all False.
     """
-    coords = np.unravel_index(samples, shape)
-    offsets = corner_offsets(shape)
-    for step, offset in zip(UNIT_STEPS, offsets, strict=True):
-        # A cell's lowest corner lies at least one sample below every face of the grid.
-        keep = np.ones(samples.shape, dtype=bool)
-        for axis in range(3):
-            low = coords[axis] - step[axis]
-            keep &= (low >= 0) & (low < shape[axis] - 1)
-        scratch[samples[keep] - offset] = True
-    cells = np.flatnonzero(scratch)
-    scratch[cells] = False
-    return cells
+
+    def __init__(self, shape: tuple[int, int, int]) -> None:
+        self.offsets = corner_offsets(shape)
+        lowest = np.zeros(shape, dtype=bool)
+        lowest[:-1, :-1, :-1] = True
+        #: (S,) bool: the sample is a cell's lowest corner.
+        self.is_cell = lowest.reshape(-1)
+        self._scratch = np.zeros(self.is_cell.size, dtype=bool)
+
+    def unique(self, flat: np.ndarray) -> np.ndarray:
+        """``flat`` indices each once, sorted (a bool scratch instead of a sort)."""
+        self._scratch[flat] = True
+        out = np.flatnonzero(self._scratch)
+        self._scratch[out] = False
+        return out
+
+    def corners(self, cells: np.ndarray) -> np.ndarray:
+        """(8, C) flat samples: the corners of (C,) cells."""
+        return self.offsets[:, None] + cells[None, :]
+
+    def touching(self, samples: np.ndarray) -> np.ndarray:
+        """Cells having any of (S,) ``samples`` as a corner, each once, sorted.
+
+        A step back that leaves the grid on some axis borrows from the next axis in
+        the flat index, which leaves that axis at its last sample, so no cell's lowest
+        corner: :attr:`is_cell` drops exactly those (and negative indices go first).
+        """
+        candidates = (samples[None, :] - self.offsets[:, None]).reshape(-1)
+        candidates = candidates[candidates >= 0]
+        return self.unique(candidates[self.is_cell[candidates]])
 
 
 def refine_fine_cells(
@@ -109,17 +125,15 @@ def refine_fine_cells(
     """
     shape = spec.shape
     flat_volume, flat_evaluated = volume.reshape(-1), evaluated.reshape(-1)
-    offsets = corner_offsets(shape)
-    scratch = np.zeros(flat_volume.size, dtype=bool)
+    index = CellIndex(shape)
+    # Corner arrays are (8, C): reductions over the first axis run along C.
     cells = fine_cells_of(coarse_cells, shape)
-    values = flat_volume[cells[:, None] + offsets[None, :]]
-    cells = cells[(values.min(axis=1) <= level + band) & (values.max(axis=1) >= level - band)]
+    values = flat_volume[index.corners(cells)]
+    cells = cells[(values.min(axis=0) <= level + band) & (values.max(axis=0) >= level - band)]
     queries = 0
     while cells.size:
-        corners = (cells[:, None] + offsets[None, :]).reshape(-1)
-        scratch[corners[~flat_evaluated[corners]]] = True
-        todo = np.flatnonzero(scratch)
-        scratch[todo] = False
+        corners = index.corners(cells).reshape(-1)
+        todo = index.unique(corners[~flat_evaluated[corners]])
         if todo.size == 0:
             break
         flat_volume[todo] = evaluate_on_grid(field_fn, spec, todo, batch_size=batch_size)
@@ -127,9 +141,9 @@ def refine_fine_cells(
         queries += int(todo.size)
         if not follow:
             break
-        near = cells_touching(todo, shape, scratch)
-        corners = near[:, None] + offsets[None, :]
+        near = index.touching(todo)
+        corners = index.corners(near)
         values = flat_volume[corners]
-        straddling = (values.min(axis=1) <= level) & (values.max(axis=1) >= level)
-        cells = near[straddling & ~flat_evaluated[corners].all(axis=1)]
+        straddling = (values.min(axis=0) <= level) & (values.max(axis=0) >= level)
+        cells = near[straddling & ~flat_evaluated[corners].all(axis=0)]
     return queries

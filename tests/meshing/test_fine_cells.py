@@ -11,7 +11,7 @@ from splice_core.errors import InvalidValueError
 from splice_neural.meshing.analytic import Box, Cylinder, Sphere, union_of
 from splice_neural.meshing.coarse_to_fine import coarse_to_fine_logits
 from splice_neural.meshing.corner_grid import dense_logits
-from splice_neural.meshing.fine_cells import cells_touching, corner_offsets, fine_cells_of
+from splice_neural.meshing.fine_cells import CellIndex, corner_offsets, fine_cells_of
 
 H128 = 1.1 / 128
 
@@ -57,14 +57,33 @@ def test_corner_offsets_and_the_fine_cells_of_a_coarse_cell() -> None:
 
 
 def test_cells_touching_a_sample_are_the_eight_around_it_inside_the_grid() -> None:
-    shape = (4, 4, 4)
-    grid = np.arange(64).reshape(shape)
-    scratch = np.zeros(64, dtype=bool)
-    middle = cells_touching(np.array([grid[1, 2, 1]]), shape, scratch)
+    shape = (4, 5, 6)
+    grid = np.arange(np.prod(shape)).reshape(shape)
+    index = CellIndex(shape)
+    middle = index.touching(np.array([grid[1, 2, 1]]))
     assert set(middle.tolist()) == {int(grid[1 - a, 2 - b, 1 - c]) for a in (0, 1) for b in (0, 1) for c in (0, 1)}
-    corner = cells_touching(np.array([grid[3, 0, 3]]), shape, scratch)
-    assert corner.tolist() == [int(grid[2, 0, 2])]  # the only cell with that grid corner
-    assert not scratch.any()
+    assert index.touching(np.array([grid[3, 0, 5]])).tolist() == [int(grid[2, 0, 4])]
+    assert index.touching(np.array([grid[0, 0, 0]])).tolist() == [0]
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.lists(st.tuples(st.integers(0, 3), st.integers(0, 4), st.integers(0, 5)), min_size=1, max_size=12))
+def test_cells_touching_matches_the_definition(samples) -> None:
+    """Against the definition on coordinates: every cell (all coordinates within the
+    grid's cells) one of whose 8 corners is a given sample."""
+    shape = (4, 5, 6)
+    flat = np.array([np.ravel_multi_index(s, shape) for s in samples])
+    expected = set()
+    for i, j, k in samples:
+        for a in (0, 1):
+            for b in (0, 1):
+                for c in (0, 1):
+                    cell = (i - a, j - b, k - c)
+                    if all(0 <= x < n - 1 for x, n in zip(cell, shape, strict=True)):
+                        expected.add(int(np.ravel_multi_index(cell, shape)))
+    index = CellIndex(shape)
+    assert index.touching(flat).tolist() == sorted(expected)
+    assert index.unique(np.array([5, 3, 5, 0])).tolist() == [0, 3, 5]
 
 
 @pytest.mark.parametrize("resolution", [64, 128])
