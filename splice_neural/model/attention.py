@@ -27,6 +27,12 @@ WINDOW_CLAMP = 1.0 - 1.0e-6
 #: Shifted scores are clamped here before exp: exp(-80) is still a normal float32, and
 #: denormal results (far parts, scores down to -2000) make exp 3-10× slower.
 SOFTMAX_FLOOR = -80.0
+#: The local features are mixed over fewer kept parts than this by one multiply-add per
+#: part, else by a batched product: torch's CPU batched product of 8192 (4, K) × (K, 33)
+#: matrices takes 3.0-4.0 ms for K = 1-3 and 1.2-1.4 ms for K = 4-8, the multiply-adds
+#: 0.5-0.9 ms for K = 1-3 and 1.4-3.0 ms for K = 4-8 (2 threads, fp32). A windowed
+#: decoder keeps 1-4 parts per call.
+MIX_LOOP_PARTS = 4
 
 
 def softmax_last(scores: torch.Tensor, lanes: int = CPU_SOFTMAX_LANES, floor: float = SOFTMAX_FLOOR) -> torch.Tensor:
@@ -123,6 +129,7 @@ class MultiHeadAttention(nn.Module):
         self.use_window = window > 0.0 and distance_bias
         self.inverse_window_sq = 1.0 / (window * window) if self.use_window else 0.0
         self.window_clamp = WINDOW_CLAMP
+        self.mix_loop_parts = MIX_LOOP_PARTS
         if self.use_window:
             self.null_score = nn.Parameter(torch.full((heads,), INITIAL_NULL_SCORE))
             self.null_value = nn.Parameter(torch.zeros(query_dim))
@@ -232,7 +239,14 @@ class MultiHeadAttention(nn.Module):
             # One tensor, not its three Fourier pieces apart: with the few parts a windowed
             # decoder restricts to, one batched product of all F features costs about
             # what one piece's did (and the concatenation less than the two saved).
-            mixed = torch.matmul(weights.to(local.dtype), local)  # (B, N, H, F): Σ_p w_hp · local_p
+            weights_local = weights.to(local.dtype)
+            # A trace would fix the loop's length (the export's part count): it keeps the product.
+            if local.shape[2] < self.mix_loop_parts and not torch.jit.is_tracing():
+                mixed = weights_local[:, :, :, 0].unsqueeze(-1) * local[:, :, 0].unsqueeze(2)  # (B, N, H, F)
+                for part in range(1, local.shape[2]):
+                    mixed = mixed.addcmul_(weights_local[:, :, :, part].unsqueeze(-1), local[:, :, part].unsqueeze(2))
+            else:
+                mixed = torch.matmul(weights_local, local)  # (B, N, H, F): Σ_p w_hp · local_p
             extra = torch.matmul(mixed.reshape(batch, length, -1), self._local_projection())
             out = out + extra.to(out.dtype)
         return self.to_out(out), all_weights.mean(dim=2)
