@@ -13,6 +13,7 @@ from splice_core import InvalidValueError
 from splice_core.backend import PARITY_ATOL
 from splice_core.gaussian import Gaussian
 from splice_core.shape import PartShape
+from splice_neural.model.attention import MultiHeadAttention
 from tests.strategies import DIM_Z, box_part, small_chair
 from tests.tiny_models import tiny_model, tiny_model_config
 
@@ -165,3 +166,22 @@ def test_a_windowed_decoder_restricts_to_the_parts_in_reach_exactly(model):
     scripted = TorchScriptBackend(model, device="cpu", attention_parts=8)
     script_logits, _ = scripted.occupancy(scripted.embed(shape), points)
     assert np.abs(script_logits - near_logits).max() <= PARITY_ATOL
+
+
+@pytest.mark.parametrize("kept", [1, 2, 3])
+def test_mixing_few_parts_by_multiply_adds_equals_the_batched_product(kept):
+    """Below MIX_LOOP_PARTS kept parts the local features are mixed by one multiply-add
+    per part (torch's batched product is slow there); both give the same output."""
+    torch.manual_seed(kept)
+    layer = MultiHeadAttention(16, 24, 4, distance_bias=True, local_dim=9, window=WINDOW).eval()
+    queries, keys = torch.randn(1, 300, 16), torch.randn(1, 7, 24)
+    valid = torch.ones(1, 7, dtype=torch.bool)
+    selected = torch.stack([torch.randperm(7)[:kept] for _ in range(300)])[None]
+    distance = torch.rand(1, 300, kept) * WINDOW**2
+    local = torch.randn(1, 300, kept, 9)
+    with torch.no_grad():
+        looped = layer(queries, keys, valid, distance, local, selected)
+        layer.mix_loop_parts = 0
+        product = layer(queries, keys, valid, distance, local, selected)
+    torch.testing.assert_close(looped[0], product[0], atol=1e-6, rtol=1e-5)
+    torch.testing.assert_close(looped[1], product[1])
