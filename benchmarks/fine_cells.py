@@ -28,6 +28,7 @@ import sys
 
 import numpy as np
 import torch
+from edit_every_part import EDITS, SURFACE_BAND
 from editor_latency import smallest_and_largest
 from meshing import edit_targets, timed_alternately
 
@@ -40,13 +41,6 @@ from splice_neural.metrics.iou import iou
 from splice_neural.samples import encode_sample
 
 VARIANTS = ("coarse_cells", "fine_cells")
-EDITS = {
-    "move": {"offset": (0.06, 0.0, 0.04)},
-    "rotate": {"axis": (0, 1, 0), "degrees": 20.0},
-    "scale": {"factors": 1.2},
-}
-#: |logit| from which a sign flip of an update counts as away from the surface.
-SURFACE_BAND = 0.6
 
 
 @contextlib.contextmanager
