@@ -241,7 +241,7 @@ class MultiHeadAttention(nn.Module):
             # what one piece's did (and the concatenation less than the two saved).
             weights_local = weights.to(local.dtype)
             # A trace would fix the loop's length (the export's part count): it keeps the product.
-            if local.shape[2] < self.mix_loop_parts and not torch.jit.is_tracing():
+            if not torch.jit.is_tracing() and local.shape[2] < self.mix_loop_parts:
                 mixed = weights_local[:, :, :, 0].unsqueeze(-1) * local[:, :, 0].unsqueeze(2)  # (B, N, H, F)
                 for part in range(1, local.shape[2]):
                     mixed = mixed.addcmul_(weights_local[:, :, :, part].unsqueeze(-1), local[:, :, part].unsqueeze(2))
