@@ -66,7 +66,14 @@ from splice_neural.meshing.grid_field import GridField
 from splice_neural.metrics.iou import iou
 
 #: The coarse-to-fine settings before the 16³ start (for the "legacy" columns).
-LEGACY_C2F = {"coarse_resolution": 32, "band": 4.0, "slope_band": 0.0, "final_dilation": 1, "follow_surface": False}
+LEGACY_C2F = {
+    "coarse_resolution": 32,
+    "band": 4.0,
+    "slope_band": 0.0,
+    "final_dilation": 1,
+    "follow_surface": False,
+    "fine_band": None,
+}
 #: |logit| below which a sign flip counts as inside the surface band (the update's bound).
 SURFACE_BAND = 0.6
 #: Timed meshes per (shape, resolution) after the first (see ``meshing_rows``).
