@@ -29,9 +29,9 @@ WINDOW_CLAMP = 1.0 - 1.0e-6
 SOFTMAX_FLOOR = -80.0
 #: The local features are mixed over fewer kept parts than this by one multiply-add per
 #: part, else by a batched product: torch's CPU batched product of 8192 (4, K) × (K, 33)
-#: matrices takes 3.0-4.0 ms for K = 1-3 and 1.2-1.4 ms for K = 4-8, the multiply-adds
-#: 0.5-0.9 ms for K = 1-3 and 1.4-3.0 ms for K = 4-8 (2 threads, fp32). A windowed
-#: decoder keeps 1-4 parts per call.
+#: matrices takes 3.0-5.4 ms for K = 1-3 and 1.1-1.6 ms for K = 4-8, the multiply-adds
+#: 0.3-1.2 ms for K = 1-3 and 1.4-3.6 ms for K = 4-8 (2 threads, fp32, two runs of
+#: ``benchmarks/local_mixing.py``). A windowed decoder keeps 1-4 parts per call.
 MIX_LOOP_PARTS = 4
 
 
