@@ -169,18 +169,42 @@ def active_cells(volume: np.ndarray, level: float, band: float) -> np.ndarray:
     return (low <= level + band) & (high >= level - band)
 
 
-def cell_slope(volume: np.ndarray) -> np.ndarray:
+def cell_slope(volume: np.ndarray, measured: np.ndarray | None = None) -> np.ndarray:
     """Steepest corner gradient of each cell.
 
     Args:
         volume: (n+1, m+1, l+1) corner samples.
+        measured: optional bool of ``volume``'s shape, False at samples that are not the
+            field's values (space skipped as empty, set to ``EMPTY_LOGIT``): differences
+            with them do not count, so the step from a skipped sample to the field is
+            not taken for a slope.
     Returns:
         (n, m, l) float32: per cell, the largest central-difference gradient magnitude
-        (logits per cell) at its eight corners (one-sided on the grid's faces).
+        (logits per cell) at its eight corners (one-sided on the grid's faces and next
+        to unmeasured samples; 0 where no neighbour along an axis is measured).
     """
+    values = volume.astype(np.float32)
     squared = np.zeros(volume.shape, dtype=np.float32)
-    for axis in range(3):
-        squared += np.gradient(volume.astype(np.float32), axis=axis) ** 2
+    if measured is None:
+        for axis in range(3):
+            squared += np.gradient(values, axis=axis) ** 2
+    else:
+        for axis in range(3):
+            # The mean of the differences to the measured neighbours: the central
+            # difference inside, one-sided at faces and next to skipped samples.
+            step = np.diff(values, axis=axis)
+            both = np.diff(measured.astype(np.int8), axis=axis) == 0
+            both &= np.take(measured, range(1, measured.shape[axis]), axis=axis)
+            step = np.where(both, step, 0.0).astype(np.float32)
+            total = np.zeros(volume.shape, dtype=np.float32)
+            count = np.zeros(volume.shape, dtype=np.float32)
+            low = [slice(None)] * 3
+            high = [slice(None)] * 3
+            low[axis], high[axis] = slice(0, -1), slice(1, None)
+            for side in (tuple(low), tuple(high)):
+                total[side] += step
+                count[side] += both
+            squared += (total / np.maximum(count, 1.0)) ** 2
     magnitude = np.sqrt(squared)
     n, m, l = (size - 1 for size in volume.shape)
     return np.maximum.reduce(
@@ -279,6 +303,7 @@ def coarse_to_fine_logits(
     final_slope_band: float | None = DEFAULT_FINAL_SLOPE_BAND,
     follow_surface: bool = True,
     fine_band: float | None = DEFAULT_FINE_BAND,
+    skipped: np.ndarray | None = None,
 ) -> GridLogits:
     """Evaluate a field on the ``resolution`` grid, querying only near the surface.
 
@@ -308,6 +333,9 @@ def coarse_to_fine_logits(
             level, and follow the surface on fine cells
             (:func:`~splice_neural.meshing.fine_cells.refine_fine_cells`); None: every
             fine sample of a marked coarse cell (the rule before).
+        skipped: optional ``(resolution + 1)³`` bool, samples the field answers without
+            measuring (empty space, see :mod:`.empty_space`); their values do not count
+            in the slope band (:func:`cell_slope`).
     Returns:
         :class:`~splice_neural.meshing.corner_grid.GridLogits` on the ``resolution`` grid, with
         ``queries`` the number of field queries over all levels.
@@ -339,7 +367,11 @@ def coarse_to_fine_logits(
         margin = band * band_decay**step
         slope_weight = final_slope_band if last else slope_band
         if slope_weight:
-            margin = np.maximum(margin, slope_weight * (np.sqrt(3.0) / 2.0) * cell_slope(volume))
+            measured = None
+            if skipped is not None:
+                stride = int(resolution) // spec.resolution
+                measured = ~skipped[::stride, ::stride, ::stride]
+            margin = np.maximum(margin, slope_weight * (np.sqrt(3.0) / 2.0) * cell_slope(volume, measured))
         cells = active_cells(volume, level, margin)
         grow = int(final_dilation if last else dilation)
         if grow and cells.any():

@@ -129,6 +129,7 @@ def sample_grid(
             coarse_resolution=coarse_resolution,
             band=band,
             batch_size=batch_size,
+            skipped=skip,
         )
 
     if not (record_labels or record_weights or previous is not None or skip is not None):

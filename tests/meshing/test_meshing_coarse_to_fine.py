@@ -163,6 +163,44 @@ def test_cell_slope_of_a_linear_field_is_its_gradient() -> None:
     np.testing.assert_allclose(slope, 5.0, rtol=1e-6)
 
 
+def test_cell_slope_with_every_sample_measured_is_numpys_gradient() -> None:
+    values = np.random.default_rng(0).normal(size=(6, 7, 5)).astype(np.float32)
+    np.testing.assert_allclose(cell_slope(values, np.ones(values.shape, bool)), cell_slope(values), rtol=1e-6)
+
+
+def test_the_step_to_skipped_space_is_not_a_slope() -> None:
+    """A flat field next to skipped samples (set far below it) has no slope; without the
+    mask the step to them reads as a steep one."""
+    volume = np.full((6, 6, 6), -2.0, dtype=np.float32)
+    measured = np.ones(volume.shape, dtype=bool)
+    measured[:, :, :2] = False
+    volume[~measured] = -20.0
+    assert cell_slope(volume)[:, :, 1:3].min() > 5.0
+    np.testing.assert_array_equal(cell_slope(volume, measured)[:, :, 2:], 0.0)
+    assert cell_slope(volume, measured)[:, :, :1].max() == 0.0  # skipped on both sides
+
+
+def test_skipped_samples_do_not_widen_the_band() -> None:
+    """A sphere whose outside beyond a shell is skipped (as empty space is): the slope
+    band ignores the step to the skipped samples, so fewer queries, the same surface."""
+    field = sphere(width=4 * H128)
+    dense = dense_logits(field, 64)
+    skipped = dense.volume < -6.0
+    plain = coarse_to_fine_logits(lambda p: _skip(field, p, skipped), 64)
+    aware = coarse_to_fine_logits(lambda p: _skip(field, p, skipped), 64, skipped=skipped)
+    np.testing.assert_array_equal(aware.volume > 0, dense.volume > 0)
+    np.testing.assert_array_equal(aware.volume > 0, plain.volume > 0)
+    assert aware.queries < plain.queries
+
+
+def _skip(field, points: np.ndarray, skipped: np.ndarray):
+    """``field`` with EMPTY_LOGIT (-20) at the samples of the 64³ decoding grid in ``skipped``."""
+    logits, weights = field(points)
+    index = np.rint((points + 0.55) / (1.1 / 64)).astype(int)
+    out = np.where(skipped[tuple(index.T)], -20.0, logits).astype(np.float32)
+    return out, weights
+
+
 def test_a_fixed_band_at_a_16_cube_start_loses_thin_legs_the_slope_band_keeps() -> None:
     """Why the band follows the slope: a sharp field (1 logit per fine voxel) needs a
     fixed band of ~7 logits at a 16³ start; the slope band keeps all six legs anyway."""
