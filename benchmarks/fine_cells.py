@@ -1,11 +1,14 @@
 """Coarse-to-fine's last level on fine cells against whole coarse cells (one JSON object).
 
-Two variants in one process, alternating (``--repeats`` rounds, medians):
+Three variants in one process, alternating (``--repeats`` rounds, medians):
 
 * ``coarse_cells``: every fine sample of a marked coarse cell (``fine_band=None``, the
-  rule before :mod:`splice_neural.meshing.fine_cells`);
-* ``fine_cells``: the default, the fine cells near the interpolated surface and then
-  every straddling fine cell with an unqueried corner.
+  rule before :mod:`splice_neural.meshing.fine_cells`), the slope band measured across
+  skipped samples too (as it was then);
+* ``fine_cells``: the fine cells near the interpolated surface and then every
+  straddling fine cell with an unqueried corner, the slope as in ``coarse_cells``;
+* ``current``: the default, ``fine_cells`` with the slope band measured between the
+  field's own samples only (``skipped``: the step to empty space is not a slope).
 
 Per shape and resolution: mesh time, decoder queries, sign disagreement with a dense
 grid and face count. With ``--edits``: move (0.06, 0, 0.04), turn 20° and scale ×1.2 of
@@ -40,15 +43,23 @@ from splice_neural.meshing.coarse_to_fine import coarse_to_fine_logits
 from splice_neural.metrics.iou import iou
 from splice_neural.samples import encode_sample
 
-VARIANTS = ("coarse_cells", "fine_cells")
+VARIANTS = ("coarse_cells", "fine_cells", "current")
+
+
+def _without_skipped(field_fn, resolution, **options):
+    """The sampler with the slope band measured across skipped samples too."""
+    options.pop("skipped", None)
+    return coarse_to_fine_logits(field_fn, resolution, **options)
 
 
 @contextlib.contextmanager
 def sampler(variant: str):
-    """Decode with the named variant's last level (the module's default is ``fine_cells``)."""
+    """Decode with the named variant's sampler (the module's default is ``current``)."""
     saved = mesh_module.coarse_to_fine_logits
     if variant == "coarse_cells":
-        mesh_module.coarse_to_fine_logits = functools.partial(coarse_to_fine_logits, fine_band=None)
+        mesh_module.coarse_to_fine_logits = functools.partial(_without_skipped, fine_band=None)
+    elif variant == "fine_cells":
+        mesh_module.coarse_to_fine_logits = _without_skipped
     try:
         yield
     finally:
@@ -77,7 +88,7 @@ def mesh_rows(backend, name: str, shape, resolutions: list[int], repeats: int) -
                 "sign_flips_vs_dense": int(((result.grid.volume > 0) != dense).sum()),
                 "faces": len(result.mesh.faces),
             }
-        row["query_ratio"] = round(row["fine_cells"]["queries"] / row["coarse_cells"]["queries"], 3)
+        row["query_ratio"] = round(row["current"]["queries"] / row["coarse_cells"]["queries"], 3)
         print(json.dumps(row), file=sys.stderr, flush=True)
         rows.append(row)
     return rows
