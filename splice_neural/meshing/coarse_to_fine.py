@@ -29,7 +29,11 @@ gradient (logits per cell) at the cell's corners: the Lipschitz rule above with 
 slope measured where it matters, at half weight (``slope_band = 1`` would be the rule
 itself for a field whose slope is what the corners see). Where the field is flat (deep
 inside or far outside) only straddling cells refine; where it slopes towards the
-level, the band widens with it.
+level, the band widens with it. The slope is measured between the field's own samples
+(``skipped``): space skipped as empty (:mod:`.empty_space`) holds ``EMPTY_LOGIT``, and
+the step from it to the field read as a steep slope, so at partnet_2320's 32³ level
+(fast decoder, 128³) 4,894 of the 4,985 cells the slope band added beyond the floor lay
+next to skipped samples; without those differences the slope band adds 1,122 there.
 
 The defaults (16³ start, ``band`` 1 halving per level, ``slope_band`` 0.5 at every
 level but the last (below), one cell of dilation at every level but the last and none
