@@ -87,7 +87,8 @@ class CellIndex:
 
         A step back that leaves the grid on some axis borrows from the next axis in
         the flat index, which leaves that axis at its last sample, so no cell's lowest
-        corner: :attr:`is_cell` drops exactly those (and negative indices go first).
+        corner: :attr:`is_cell` drops exactly those, after the negative candidates (steps
+        back from the first samples) are dropped.
         """
         candidates = (samples[None, :] - self.offsets[:, None]).reshape(-1)
         candidates = candidates[candidates >= 0]
@@ -124,6 +125,8 @@ def refine_fine_cells(
         Number of samples queried.
     """
     shape = spec.shape
+    if not (volume.flags.c_contiguous and evaluated.flags.c_contiguous):
+        raise ValueError("volume and evaluated must be C-contiguous: they are updated in place")
     flat_volume, flat_evaluated = volume.reshape(-1), evaluated.reshape(-1)
     index = CellIndex(shape)
     # Corner arrays are (8, C): reductions over the first axis run along C.
