@@ -36,10 +36,9 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from meshing import edit_picks, edit_targets, timed_alternately
+from meshing import edit_picks, edit_targets, edited, timed_alternately
 
 from splice_backends.hardware import cpu_description
-from splice_core.editor import Editor
 from splice_neural.decoding import decode_mesh, load_model, make_backend
 from splice_neural.model.part_embedding import split_gaussian
 from splice_neural.samples import encode_sample
@@ -48,7 +47,6 @@ REPOSITORY = Path(__file__).resolve().parents[1]
 #: The modules read at the base revision (the rest of the package is the working tree's).
 MODULES = ("attention", "coordinate_encoding", "decoder")
 EDIT_SHAPES = ("partnet_3223", "partnet_2320")
-MOVE = (0.06, 0.0, 0.04)
 CALL_POINTS = 8192
 
 
@@ -141,9 +139,7 @@ def meshes(backends: dict, shape, repeats: int) -> dict:
     for which, index in edit_picks(shape).items():
         if which not in ("smallest", "largest"):
             continue
-        editor = Editor(shape)
-        editor.apply("move", parts=index, offset=MOVE)
-        after = editor.shape
+        after = edited(shape, index, "move")
         rows[f"move_{which}_64"], _ = timed_alternately(
             backends,
             lambda n, b, a=after: decode_mesh(a, b, resolution=64, previous=before[n], previous_shape=shape),

@@ -31,23 +31,13 @@ import time
 
 import numpy as np
 import torch
-from meshing import edit_targets, timed_alternately
+from meshing import EDITS, edit_targets, edited, sign_comparison, timed_alternately
 
 import splice_neural.decoding as decoding
 import splice_neural.meshing.mesh as mesh_module
 from splice_backends.hardware import cpu_description
-from splice_core.editor import Editor
 from splice_neural.decoding import decode_mesh, load_model, make_backend
-from splice_neural.metrics.iou import iou
 from splice_neural.samples import encode_sample
-
-EDITS = {
-    "move": {"offset": (0.06, 0.0, 0.04)},
-    "rotate": {"axis": (0, 1, 0), "degrees": 20.0},
-    "scale": {"factors": 1.2},
-}
-#: |logit| from which a sign flip counts as away from the surface.
-SURFACE_BAND = 0.6
 
 
 class WithoutWindow:
@@ -63,9 +53,7 @@ class WithoutWindow:
 
 
 def edit_row(backend, shape, before, index: int, op: str, repeats: int, resolution: int) -> dict:
-    editor = Editor(shape)
-    editor.apply(op, parts=index, **EDITS[op])
-    after = editor.shape
+    after = edited(shape, index, op)
 
     def update(variant: str, _backend):
         with WithoutWindow() if variant == "fill" else contextlib.nullcontext():
@@ -73,8 +61,7 @@ def edit_row(backend, shape, before, index: int, op: str, repeats: int, resoluti
 
     timings, results = timed_alternately({"one_run": backend, "fill": backend}, update, repeats)
     full = decode_mesh(after, backend, resolution=resolution).grid
-    grid = results["one_run"].grid
-    a, b = full.volume > 0, grid.volume > 0
+    agreement = sign_comparison(results["one_run"].grid, full)
     return {
         "part": index,
         "label": str(shape.parts[index].label),
@@ -82,8 +69,8 @@ def edit_row(backend, shape, before, index: int, op: str, repeats: int, resoluti
         **{f"{variant}_median_s": timing["median_s"] for variant, timing in timings.items()},
         **{f"{variant}_queries": timing["queries"] for variant, timing in timings.items()},
         "full_queries": int(full.queries),
-        "iou_vs_full": round(float(iou(a, b)), 5),
-        "flips_outside_band": int(((a != b) & (np.abs(full.volume) >= SURFACE_BAND)).sum()),
+        "iou_vs_full": agreement["iou_update_vs_full"],
+        "flips_outside_band": agreement["sign_flips_outside_band"],
     }
 
 

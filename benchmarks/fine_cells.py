@@ -29,18 +29,14 @@ import functools
 import json
 import sys
 
-import numpy as np
 import torch
-from edit_every_part import EDITS, SURFACE_BAND
 from editor_latency import smallest_and_largest
-from meshing import edit_targets, timed_alternately
+from meshing import EDITS, edit_targets, edited, sign_comparison, timed_alternately
 
 import splice_neural.meshing.mesh as mesh_module
 from splice_backends.hardware import cpu_description
-from splice_core.editor import Editor
 from splice_neural.decoding import decode_mesh, load_model, make_backend
 from splice_neural.meshing.coarse_to_fine import coarse_to_fine_logits
-from splice_neural.metrics.iou import iou
 from splice_neural.samples import encode_sample
 
 VARIANTS = ("coarse_cells", "fine_cells", "current")
@@ -98,10 +94,8 @@ def edit_rows(backend, name: str, shape, repeats: int, resolution: int = 64) -> 
     befores = {variant: decode_with(variant, shape, backend, resolution) for variant in VARIANTS}
     rows = []
     for pick, index in smallest_and_largest(shape).items():
-        for op, params in EDITS.items():
-            editor = Editor(shape)
-            editor.apply(op, parts=index, **params)
-            after = editor.shape
+        for op in EDITS:
+            after = edited(shape, index, op)
 
             def update(variant: str, _unused, after=after):
                 return decode_with(variant, after, backend, resolution, previous=befores[variant], previous_shape=shape)
@@ -110,11 +104,11 @@ def edit_rows(backend, name: str, shape, repeats: int, resolution: int = 64) -> 
             row = {"shape": name, "part": pick, "label": str(shape.parts[index].label), "op": op}
             for variant in VARIANTS:
                 full = decode_with(variant, after, backend, resolution).grid
-                a, b = full.volume > 0, results[variant].grid.volume > 0
+                agreement = sign_comparison(results[variant].grid, full)
                 row[variant] = {
                     **timings[variant],
-                    "iou_vs_full": round(float(iou(a, b)), 5),
-                    "flips_outside_band": int(((a != b) & (np.abs(full.volume) >= SURFACE_BAND)).sum()),
+                    "iou_vs_full": agreement["iou_update_vs_full"],
+                    "flips_outside_band": agreement["sign_flips_outside_band"],
                 }
             print(json.dumps(row), file=sys.stderr, flush=True)
             rows.append(row)

@@ -76,6 +76,12 @@ LEGACY_C2F = {
 }
 #: |logit| below which a sign flip counts as inside the surface band (the update's bound).
 SURFACE_BAND = 0.6
+#: The edits the benchmarks time, by op name: the parameters of each.
+EDITS = {
+    "move": {"offset": (0.06, 0.0, 0.04)},
+    "rotate": {"axis": (0, 1, 0), "degrees": 20.0},
+    "scale": {"factors": 1.2},
+}
 #: Timed meshes per (shape, resolution) after the first (see ``meshing_rows``).
 MESH_REPEATS = 3
 SECTIONS = ("throughput", "meshing", "profile", "colouring", "edits", "editor")
@@ -219,6 +225,15 @@ def sign_comparison(update, full) -> dict:
     }
 
 
+def edited(shape, index: int, op: str):
+    """``shape`` after the benchmark's ``op`` (:data:`EDITS`) of part ``index``."""
+    from splice_core.editor import Editor
+
+    editor = Editor(shape)
+    editor.apply(op, parts=index, **EDITS[op])
+    return editor.shape
+
+
 def edit_picks(shape) -> dict[str, int]:
     """Parts to edit: the smallest and largest by Gaussian volume, and the largest seat and leg by label."""
     volumes = part_volumes(shape)
@@ -233,23 +248,15 @@ def edit_picks(shape) -> dict[str, int]:
 def incremental_updates(backend, shape, name: str, resolution: int = 64) -> list[dict]:
     """Edit-to-mesh after move / rotate / scale: full re-decode vs the update, and the
     previous update (ellipsoids at 3 σ + 0.06 on the previous coarse-to-fine)."""
-    from splice_core.editor import Editor
     from splice_neural.meshing.incremental import edit_stale_region
 
-    edits = {
-        "move": {"offset": (0.06, 0.0, 0.04)},
-        "rotate": {"axis": (0, 1, 0), "degrees": 20.0},
-        "scale": {"factors": 1.2},
-    }
     before = decode_mesh(shape, backend, resolution=resolution)
     spec = before.grid.spec
     legacy_before = legacy_grid(backend.field(shape, with_attention=False), spec)
     rows = []
     for which, index in edit_picks(shape).items():
-        for op, params in edits.items():
-            editor = Editor(shape)
-            editor.apply(op, parts=index, **params)
-            after = editor.shape
+        for op in EDITS:
+            after = edited(shape, index, op)
             start = time.perf_counter()
             full = decode_mesh(after, backend, resolution=resolution)
             t_full = time.perf_counter() - start
