@@ -196,16 +196,15 @@ def cell_slope(volume: np.ndarray, measured: np.ndarray | None = None) -> np.nda
         for axis in range(3):
             # The mean of the differences to the measured neighbours: the central
             # difference inside, one-sided at faces and next to skipped samples.
-            step = np.diff(values, axis=axis)
-            both = np.diff(measured.astype(np.int8), axis=axis) == 0
-            both &= np.take(measured, range(1, measured.shape[axis]), axis=axis)
-            step = np.where(both, step, 0.0).astype(np.float32)
-            total = np.zeros(volume.shape, dtype=np.float32)
-            count = np.zeros(volume.shape, dtype=np.float32)
             low = [slice(None)] * 3
             high = [slice(None)] * 3
             low[axis], high[axis] = slice(0, -1), slice(1, None)
-            for side in (tuple(low), tuple(high)):
+            low, high = tuple(low), tuple(high)
+            both = measured[low] & measured[high]
+            step = np.where(both, values[high] - values[low], np.float32(0.0))
+            total = np.zeros(volume.shape, dtype=np.float32)
+            count = np.zeros(volume.shape, dtype=np.float32)
+            for side in (low, high):
                 total[side] += step
                 count[side] += both
             squared += (total / np.maximum(count, 1.0)) ** 2
