@@ -94,6 +94,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--decoder-lr", type=float, default=1e-4)
     parser.add_argument("--tune", choices=TUNED_WEIGHTS, default="all", help="decoder weights the tuned fit changes")
     parser.add_argument("--no-fitted", action="store_true", help="skip the product's fit (feed-forward and tuned only)")
+    parser.add_argument(
+        "--moved-share", type=float, default=FitConfig().moved_share, help="share of batches with a part moved"
+    )
     parser.add_argument("--grid-sample", type=int, default=40000)
     parser.add_argument("--keys", nargs="+", default=None, help="only these records (default: every real test one)")
     args = parser.parse_args(argv)
@@ -101,7 +104,7 @@ def main(argv: list[str] | None = None) -> int:
     model = load_model(None).eval()
     backend = make_backend("eager", model=model, device="cpu")
     dataset = RecordDataset(args.data, split="test")
-    config = FitConfig(seconds=args.seconds, bf16=False)
+    config = FitConfig(seconds=args.seconds, moved_share=args.moved_share, bf16=False)
     rows: dict[str, dict[str, list]] = defaultdict(lambda: defaultdict(list))
     for index, entry in enumerate(dataset.entries):
         key = str(entry["key"])
@@ -139,6 +142,7 @@ def main(argv: list[str] | None = None) -> int:
     summary["seconds_per_fit"] = args.seconds
     summary["decoder_lr"] = args.decoder_lr
     summary["tuned_weights"] = args.tune
+    summary["moved_share"] = args.moved_share
     summary["threads"] = torch.get_num_threads()
     print(json.dumps(summary, indent=2))
     return 0
