@@ -153,8 +153,11 @@ def run_encode(args: argparse.Namespace) -> int:
     fitted = ""
     if fit is not None:
         meta = shape.metadata
+        # fit_seconds counts the judge's meshes too; the budget bounds only the steps.
+        judging = float(meta.get("fit_judge_seconds", 0.0))
+        judged = f", judged its mesh in {judging:.1f} s" if judging > 0 else ""
         fitted = (
-            f"; fitted {meta['fit_steps']} steps in {float(meta['fit_seconds']):.1f} s "
+            f"; fitted {meta['fit_steps']} steps in {float(meta['fit_seconds']) - judging:.1f} s{judged} "
             f"(loss {float(meta['fit_initial_loss']):.4f} -> {float(meta['fit_final_loss']):.4f}, "
             f"stopped: {meta['fit_stopped']}); {fit_verdict(meta)}"
         )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -31,6 +32,12 @@ def test_import_decode_export_render(checkpoint, tmp_path, capsys) -> None:
     # which verdict a 0.5 s fit earns depends on how many steps the machine ran in it
     verdicts = {"fitted": "kept the fit (", "partly": "kept the fit for ", "encoder": "kept the encoder's codes"}
     assert verdicts[shape.metadata["fit_kept"]] in out
+    # the line splits the optimisation (what the budget bounds) from the judge's meshes
+    meta = shape.metadata
+    stepping = float(re.search(r"steps in ([0-9.]+) s", out).group(1))
+    judging = float(meta["fit_judge_seconds"])
+    assert stepping == pytest.approx(float(meta["fit_seconds"]) - judging, abs=0.051)
+    assert (f"judged its mesh in {judging:.1f} s" in out) == (judging > 0)
     assert shape.metadata["fit_judge"] == "surface"
     plain = tmp_path / "plain.shape.npz"
     assert main(["import", str(source), "--out", str(plain), "--checkpoint", str(checkpoint), "--no-fit"]) == 0
