@@ -15,8 +15,8 @@ def fit_verdict(metadata: dict[str, Any]) -> str:
         return "no fitting step ran within the budget; kept the encoder's codes"
     distance = metadata.get("fit_surface_distance")
     if distance is not None:
-        before, after = (1000.0 * float(x) for x in str(distance).split(" -> "))
-        measure = f"mesh Chamfer distance to your surface ×1000: encoder {before:.2f}, kept {after:.2f}"
+        before, after = (_distance_text(x) for x in str(distance).split(" -> "))
+        measure = f"mesh Chamfer distance to your surface ×1000: encoder {before}, kept {after}"
     else:
         measure = f"held-out loss {metadata.get('fit_held_out_loss')}"
     if kept == "fitted":
@@ -24,3 +24,10 @@ def fit_verdict(metadata: dict[str, Any]) -> str:
     if kept == "partly":
         return f"kept the fit for {metadata.get('fit_parts_fitted')} parts, the encoder's codes elsewhere ({measure})"
     return f"kept the encoder's codes, the fit did not come closer ({measure})"
+
+
+def _distance_text(recorded: str) -> str:
+    """A judged Chamfer distance ×1000 for the line; a mesh with no surface (the judge
+    records an infinite distance) is said so rather than as ``inf``."""
+    value = float(recorded)
+    return f"{1000.0 * value:.2f}" if value != float("inf") else "no surface"

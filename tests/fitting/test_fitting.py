@@ -325,6 +325,8 @@ def test_fit_verdict_says_what_was_kept_and_why():
     assert "no fitting step" in fit_verdict({"fit_kept": "encoder", "fit_steps": "0"})
     kept = fit_verdict({"fit_kept": "fitted", "fit_surface_distance": "0.002000 -> 0.001000"})
     assert kept.startswith("kept the fit") and "encoder 2.00, kept 1.00" in kept
+    empty = fit_verdict({"fit_kept": "encoder", "fit_surface_distance": "inf -> inf"})  # the judge's empty mesh
+    assert "encoder no surface, kept no surface" in empty and "inf" not in empty
     refused = fit_verdict({"fit_kept": "encoder", "fit_held_out_loss": "0.3 -> 0.4"})
     assert refused.startswith("kept the encoder's codes") and "0.3 -> 0.4" in refused
 

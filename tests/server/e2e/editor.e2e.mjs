@@ -227,6 +227,8 @@ try {
     check((await page.locator('#parts li').count()) === wanted, 'the parts list shows them');
     check((await page.textContent('#shape-name')).includes(`${wanted} parts`), 'the header counts them');
     check((await page.getAttribute('#import-note', 'data-parts')) === String(wanted), 'the import note counts them');
+    const note = await page.textContent('#import-note');
+    check(/fitted \d+ steps in [0-9.]+ s(, judged its mesh in [0-9.]+ s)? \(loss/.test(note), `the import note gives the fit's seconds (${note})`);
     check(imported.history.entries.length === 0 && !imported.unsaved, 'a new session: no history, saved');
     const stem = path.basename(args.import).replace(/\.[^.]+$/, '');
     check(imported.session_path.endsWith(`${stem}.session.npz`), `saved as ${stem}.session.npz (${imported.session_path})`);

@@ -75,7 +75,10 @@ export class Panels {
   showImported(imported) {
     let fit = 'not fitted';
     if (imported.fit) {
-      fit = `fitted ${imported.fit.steps} steps in ${imported.fit.seconds.toFixed(1)} s (loss ${imported.fit.initial_loss.toFixed(3)} → ${imported.fit.final_loss.toFixed(3)})`;
+      // seconds counts the judge's meshes too; the budget bounds only the steps (as `splice import` says it)
+      const judging = imported.fit.judge_seconds || 0;
+      const judged = judging > 0 ? `, judged its mesh in ${judging.toFixed(1)} s` : '';
+      fit = `fitted ${imported.fit.steps} steps in ${(imported.fit.seconds - judging).toFixed(1)} s${judged} (loss ${imported.fit.initial_loss.toFixed(3)} → ${imported.fit.final_loss.toFixed(3)})`;
       if (imported.fit.verdict) fit += `; ${imported.fit.verdict}`;
     }
     const note = $('import-note');
