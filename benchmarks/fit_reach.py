@@ -97,6 +97,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--moved-share", type=float, default=FitConfig().moved_share, help="share of batches with a part moved"
     )
+    parser.add_argument(
+        "--foreign",
+        action="store_true",
+        help="also decode the previous record of the category (its encoder's codes) through this one's tuned "
+        "decoder: what a part borrowed by `mix` would look like (rows foreign_base / foreign_tuned, IoU only)",
+    )
     parser.add_argument("--grid-sample", type=int, default=40000)
     parser.add_argument("--keys", nargs="+", default=None, help="only these records (default: every real test one)")
     args = parser.parse_args(argv)
@@ -106,6 +112,7 @@ def main(argv: list[str] | None = None) -> int:
     dataset = RecordDataset(args.data, split="test")
     config = FitConfig(seconds=args.seconds, moved_share=args.moved_share, bf16=False)
     rows: dict[str, dict[str, list]] = defaultdict(lambda: defaultdict(list))
+    previous: dict[str, tuple] = {}  # category -> (record, encoder's shape) of the last record seen
     for index, entry in enumerate(dataset.entries):
         key = str(entry["key"])
         if not key.startswith("real/") or (args.keys and key.rsplit("/", 1)[-1] not in args.keys):
@@ -123,6 +130,13 @@ def main(argv: list[str] | None = None) -> int:
             scored["fitted"] = evaluate_shape(
                 backend, fitted.shape, record, grid_sample=args.grid_sample, truth="surface"
             )
+        if args.foreign and record.category in previous:
+            other_record, other_shape = previous[record.category]
+            for name, through in (("foreign_base", backend), ("foreign_tuned", tuned_backend)):
+                scored[name] = evaluate_shape(
+                    through, other_shape, other_record, edits=(), grid_sample=args.grid_sample, truth="surface"
+                )
+        previous[record.category] = (record, shape)
         for name, row in scored.items():
             rows[record.category][name].append(row)
         rows[record.category]["steps"].append({"fitted": fitted.steps if fitted else 0, "tuned": tuned_steps})
@@ -130,10 +144,11 @@ def main(argv: list[str] | None = None) -> int:
     summary = {
         category: {
             "shapes": len(groups["tuned"]),
+            "foreign_pairs": len(groups["foreign_tuned"]),
             "steps": {arm: float(np.mean([s[arm] for s in groups["steps"]])) for arm in ("fitted", "tuned")},
             **{
                 arm: {m: round(float(np.mean([r[m] for r in groups[arm]])), 4) for m in groups[arm][0]}
-                for arm in ("feed_forward", "fitted", "tuned")
+                for arm in ("feed_forward", "fitted", "tuned", "foreign_base", "foreign_tuned")
                 if groups[arm]
             },
         }
