@@ -20,20 +20,13 @@ import numpy as np
 import torch
 
 from splice_backends.hardware import cpu_description
-from splice_neural.model.attention import MIX_LOOP_PARTS
+from splice_neural.model.attention import MIX_LOOP_PARTS, mix_by_multiply_adds
 
 HEADS, FEATURES = 4, 33
 
 
 def batched(weights: torch.Tensor, local: torch.Tensor) -> torch.Tensor:
     return torch.matmul(weights, local)
-
-
-def multiply_adds(weights: torch.Tensor, local: torch.Tensor) -> torch.Tensor:
-    mixed = weights[:, :, :, 0].unsqueeze(-1) * local[:, :, 0].unsqueeze(2)
-    for part in range(1, local.shape[2]):
-        mixed = mixed.addcmul_(weights[:, :, :, part].unsqueeze(-1), local[:, :, part].unsqueeze(2))
-    return mixed
 
 
 def main() -> None:
@@ -48,14 +41,14 @@ def main() -> None:
         for kept in args.parts:
             weights = torch.rand(1, args.points, HEADS, kept, generator=generator)
             local = torch.rand(1, args.points, kept, FEATURES, generator=generator)
-            variants = {"batched_product": batched, "multiply_adds": multiply_adds}
+            variants = {"batched_product": batched, "multiply_adds": mix_by_multiply_adds}
             seconds = {name: [] for name in variants}
             for _ in range(args.repeats):
                 for name, mix in variants.items():
                     start = time.perf_counter()
                     mix(weights, local)
                     seconds[name].append(time.perf_counter() - start)
-            difference = float((batched(weights, local) - multiply_adds(weights, local)).abs().max())
+            difference = float((batched(weights, local) - mix_by_multiply_adds(weights, local)).abs().max())
             rows.append(
                 {
                     "kept_parts": kept,

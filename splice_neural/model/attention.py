@@ -35,6 +35,20 @@ SOFTMAX_FLOOR = -80.0
 MIX_LOOP_PARTS = 4
 
 
+def mix_by_multiply_adds(weights: torch.Tensor, local: torch.Tensor) -> torch.Tensor:
+    """``Σ_k w_hk · local_k`` by one broadcast multiply-add per part (see :data:`MIX_LOOP_PARTS`).
+
+    Args:
+        weights: (B, N, H, K); local: (B, N, K, F), K ≥ 1.
+    Returns:
+        (B, N, H, F), what ``torch.matmul(weights, local)`` gives.
+    """
+    mixed = weights[:, :, :, 0].unsqueeze(-1) * local[:, :, 0].unsqueeze(2)
+    for part in range(1, local.shape[2]):
+        mixed = mixed.addcmul_(weights[:, :, :, part].unsqueeze(-1), local[:, :, part].unsqueeze(2))
+    return mixed
+
+
 def softmax_last(scores: torch.Tensor, lanes: int = CPU_SOFTMAX_LANES, floor: float = SOFTMAX_FLOOR) -> torch.Tensor:
     """Softmax over the last axis (the parts), written out where torch's own is slow.
 
@@ -242,9 +256,7 @@ class MultiHeadAttention(nn.Module):
             weights_local = weights.to(local.dtype)
             # A trace would fix the loop's length (the export's part count): it keeps the product.
             if not torch.jit.is_tracing() and local.shape[2] < self.mix_loop_parts:
-                mixed = weights_local[:, :, :, 0].unsqueeze(-1) * local[:, :, 0].unsqueeze(2)  # (B, N, H, F)
-                for part in range(1, local.shape[2]):
-                    mixed = mixed.addcmul_(weights_local[:, :, :, part].unsqueeze(-1), local[:, :, part].unsqueeze(2))
+                mixed = mix_by_multiply_adds(weights_local, local)
             else:
                 mixed = torch.matmul(weights_local, local)  # (B, N, H, F): Σ_p w_hp · local_p
             extra = torch.matmul(mixed.reshape(batch, length, -1), self._local_projection())
