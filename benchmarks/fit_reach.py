@@ -28,15 +28,11 @@ from collections import defaultdict
 import numpy as np
 import torch
 
-from splice_core.geometry import PACKED_LAYOUT
 from splice_neural.data import RecordDataset
 from splice_neural.decoding import load_model, make_backend
 from splice_neural.encoding import encode_record
 from splice_neural.fidelity import evaluate_shape
-from splice_neural.fitting import FitConfig, _point_pool, _shape_with, fit_shape
-
-CENTER = PACKED_LAYOUT["center"]
-
+from splice_neural.fitting import FitConfig, _point_pool, _shape_with, batch_loss, fit_shape
 
 #: Decoder weights a tuned fit may change: all of them, or only the occupancy head
 #: (``norm_out`` and the MLP after the attention blocks, 9 % of the default decoder's weights).
@@ -67,18 +63,7 @@ def tuned_fit(
     pool.pop()  # the held-out batch, as the product's fit
     start, steps = time.monotonic(), 0
     while steps == 0 or time.monotonic() - start < config.seconds:
-        batch = pool[steps % len(pool)]
-        g = g0
-        if batch.moved is not None:
-            g = g0.clone()
-            g[0, batch.moved[0], CENTER] += batch.moved[1]
-        queries = batch.points if batch.surface is None else torch.cat([batch.points, batch.surface], dim=1)
-        every, _ = tuned.decode(tuned.embed(z, g, valid), valid, queries)
-        count = batch.points.shape[1]
-        loss = torch.nn.functional.binary_cross_entropy_with_logits(every[:, :count], batch.occupancy)
-        loss = loss + config.z_prior_weight * (z - z0).pow(2).mean()
-        if batch.surface is not None:
-            loss = loss + config.surface_weight * every[:, count:].abs().mean()
+        _, loss, _ = batch_loss(tuned, z, z0, g0, valid, pool[steps % len(pool)], config, bf16=False)
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
         optimizer.step()

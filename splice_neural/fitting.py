@@ -271,23 +271,10 @@ def fit_shape(
             if config.lr_schedule == "cosine":
                 _set_cosine_rate(optimizer, _budget_share(config, time.monotonic() - start, steps))
             batch = pool[steps % len(pool)]
-            points, occupancy, moved = batch.points, batch.occupancy, batch.moved
-            queries = points if batch.surface is None else torch.cat([points, batch.surface], dim=1)
             g = _corrected_pose(g0, offset, log_scale) if config.fit_pose else g0
-            if moved is not None:
-                g = g.clone()
-                g[0, moved[0], CENTER] += moved[1]
-            with torch.autocast(device.type, dtype=torch.bfloat16, enabled=bf16):
-                h = model.embed(z, g, valid)
-                every, attention = model.decode(h, valid, queries)
-            count = points.shape[1]
-            logits, attention = every[:, :count], attention[:, :count]
-            data = torch.nn.functional.binary_cross_entropy_with_logits(logits.float(), occupancy)
-            loss = data + config.z_prior_weight * (z - z0).pow(2).mean()
-            if batch.surface is not None:
-                loss = loss + config.surface_weight * every[:, count:].float().abs().mean()
+            data, loss, attention = batch_loss(model, z, z0, g, valid, batch, config, bf16)
             if config.attention_weight > 0:
-                guide = attention_guiding_loss(attention, batch.part, occupancy > 0.5)
+                guide = attention_guiding_loss(attention, batch.part, batch.occupancy > 0.5)
                 loss = loss + config.attention_weight * guide
             if config.fit_pose:
                 loss = loss + config.pose_prior_weight * (offset.pow(2).mean() + log_scale.pow(2).mean())
@@ -363,6 +350,39 @@ def fit_shape(
         "fit_config": json.dumps(attrs.asdict(config), sort_keys=True),
     }
     return FitResult(fitted.with_metadata(**summary), steps, seconds, initial, last, stopped, judge_seconds)
+
+
+def batch_loss(
+    model: Any,
+    z: torch.Tensor,
+    z0: torch.Tensor,
+    g: torch.Tensor,
+    valid: torch.Tensor,
+    batch: PointBatch,
+    config: FitConfig,
+    bf16: bool,
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """One fitting step's loss on ``batch``, before the optional attention and pose terms.
+
+    Args:
+        z, z0: (1, P, Z) codes and the encoder's; g: (1, P, 15) packed poses, the batch's
+            moved part (if any) not yet moved; valid: (1, P).
+    Returns:
+        (occupancy BCE, that + the z prior + the level-set term, attention (1, N, P) at
+        the batch's occupancy points).
+    """
+    if batch.moved is not None:
+        g = g.clone()
+        g[0, batch.moved[0], CENTER] += batch.moved[1]
+    queries = batch.points if batch.surface is None else torch.cat([batch.points, batch.surface], dim=1)
+    with torch.autocast(g.device.type, dtype=torch.bfloat16, enabled=bf16):
+        every, attention = model.decode(model.embed(z, g, valid), valid, queries)
+    count = batch.points.shape[1]
+    data = torch.nn.functional.binary_cross_entropy_with_logits(every[:, :count].float(), batch.occupancy)
+    loss = data + config.z_prior_weight * (z - z0).pow(2).mean()
+    if batch.surface is not None:
+        loss = loss + config.surface_weight * every[:, count:].float().abs().mean()
+    return data, loss, attention[:, :count]
 
 
 def _judge_backend(model: Any, device: torch.device, bf16: bool) -> Any:
