@@ -124,13 +124,13 @@ def main(argv: list[str] | None = None) -> int:
         previous[record.category] = (record, shape)
         for name, row in scored.items():
             rows[record.category][name].append(row)
-        rows[record.category]["steps"].append({"fitted": fitted.steps if fitted else 0, "tuned": tuned_steps})
+        rows[record.category]["steps"].append({"tuned": tuned_steps} | ({"fitted": fitted.steps} if fitted else {}))
         print(key, json.dumps({k: {m: round(x, 3) for m, x in r.items()} for k, r in scored.items()}), file=sys.stderr)
     summary = {
         category: {
             "shapes": len(groups["tuned"]),
             "foreign_pairs": len(groups["foreign_tuned"]),
-            "steps": {arm: float(np.mean([s[arm] for s in groups["steps"]])) for arm in ("fitted", "tuned")},
+            "steps": {arm: float(np.mean([s[arm] for s in groups["steps"]])) for arm in groups["steps"][0]},
             **{
                 arm: {m: round(float(np.mean([r[m] for r in groups[arm]])), 4) for m in groups[arm][0]}
                 for arm in ("feed_forward", "fitted", "tuned", "foreign_base", "foreign_tuned")
